@@ -1,0 +1,140 @@
+import math
+
+import pytest
+
+from town_gym.dynamics import EgoState
+from town_gym.termination import (
+    MODES,
+    StructureIndex,
+    TerminationTracker,
+    box_polygon_overlap,
+    boxes_overlap,
+    point_in_polygon,
+)
+
+DT = 0.05
+CLEAN = dict(off_road=False, wrong_lane=False, speed_kmh=20.0, n_collisions=0, goal=False, overshoot=False)
+
+
+def run_until_end(tr, n=5000, **kw):
+    flags = dict(CLEAN)
+    flags.update(kw)
+    for t in range(1, n + 1):
+        mode, trunc = tr.update(**flags)
+        if mode is not None:
+            return t, mode, trunc
+    return None
+
+
+def test_timeout_truncates_at_max_steps():
+    assert run_until_end(TerminationTracker(DT, 2000)) == (2000, "timeout", True)
+
+
+def test_off_road_after_grace_plus_one_second():
+    assert run_until_end(TerminationTracker(DT), off_road=True) == (40, "off_road", False)
+
+
+def test_wrong_lane_after_grace_plus_three_seconds():
+    assert run_until_end(TerminationTracker(DT), wrong_lane=True) == (80, "wrong_lane", False)
+
+
+def test_off_road_must_be_continuous():
+    tr = TerminationTracker(DT)
+    for _ in range(20):
+        tr.update(**CLEAN)  # grace over
+    for _ in range(19):
+        assert tr.update(**{**CLEAN, "off_road": True})[0] is None
+    assert tr.update(**CLEAN)[0] is None  # back on the road resets the timer
+    for _ in range(19):
+        assert tr.update(**{**CLEAN, "off_road": True})[0] is None
+    assert tr.update(**{**CLEAN, "off_road": True})[0] == "off_road"
+
+
+def test_off_road_late_in_episode_takes_one_second():
+    tr = TerminationTracker(DT)
+    for _ in range(100):
+        tr.update(**CLEAN)
+    assert run_until_end(tr, off_road=True)[:2] == (20, "off_road")
+
+
+def test_low_speed_has_no_grace():
+    assert run_until_end(TerminationTracker(DT), speed_kmh=0.0) == (200, "low_speed", False)
+    assert run_until_end(TerminationTracker(DT), speed_kmh=0.99)[1] == "low_speed"
+    assert run_until_end(TerminationTracker(DT, 1000), speed_kmh=1.0)[1] == "timeout"
+
+
+def test_immediate_modes_and_priority():
+    assert run_until_end(TerminationTracker(DT), n_collisions=1) == (1, "collision", False)
+    assert run_until_end(TerminationTracker(DT), goal=True) == (1, "goal", False)
+    assert run_until_end(TerminationTracker(DT), overshoot=True) == (1, "overshoot", False)
+    assert run_until_end(TerminationTracker(DT), goal=True, n_collisions=2)[1] == "collision"
+    assert run_until_end(TerminationTracker(DT), goal=True, overshoot=True)[1] == "goal"
+    assert MODES[0] == "collision"
+
+
+def test_reset_clears_timers():
+    tr = TerminationTracker(DT)
+    for _ in range(150):
+        tr.update(**{**CLEAN, "speed_kmh": 0.0})
+    tr.reset()
+    assert (tr.t, tr.n_slow, tr.n_off, tr.n_wrong) == (0, 0, 0, 0)
+
+
+SQUARE = ((0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0))
+L_SHAPE = ((0.0, 0.0), (10.0, 0.0), (10.0, 2.0), (2.0, 2.0), (2.0, 10.0), (0.0, 10.0))
+
+
+def box(x, y, yaw, length=4.0, width=2.0):
+    return EgoState(x, y, yaw, 0.0, length, width)
+
+
+def overlap(b, poly):
+    return box_polygon_overlap(b.x, b.y, b.yaw, b.length, b.width, b.corners(), poly)
+
+
+def test_point_in_polygon():
+    assert point_in_polygon(5, 5, SQUARE) and not point_in_polygon(11, 5, SQUARE)
+    assert point_in_polygon(1, 5, L_SHAPE) and not point_in_polygon(5, 5, L_SHAPE)
+
+
+@pytest.mark.parametrize("b,expected", [
+    (box(5, 5, 0.3), True),            # box inside
+    (box(-5, 5, 0.0), False),          # clear of it
+    (box(-1.5, 5, 0.0), True),         # front corners inside
+    (box(-2.1, 5, 0.0), False),        # 0.1 m short
+    (box(5, -1.2, 0.0), False),
+    (box(5, -0.9, 0.0), True),         # box edge crosses the bottom edge
+    (box(5, 5, 0.0, 30.0, 1.0), True),  # crossing box with no vertex inside either way
+])
+def test_box_polygon_overlap(b, expected):
+    assert overlap(b, SQUARE) is expected
+
+
+def test_non_convex_polygon():
+    assert not overlap(box(6, 6, math.pi / 4, 3.0, 1.0), L_SHAPE)  # in the notch
+    assert overlap(box(6, 1, 0.0), L_SHAPE)
+    # a diamond whose vertex pokes into the notch region only
+    assert overlap(box(2.5, 6, 0.0, 1.5, 1.0), L_SHAPE)
+
+
+def test_boxes_overlap():
+    assert boxes_overlap(box(0, 0, 0), box(3.9, 0, 0))
+    assert not boxes_overlap(box(0, 0, 0), box(4.1, 0, 0))
+    assert boxes_overlap(box(0, 0, 0), box(3.0, 2.0, math.pi / 4))
+
+
+class _S:
+    def __init__(self, poly, solid=True, kind="building"):
+        self.polygon, self.solid, self.kind = poly, solid, kind
+
+
+def test_structure_index_queries_local_cells():
+    far = tuple((x + 1000.0, y) for x, y in SQUARE)
+    idx = StructureIndex([_S(SQUARE), _S(far), _S(L_SHAPE, solid=False)], cell=20.0)
+    assert len(idx) == 2
+    b = box(-1.5, 5, 0.0)
+    assert idx.overlapping(b.x, b.y, b.yaw, b.length, b.width, b.corners()) == [0]
+    b = box(1005, 5, 0.0)
+    assert idx.overlapping(b.x, b.y, b.yaw, b.length, b.width, b.corners()) == [1]
+    b = box(500, 500, 0.0)
+    assert idx.overlapping(b.x, b.y, b.yaw, b.length, b.width, b.corners()) == []

@@ -1,0 +1,295 @@
+"""Episode termination: the paper's modes, their timers, and the events they are built on.
+
+Definitions (the ego is the oriented bounding box of :class:`town_gym.dynamics.EgoState`; its
+*centre* is ``(x, y)``; "a lane's surface" is the set of points with ``0 <= s <= lane length``
+and ``|lateral| <= width / 2`` in the lane's coordinates, as returned by ``Town.lanes_at``):
+
+- **off-road**: the ego centre lies on no lane surface.
+- **wrong lane**: the ego centre lies on at least one lane surface, and on none whose direction
+  at that point is within 90 deg of the ego's heading (``cos(yaw - lane heading) > 0``). Driving
+  against the traffic of a lane, or across a road at right angles, is wrong-lane; off-road is
+  not.
+- **collision**: the ego box overlaps the footprint polygon of a solid ``Structure`` of the town
+  (building, barrier, tunnel wall, pole, ...) or the box of another vehicle. A collision *event*
+  is an object the ego overlaps now and did not overlap at the previous step; any event ends the
+  episode. Exact oriented-box/polygon overlap (vertex containment both ways and edge crossings).
+- **lane invasion** (CARLA's lane-invasion sensor): an event is counted when a bounding-box
+  corner lies on a lane other than the ego's current lane (the lane under the ego centre best
+  aligned with its heading), i.e. a corner has crossed the marking between two lanes of a road,
+  and that pair of lanes was not already being invaded at the previous step. A lane change
+  therefore counts one event (the pair ``{old, new}`` stays the same while the car straddles the
+  line). Crossing the double yellow line into the opposite direction counts too. Corners over the
+  outer road edge (no lane there) are not invasions (the off-road indicator covers leaving the
+  road), and nothing is counted while the ego's lane or the invaded lane is a junction lane
+  (``Town.junction_lanes``), as CARLA's junctions carry no markings.
+- **goal**: the ego centre is within ``GOAL_RADIUS`` (2.0 m) of the route's goal point.
+- **past-goal overshoot**: the ego's progress along the reference path exceeds the goal's arc
+  length plus ``OVERSHOOT_MARGIN`` (2.0 m) without the goal having been reached. The progress is
+  the projection onto the polyline, extrapolated along the last segment beyond its end, so a car
+  that passes the goal more than 2 m to its side (and so never comes within 2 m of it) ends by
+  overshoot as soon as it is 2 m past the goal along the path.
+
+Timers (``dt`` the control step; ``t = 1, 2, ...`` the step count since reset):
+
+- off-road ends the episode after ``OFF_ROAD_SECONDS`` (1.0 s, 20 steps) of continuous off-road,
+  wrong-lane after ``WRONG_LANE_SECONDS`` (3.0 s, 60 steps) of continuous wrong lane. Both are
+  lane-based and only count steps after the ``GRACE_SECONDS`` (1.0 s, 20 steps) grace period: a
+  car off the road from reset ends at step 40. The reward's indicators are not affected by the
+  grace period.
+- low-speed ends the episode on the step where the speed has been below 1.0 km/h for
+  ``LOW_SPEED_SECONDS`` (10 s, 200 steps) consecutive steps, counted from reset (no grace): a car
+  held on full brake from rest ends at step 200.
+- timeout truncates at ``max_steps`` (2000) steps; it is a truncation, not a termination.
+
+When several modes fire on the same step, the first of ``MODES`` wins: collision, goal, off_road,
+wrong_lane, low_speed, overshoot. ``info["termination"]`` holds the mode name, ``"timeout"`` for
+the truncation, and ``None`` while the episode runs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+GOAL_RADIUS = 2.0  # m
+OFF_ROAD_SECONDS = 1.0  # s
+WRONG_LANE_SECONDS = 3.0  # s
+LOW_SPEED_SECONDS = 10.0  # s
+LOW_SPEED_KMH = 1.0  # km/h
+GRACE_SECONDS = 1.0  # s
+OVERSHOOT_MARGIN = 2.0  # m
+MAX_STEPS = 2000
+
+MODES: tuple[str, ...] = ("collision", "goal", "off_road", "wrong_lane", "low_speed", "overshoot")
+"""Termination modes in priority order; ``"timeout"`` is the truncation."""
+TIMEOUT = "timeout"
+
+
+def steps_for(seconds: float, dt: float) -> int:
+    """Number of control steps in ``seconds`` at step ``dt`` (rounded to the nearest step)."""
+    return int(round(seconds / dt))
+
+
+class TerminationTracker:
+    """Timers and the decision of the termination mode, one instance per environment.
+
+    Args:
+        dt: control step, s.
+        max_steps: truncation horizon, steps.
+    """
+
+    def __init__(self, dt: float, max_steps: int = MAX_STEPS) -> None:
+        self.dt = dt
+        self.max_steps = max_steps
+        self.grace_steps = steps_for(GRACE_SECONDS, dt)
+        self.off_road_steps = steps_for(OFF_ROAD_SECONDS, dt)
+        self.wrong_lane_steps = steps_for(WRONG_LANE_SECONDS, dt)
+        self.low_speed_steps = steps_for(LOW_SPEED_SECONDS, dt)
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the step count and the timers (called on every env reset)."""
+        self.t = 0
+        self.n_off = 0
+        self.n_wrong = 0
+        self.n_slow = 0
+
+    def update(
+        self,
+        *,
+        off_road: bool,
+        wrong_lane: bool,
+        speed_kmh: float,
+        n_collisions: int,
+        goal: bool,
+        overshoot: bool,
+    ) -> tuple[str | None, bool]:
+        """Advance one step and decide whether the episode ends.
+
+        Args:
+            off_road: the off-road indicator of this step.
+            wrong_lane: the wrong-lane indicator of this step.
+            speed_kmh: ego speed after the step, km/h.
+            n_collisions: new collision events this step.
+            goal: the goal indicator of this step.
+            overshoot: progress beyond the goal's arc length plus the margin.
+
+        Returns:
+            ``(mode, truncated)``: ``mode`` is one of ``MODES``, ``"timeout"`` or ``None``;
+            ``truncated`` is True only for the timeout (and only when no mode fired).
+        """
+        self.t += 1
+        lane_clock = self.t > self.grace_steps
+        self.n_off = self.n_off + 1 if (off_road and lane_clock) else 0
+        self.n_wrong = self.n_wrong + 1 if (wrong_lane and lane_clock) else 0
+        self.n_slow = self.n_slow + 1 if speed_kmh < LOW_SPEED_KMH else 0
+        if n_collisions > 0:
+            return "collision", False
+        if goal:
+            return "goal", False
+        if self.n_off >= self.off_road_steps:
+            return "off_road", False
+        if self.n_wrong >= self.wrong_lane_steps:
+            return "wrong_lane", False
+        if self.n_slow >= self.low_speed_steps:
+            return "low_speed", False
+        if overshoot:
+            return "overshoot", False
+        if self.t >= self.max_steps:
+            return TIMEOUT, True
+        return None, False
+
+
+# ---------------------------------------------------------------------------------------------
+# Collision geometry
+# ---------------------------------------------------------------------------------------------
+
+Point = tuple[float, float]
+
+
+def point_in_polygon(px: float, py: float, poly: Sequence[Point]) -> bool:
+    """Even-odd ray-casting test of a point against a simple polygon (any orientation)."""
+    inside = False
+    n = len(poly)
+    x0, y0 = poly[n - 1]
+    for i in range(n):
+        x1, y1 = poly[i]
+        if (y1 > py) != (y0 > py):
+            xc = x0 + (py - y0) * (x1 - x0) / (y1 - y0)
+            if px < xc:
+                inside = not inside
+        x0, y0 = x1, y1
+    return inside
+
+
+def _segments_cross(ax: float, ay: float, bx: float, by: float,
+                    cx: float, cy: float, dx: float, dy: float) -> bool:
+    """True when the closed segments AB and CD intersect (touching counts)."""
+    d1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    d2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    d3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    d4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    if ((d1 > 0 and d2 < 0) or (d1 < 0 and d2 > 0)) and ((d3 > 0 and d4 < 0) or (d3 < 0 and d4 > 0)):
+        return True
+
+    def on_seg(px, py, qx, qy, rx, ry):  # r on segment pq, given collinear
+        return min(px, qx) <= rx <= max(px, qx) and min(py, qy) <= ry <= max(py, qy)
+
+    if d1 == 0 and on_seg(ax, ay, bx, by, cx, cy):
+        return True
+    if d2 == 0 and on_seg(ax, ay, bx, by, dx, dy):
+        return True
+    if d3 == 0 and on_seg(cx, cy, dx, dy, ax, ay):
+        return True
+    if d4 == 0 and on_seg(cx, cy, dx, dy, bx, by):
+        return True
+    return False
+
+
+def box_polygon_overlap(
+    cx: float, cy: float, yaw: float, length: float, width: float,
+    corners: Sequence[Point], poly: Sequence[Point],
+) -> bool:
+    """Exact overlap of an oriented box with a simple polygon (convex or not).
+
+    Args:
+        cx: box centre x, m.
+        cy: box centre y, m.
+        yaw: box heading, rad.
+        length: box length, m.
+        width: box width, m.
+        corners: the box's four corners (as from ``EgoState.corners()``).
+        poly: the polygon's vertices.
+
+    Returns:
+        True when the interiors or boundaries intersect.
+    """
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    hl = 0.5 * length
+    hw = 0.5 * width
+    for px, py in poly:
+        dx = px - cx
+        dy = py - cy
+        if abs(dx * c + dy * s) <= hl and abs(-dx * s + dy * c) <= hw:
+            return True
+    for qx, qy in corners:
+        if point_in_polygon(qx, qy, poly):
+            return True
+    n = len(poly)
+    for i in range(4):
+        ax, ay = corners[i]
+        bx, by = corners[(i + 1) % 4]
+        x0, y0 = poly[n - 1]
+        for j in range(n):
+            x1, y1 = poly[j]
+            if _segments_cross(ax, ay, bx, by, x0, y0, x1, y1):
+                return True
+            x0, y0 = x1, y1
+    return False
+
+
+class StructureIndex:
+    """Uniform-grid index over the solid structures of a town, for box collision queries.
+
+    Each solid structure's axis-aligned bounding box is inserted into every grid cell it covers;
+    a query visits the cells under the ego's bounding box only, so its cost depends on the local
+    density of structures, not on their number in the town.
+
+    Args:
+        structures: the town's ``Structure`` objects (non-solid ones are skipped).
+        cell: grid cell size, m.
+    """
+
+    def __init__(self, structures: Sequence, cell: float = 20.0) -> None:
+        self.cell = float(cell)
+        self.polygons: list[tuple[Point, ...]] = []
+        self.kinds: list[str] = []
+        self.boxes: list[tuple[float, float, float, float]] = []
+        self.grid: dict[tuple[int, int], list[int]] = {}
+        for st in structures:
+            if not getattr(st, "solid", True):
+                continue
+            poly = tuple((float(px), float(py)) for px, py in st.polygon)
+            if len(poly) < 3:
+                continue
+            k = len(self.polygons)
+            self.polygons.append(poly)
+            self.kinds.append(st.kind)
+            xs = [p[0] for p in poly]
+            ys = [p[1] for p in poly]
+            box = (min(xs), min(ys), max(xs), max(ys))
+            self.boxes.append(box)
+            for ix in range(math.floor(box[0] / self.cell), math.floor(box[2] / self.cell) + 1):
+                for iy in range(math.floor(box[1] / self.cell), math.floor(box[3] / self.cell) + 1):
+                    self.grid.setdefault((ix, iy), []).append(k)
+
+    def __len__(self) -> int:
+        return len(self.polygons)
+
+    def overlapping(self, cx: float, cy: float, yaw: float, length: float, width: float,
+                    corners: Sequence[Point]) -> list[int]:
+        """Indices of the structures the box overlaps (sorted)."""
+        xs = [p[0] for p in corners]
+        ys = [p[1] for p in corners]
+        xmin, xmax, ymin, ymax = min(xs), max(xs), min(ys), max(ys)
+        inv = 1.0 / self.cell
+        found: set[int] = set()
+        candidates: set[int] = set()
+        for ix in range(math.floor(xmin * inv), math.floor(xmax * inv) + 1):
+            for iy in range(math.floor(ymin * inv), math.floor(ymax * inv) + 1):
+                cell = self.grid.get((ix, iy))
+                if cell:
+                    candidates.update(cell)
+        for k in candidates:
+            bx0, by0, bx1, by1 = self.boxes[k]
+            if bx0 > xmax or bx1 < xmin or by0 > ymax or by1 < ymin:
+                continue
+            if box_polygon_overlap(cx, cy, yaw, length, width, corners, self.polygons[k]):
+                found.add(k)
+        return sorted(found)
+
+
+def boxes_overlap(a, b) -> bool:
+    """Exact overlap of two oriented boxes given as ``EgoState``-like objects."""
+    return box_polygon_overlap(a.x, a.y, a.yaw, a.length, a.width, a.corners(), b.corners())
