@@ -1,0 +1,26 @@
+description: Stable-Baselines3 A2C on the source towns.
+defaults:
+  steps: 500000
+  eval_every: 10000
+  val_episodes: 20
+  n_envs: 4
+  env: {}
+  algo:
+    learning_rate: 7.0e-4
+    n_steps: 16
+    gamma: 0.99
+    gae_lambda: 0.95
+    ent_coef: 0.01
+    vf_coef: 0.5
+    max_grad_norm: 0.5
+presets:
+  paper: {}
+  cpu:
+    steps: 100000
+    val_episodes: 10
+  debug:
+    steps: 256
+    eval_every: 128
+    val_episodes: 2
+    n_envs: 1
+    algo: {n_steps: 8}

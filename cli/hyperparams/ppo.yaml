@@ -1,0 +1,31 @@
+description: Stable-Baselines3 PPO on the source towns (policy chosen from the observation space).
+defaults:
+  steps: 500000        # environment steps (the paper's budget)
+  eval_every: 10000    # environment steps between source-town validations
+  val_episodes: 20     # closed-loop source-town validation episodes per validation
+  n_envs: 1
+  env: {}
+  algo:
+    learning_rate: 3.0e-4
+    n_steps: 2048
+    batch_size: 64
+    n_epochs: 10
+    gamma: 0.99
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.01
+    vf_coef: 0.5
+    max_grad_norm: 0.5
+presets:
+  paper: {}
+  cpu:                 # a CPU-sized run that learns something in tens of minutes
+    steps: 100000
+    eval_every: 10000
+    val_episodes: 10
+    n_envs: 4
+    algo: {n_steps: 512, batch_size: 128, n_epochs: 5}
+  debug:               # seconds: smoke tests
+    steps: 256
+    eval_every: 128
+    val_episodes: 2
+    algo: {n_steps: 64, batch_size: 32, n_epochs: 1}

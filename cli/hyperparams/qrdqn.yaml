@@ -1,0 +1,29 @@
+description: sb3-contrib QR-DQN on the 147 discrete actions.
+defaults:
+  steps: 500000
+  eval_every: 10000
+  val_episodes: 20
+  n_envs: 1
+  env: {}
+  algo:
+    learning_rate: 1.0e-4
+    buffer_size: 100000
+    learning_starts: 5000
+    batch_size: 32
+    gamma: 0.99
+    train_freq: 4
+    gradient_steps: 1
+    target_update_interval: 2000
+    exploration_fraction: 0.2
+    exploration_final_eps: 0.05
+presets:
+  paper: {}
+  cpu:
+    steps: 100000
+    val_episodes: 10
+    algo: {buffer_size: 50000, learning_starts: 2000}
+  debug:
+    steps: 256
+    eval_every: 128
+    val_episodes: 2
+    algo: {buffer_size: 1000, learning_starts: 64, target_update_interval: 100}

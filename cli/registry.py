@@ -1,0 +1,248 @@
+"""Algorithm registry: names to classes with the Stable-Baselines3 shape, and their hyperparameters.
+
+Built in: SB3's ``ppo``, ``a2c``, ``dqn`` and sb3-contrib's ``qrdqn`` and ``recurrent_ppo``.
+Everything else is discovered through the entry-point group ``town_gym.algorithms``: a package
+declares, in its own ``pyproject.toml``::
+
+    [project.entry-points."town_gym.algorithms"]
+    my_algo = "my_package.module:MyAlgo"
+
+where ``MyAlgo(policy, env, seed=..., device=..., **hyperparameters)`` has SB3's ``learn``,
+``predict``, ``save`` and class-method ``load``. Optional class attributes refine how the CLI
+treats it: ``display_name`` (report label) and ``ac_input`` (``"f_t"`` or ``"s_t"``, the
+actor-critic input used to group the report's success chart). ``dreamer_plugin`` registers its
+variants the same way.
+
+Hyperparameters are data, one YAML per algorithm in ``cli/hyperparams/`` (as rl-zoo does)::
+
+    defaults:        # protocol settings and constructor kwargs for every preset
+      steps: 500000  # environment steps of the training budget
+      eval_every: 10000
+      val_episodes: 20
+      env: {}        # keyword arguments of the training environment
+      algo: {...}    # keyword arguments of the algorithm's constructor
+    presets:         # named overrides, deep-merged onto defaults
+      paper: {}
+      debug: {...}
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import yaml
+
+ENTRY_POINT_GROUP = "town_gym.algorithms"
+HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
+
+#: Report order (the paper's table order, then the SB3 baselines and the privileged follower).
+PAPER_ORDER: tuple[str, ...] = (
+    "sem_adv_aux", "dreamer_aug", "dreamer_dann", "dreamer_std", "sem_rollout_aux", "sem_adv_only",
+    "semsty_noloss", "full_aux", "policy_sem_noloss", "small_grl_sem_policy", "large_grl_sem_policy",
+    "ppo", "a2c", "dqn", "qrdqn", "recurrent_ppo", "follower",
+)
+
+#: Labels of the paper's variants (used when a class has no ``display_name``).
+DISPLAY_NAMES: dict[str, str] = {
+    "sem_adv_aux": "Sem+Adv-Aux (Ours)", "dreamer_aug": "Dreamer-Aug", "dreamer_dann": "Dreamer-DANN",
+    "dreamer_std": "Dreamer-Std", "sem_rollout_aux": "Sem-Rollout-Aux", "sem_adv_only": "Sem-Adv-Aux",
+    "semsty_noloss": "SemSty-NoLoss", "full_aux": "Full-Aux", "policy_sem_noloss": "Policy-Sem-NoLoss",
+    "small_grl_sem_policy": "Small-GRL Semantic Policy", "large_grl_sem_policy": "Large-GRL Semantic Policy",
+    "ppo": "PPO (SB3)", "a2c": "A2C (SB3)", "dqn": "DQN (SB3)", "qrdqn": "QR-DQN (sb3-contrib)",
+    "recurrent_ppo": "RecurrentPPO (sb3-contrib)", "follower": "Route follower (privileged)",
+}
+
+_BUILTINS: dict[str, str] = {
+    "ppo": "stable_baselines3:PPO",
+    "a2c": "stable_baselines3:A2C",
+    "dqn": "stable_baselines3:DQN",
+    "qrdqn": "sb3_contrib:QRDQN",
+    "recurrent_ppo": "sb3_contrib:RecurrentPPO",
+}
+
+#: Name of the privileged pseudo-algorithm (evaluation only, needs no training).
+FOLLOWER = "follower"
+
+
+class RegistryError(LookupError):
+    """An unknown or unloadable algorithm or preset; the message lists the valid choices."""
+
+
+@dataclass(frozen=True)
+class AlgoSpec:
+    """One registered algorithm.
+
+    Attributes:
+        name: the registry name (``--algo``).
+        target: ``"module:attribute"`` of the class.
+        source: ``"builtin"`` or the distribution that declared the entry point.
+    """
+
+    name: str
+    target: str
+    source: str
+
+    def load(self) -> type:
+        """Import and return the algorithm class."""
+        module, _, attr = self.target.partition(":")
+        try:
+            obj = importlib.import_module(module)
+            for part in attr.split("."):
+                obj = getattr(obj, part)
+        except (ImportError, AttributeError) as e:
+            raise RegistryError(f"algorithm {self.name!r} ({self.target}) cannot be loaded: {e}") from e
+        return obj
+
+    @property
+    def display(self) -> str:
+        """Label used in reports."""
+        if self.name in DISPLAY_NAMES:
+            return DISPLAY_NAMES[self.name]
+        return getattr(self.load(), "display_name", self.name)
+
+    @property
+    def ac_input(self) -> str:
+        """Actor-critic input for the report's grouping: ``f_t``, ``s_t`` or ``other``."""
+        if self.source == "builtin":
+            return "other"
+        return str(getattr(self.load(), "ac_input", "other"))
+
+    @property
+    def hyperparams_file(self) -> Path:
+        """The YAML holding this algorithm's defaults and presets."""
+        return HYPERPARAMS_DIR / f"{self.name}.yaml"
+
+
+def algorithms() -> dict[str, AlgoSpec]:
+    """Every registered algorithm: the builtins, then entry points of ``town_gym.algorithms``.
+
+    An entry point that reuses a builtin name is ignored (the builtin wins) so a third-party
+    package cannot silently replace a baseline.
+    """
+    specs = {name: AlgoSpec(name, target, "builtin") for name, target in _BUILTINS.items()}
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name in specs:
+            continue
+        dist = ep.dist.name if ep.dist is not None else "unknown"
+        specs[ep.name] = AlgoSpec(ep.name, ep.value, dist)
+    return specs
+
+
+def available_algorithms() -> dict[str, AlgoSpec]:
+    """The registered algorithms whose class can be imported now."""
+    out = {}
+    for name, spec in algorithms().items():
+        try:
+            spec.load()
+        except RegistryError:
+            continue
+        out[name] = spec
+    return out
+
+
+def get_algorithm(name: str) -> AlgoSpec:
+    """The spec registered under ``name``.
+
+    Raises:
+        RegistryError: for an unknown name or a class that fails to import, listing the valid names.
+    """
+    avail = available_algorithms()
+    if name not in avail:
+        names = sorted(avail) + [FOLLOWER]
+        known = algorithms()
+        why = ""
+        if name in known:
+            try:
+                known[name].load()
+            except RegistryError as e:
+                why = f" ({e})"
+        raise RegistryError(f"unknown algorithm {name!r}{why}; valid: {', '.join(names)}")
+    return avail[name]
+
+
+def choose_policy(algo_cls: type, observation_space: gym.Space) -> str:
+    """SB3 policy name for ``observation_space``: Cnn for images, MultiInput for dicts, else Mlp.
+
+    Recurrent algorithms (whose aliases are ``*LstmPolicy``) get the LSTM variant of the same kind.
+    """
+    if isinstance(observation_space, gym.spaces.Dict):
+        kind = "MultiInput"
+    elif isinstance(observation_space, gym.spaces.Box) and len(observation_space.shape) == 3:
+        kind = "Cnn"
+    else:
+        kind = "Mlp"
+    aliases = set(getattr(algo_cls, "policy_aliases", {}) or {})
+    for name in (f"{kind}Policy", f"{kind}LstmPolicy"):
+        if name in aliases:
+            return name
+    return f"{kind}Policy"
+
+
+# --------------------------------------------------------------------------------------------
+# hyperparameters
+
+
+PROTOCOL_KEYS = ("steps", "eval_every", "val_episodes", "n_envs")
+
+
+def _deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in over.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = _deep_merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def load_hyperparams(name: str) -> dict[str, Any]:
+    """The parsed YAML of algorithm ``name`` (``{"defaults": ..., "presets": ...}``).
+
+    Raises:
+        RegistryError: when the algorithm has no hyperparameter file.
+    """
+    path = HYPERPARAMS_DIR / f"{name}.yaml"
+    if not path.is_file():
+        have = sorted(p.stem for p in HYPERPARAMS_DIR.glob("*.yaml"))
+        raise RegistryError(f"no hyperparameter file {path.name} for {name!r}; files exist for: {', '.join(have)}")
+    with open(path) as f:
+        data = yaml.safe_load(f) or {}
+    unknown = set(data) - {"defaults", "presets", "description"}
+    if unknown:
+        raise RegistryError(f"{path}: unknown top-level keys {sorted(unknown)}; valid: defaults, presets, description")
+    return data
+
+
+def presets(name: str) -> list[str]:
+    """Preset names of algorithm ``name``."""
+    return list((load_hyperparams(name).get("presets") or {}).keys())
+
+
+def resolve_hyperparams(name: str, preset: str) -> dict[str, Any]:
+    """Defaults deep-merged with ``preset`` for algorithm ``name``.
+
+    Raises:
+        RegistryError: for an unknown preset (the message lists the valid ones).
+    """
+    data = load_hyperparams(name)
+    table = data.get("presets") or {}
+    if preset not in table:
+        raise RegistryError(f"unknown preset {preset!r} for {name}; valid: {', '.join(table)}")
+    merged = _deep_merge(data.get("defaults") or {}, table[preset] or {})
+    merged.setdefault("env", {})
+    merged.setdefault("algo", {})
+    return merged
+
+
+def constructor_keys(algo_cls: type) -> list[str]:
+    """Keyword arguments the algorithm's constructor accepts (beyond policy/env/seed/device)."""
+    params = inspect.signature(algo_cls.__init__).parameters
+    skip = {"self", "policy", "env", "seed", "device", "_init_setup_model", "tensorboard_log", "verbose"}
+    return [p for p, v in params.items() if p not in skip and v.kind not in (v.VAR_KEYWORD, v.VAR_POSITIONAL)]

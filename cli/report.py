@@ -1,0 +1,489 @@
+"""The paper's tables from run directories alone: seed-level statistics, Markdown, CSV and PNG.
+
+Statistics follow the paper's "Evaluation Protocol and Metrics": every metric is first computed per
+training seed over that seed's evaluation episodes of a town (event rates as totals over distance),
+then summarised across seeds as mean and sample standard deviation (ddof=1). Success gets a 95%
+Student-t interval ``mean +- t_{0.975, n-1} s / sqrt(n)``; seed-paired differences against a
+baseline get the same interval on the paired differences and a two-sided paired t-test
+(``scipy.stats.ttest_rel``). The seed is the independent unit, never the episode.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from cli.rundir import RunDir, atomic_save, atomic_write_csv, atomic_write_text, find_run_dirs, read_csv
+
+#: (key in eval/aggregates.json, column title) in the paper's column order.
+METRICS: tuple[tuple[str, str], ...] = (
+    ("success_pct", "Success [%]"),
+    ("distance_km", "Distance [km / {episodes} eps]"),
+    ("collisions_per_km", "Coll./km"),
+    ("lane_invasions_per_100m", "Lane inv./100m"),
+    ("off_center_m", "Off-center [m]"),
+    ("heading_error_rad", "Heading err. [rad]"),
+    ("mean_speed_kmh", "Mean speed [km/h]"),
+)
+_DECIMALS = {
+    "success_pct": 1,
+    "distance_km": 2,
+    "collisions_per_km": 2,
+    "lane_invasions_per_100m": 2,
+    "off_center_m": 3,
+    "heading_error_rad": 4,
+    "mean_speed_kmh": 2,
+}
+
+
+# --------------------------------------------------------------------------------------------
+# statistics
+
+
+@dataclass(frozen=True)
+class Interval:
+    """Seed-level summary of one metric.
+
+    Attributes:
+        n: number of seeds.
+        mean: mean across seeds.
+        std: sample standard deviation across seeds (ddof=1; nan for one seed).
+        low: lower end of the Student-t interval (nan for one seed).
+        high: upper end of the Student-t interval (nan for one seed).
+        confidence: confidence level of the interval.
+    """
+
+    n: int
+    mean: float
+    std: float
+    low: float
+    high: float
+    confidence: float = 0.95
+
+
+def t_interval(values: Sequence[float], confidence: float = 0.95) -> Interval:
+    """Student-t interval ``mean +- t_{(1+c)/2, n-1} s / sqrt(n)`` across seeds.
+
+    Args:
+        values: one value per seed.
+        confidence: two-sided confidence level.
+
+    Returns:
+        The :class:`Interval`; with zero spread the interval collapses onto the mean, and with a
+        single seed the spread and interval are nan.
+    """
+    x = np.asarray(values, dtype=float)
+    n = int(x.size)
+    if n == 0:
+        raise ValueError("t_interval needs at least one seed value")
+    mean = float(x.mean())
+    if n == 1:
+        return Interval(1, mean, math.nan, math.nan, math.nan, confidence)
+    std = float(x.std(ddof=1))
+    if std == 0.0:
+        return Interval(n, mean, 0.0, mean, mean, confidence)
+    low, high = stats.t.interval(confidence, n - 1, loc=mean, scale=std / math.sqrt(n))
+    return Interval(n, mean, std, float(low), float(high), confidence)
+
+
+@dataclass(frozen=True)
+class PairedDifference:
+    """Seed-paired comparison ``method - baseline`` (percentage points for success).
+
+    Attributes:
+        n: number of paired seeds.
+        mean: mean paired difference.
+        low: lower end of the Student-t interval on the differences.
+        high: upper end of the interval.
+        t: paired t statistic, with ``df = n - 1`` degrees of freedom.
+        df: degrees of freedom.
+        p: two-sided p-value.
+        seeds: the paired seeds.
+    """
+
+    n: int
+    mean: float
+    low: float
+    high: float
+    t: float
+    df: int
+    p: float
+    seeds: tuple[int, ...] = field(default=())
+
+
+def paired_difference(
+    method: Sequence[float], baseline: Sequence[float], confidence: float = 0.95, seeds: Sequence[int] = ()
+) -> PairedDifference:
+    """Two-sided paired t-test and t-interval of ``method - baseline`` over matched seeds.
+
+    Args:
+        method: one value per seed.
+        baseline: the baseline's values for the same seeds, in the same order.
+        confidence: two-sided confidence level of the interval.
+        seeds: the seeds, kept in the result for the record.
+
+    Returns:
+        The :class:`PairedDifference`. When all differences are equal the interval collapses onto
+        the mean, ``t`` is +-inf (nan when the differences are all zero) and ``p`` is 0 (1).
+    """
+    a = np.asarray(method, dtype=float)
+    b = np.asarray(baseline, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError(f"paired samples differ in length: {a.size} vs {b.size}")
+    n = int(a.size)
+    if n < 2:
+        raise ValueError("a paired t-test needs at least two matched seeds")
+    d = a - b
+    mean = float(d.mean())
+    if float(d.std(ddof=1)) == 0.0:
+        t = math.nan if mean == 0.0 else math.copysign(math.inf, mean)
+        return PairedDifference(n, mean, mean, mean, t, n - 1, 1.0 if mean == 0.0 else 0.0, tuple(seeds))
+    res = stats.ttest_rel(a, b)
+    ci = res.confidence_interval(confidence)
+    return PairedDifference(
+        n, mean, float(ci.low), float(ci.high), float(res.statistic), int(res.df), float(res.pvalue), tuple(seeds)
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# loading runs
+
+
+@dataclass(frozen=True)
+class EvaluatedRun:
+    """One evaluated training seed, as read back from its run directory."""
+
+    run_dir: Path
+    algo: str
+    display: str
+    ac_input: str
+    seed: int
+    aggregates: dict[str, dict[str, Any]]
+    episodes: tuple[dict[str, str], ...]
+
+
+def load_runs(runs_dir: Path) -> tuple[list[EvaluatedRun], list[str]]:
+    """Every evaluated run below ``runs_dir`` and a note for each run that was skipped.
+
+    Raises:
+        FileNotFoundError: when ``runs_dir`` does not exist or holds no evaluated run.
+    """
+    runs_dir = Path(runs_dir)
+    if not runs_dir.is_dir():
+        raise FileNotFoundError(f"runs directory {runs_dir} does not exist")
+    runs, skipped = [], []
+    for rd in find_run_dirs(runs_dir):
+        if not rd.aggregates_json.is_file() or not rd.episodes_csv.is_file():
+            skipped.append(f"{rd.root}: not evaluated (run `town-gym eval {rd.root}`)")
+            continue
+        cfg = rd.read_config()
+        runs.append(
+            EvaluatedRun(
+                run_dir=rd.root,
+                algo=cfg["algo"],
+                display=cfg.get("display", cfg["algo"]),
+                ac_input=cfg.get("ac_input", "other"),
+                seed=int(cfg["seed"]),
+                aggregates=rd.read_aggregates(),
+                episodes=tuple(read_csv(rd.episodes_csv)),
+            )
+        )
+    if not runs:
+        raise FileNotFoundError(
+            f"no evaluated run below {runs_dir}: train with `town-gym train`, then `town-gym eval RUN_DIR`"
+        )
+    return runs, skipped
+
+
+# --------------------------------------------------------------------------------------------
+# report
+
+
+@dataclass(frozen=True)
+class ReportFiles:
+    """Where the report's files were written."""
+
+    markdown: Path
+    csv: tuple[Path, ...]
+    png: tuple[Path, ...]
+
+
+def _fmt(x: float, nd: int) -> str:
+    return "nan" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{nd}f}"
+
+
+def _fmt_p(p: float) -> str:
+    if math.isnan(p):
+        return "nan"
+    return "<0.001" if p < 0.001 else f"{p:.3f}"
+
+
+def _algo_order(runs: list[EvaluatedRun]) -> list[str]:
+    from cli.registry import PAPER_ORDER
+
+    algos = sorted({r.algo for r in runs})
+    return sorted(algos, key=lambda a: (PAPER_ORDER.index(a) if a in PAPER_ORDER else len(PAPER_ORDER), a))
+
+
+def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequence[str] = ()) -> ReportFiles:
+    """Write the report for every evaluated run below ``runs_dir``.
+
+    Args:
+        runs_dir: folder holding run directories (any depth).
+        out_dir: where to write; defaults to ``runs_dir / "report"``.
+        baselines: algorithm names; every other algorithm gets seed-paired success differences
+            against each of them.
+
+    Returns:
+        The paths written (Markdown, CSVs, PNGs).
+
+    Raises:
+        KeyError: a baseline that has no evaluated run.
+    """
+    runs, skipped = load_runs(runs_dir)
+    out_dir = Path(out_dir) if out_dir is not None else Path(runs_dir) / "report"
+    algos = _algo_order(runs)
+    for b in baselines:
+        if b not in algos:
+            raise KeyError(f"baseline {b!r} has no evaluated run below {runs_dir}; evaluated: {', '.join(algos)}")
+    by_algo: dict[str, list[EvaluatedRun]] = defaultdict(list)
+    for r in runs:
+        by_algo[r.algo].append(r)
+    for a in by_algo:
+        by_algo[a].sort(key=lambda r: r.seed)
+        seeds = [r.seed for r in by_algo[a]]
+        if len(set(seeds)) != len(seeds):
+            raise ValueError(f"algorithm {a} has two evaluated runs with the same seed: {seeds}")
+    display = {a: by_algo[a][0].display for a in algos}
+    ac_input = {a: by_algo[a][0].ac_input for a in algos}
+    towns = sorted({t for r in runs for t in r.aggregates})
+
+    seed_rows, table_rows, ci_rows, paired_rows, route_rows, fail_rows = [], [], [], [], [], []
+    md = ["# Held-out evaluation report", ""]
+    md.append(f"Runs: `{Path(runs_dir)}`; {len(runs)} evaluated runs, {len(algos)} algorithms.")
+    md.append("Metrics are computed per training seed over that seed's evaluation episodes, then reported as")
+    md.append("mean +- standard deviation across seeds. Event rates are totals over distance per seed.")
+    md.append("")
+    for s in skipped:
+        md.append(f"- skipped {s}")
+    if skipped:
+        md.append("")
+
+    summary: dict[str, dict[str, dict[str, Interval]]] = defaultdict(dict)
+    for town in towns:
+        eps_counts = sorted({int(r.aggregates[town]["episodes"]) for r in runs if town in r.aggregates})
+        eps_label = "/".join(str(e) for e in eps_counts)
+        headers = ["Method", "Seeds"] + [title.format(episodes=eps_label) for _, title in METRICS]
+        md += [f"## {town}", "", "| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+        for a in algos:
+            rs = [r for r in by_algo[a] if town in r.aggregates]
+            if not rs:
+                continue
+            row = {"town": town, "algo": a, "method": display[a], "n_seeds": len(rs), "seeds": " ".join(str(r.seed) for r in rs)}
+            cells = [display[a], str(len(rs))]
+            summary[town][a] = {}
+            for key, _ in METRICS:
+                iv = t_interval([float(r.aggregates[town][key]) for r in rs])
+                summary[town][a][key] = iv
+                row[f"{key}_mean"], row[f"{key}_std"] = iv.mean, iv.std
+                nd = _DECIMALS[key]
+                cells.append(f"{_fmt(iv.mean, nd)} +- {_fmt(iv.std, nd)}")
+            table_rows.append(row)
+            md.append("| " + " | ".join(cells) + " |")
+            for r in rs:
+                agg = r.aggregates[town]
+                seed_rows.append({"town": town, "algo": a, "seed": r.seed, **agg})
+        md.append("")
+
+    # success intervals
+    md += ["## Success, 95% Student-t interval across seeds", ""]
+    md += ["| Method | " + " | ".join(towns) + " |", "|---|" + "---|" * len(towns)]
+    for a in algos:
+        cells = [display[a]]
+        for town in towns:
+            iv = summary[town].get(a, {}).get("success_pct")
+            if iv is None:
+                cells.append("-")
+                continue
+            lo, hi = max(0.0, iv.low), min(100.0, iv.high)
+            ci_rows.append(
+                {"town": town, "algo": a, "method": display[a], "n_seeds": iv.n, "mean": iv.mean, "std": iv.std,
+                 "ci_low": iv.low, "ci_high": iv.high, "ci_low_clipped": lo, "ci_high_clipped": hi}
+            )
+            cells.append(f"{_fmt(iv.mean, 1)} [{_fmt(lo, 1)}, {_fmt(hi, 1)}] (n={iv.n})")
+        md.append("| " + " | ".join(cells) + " |")
+    md += ["", "Intervals are clipped to [0, 100] for display (the CSV keeps the unclipped ends).", ""]
+
+    # paired differences
+    if baselines:
+        md += ["## Seed-paired success differences (method - baseline, percentage points)", ""]
+        md += ["| Town | Method | Baseline | n | mean diff [pp] | 95% CI [pp] | t(n-1) | p |", "|---|---|---|---|---|---|---|---|"]
+        for town in towns:
+            for b in baselines:
+                base = {r.seed: r for r in by_algo[b] if town in r.aggregates}
+                for a in algos:
+                    if a == b:
+                        continue
+                    mine = {r.seed: r for r in by_algo[a] if town in r.aggregates}
+                    seeds = sorted(set(mine) & set(base))
+                    if len(seeds) < 2:
+                        md.append(f"| {town} | {display[a]} | {display[b]} | {len(seeds)} | needs >= 2 shared seeds | | | |")
+                        continue
+                    pdiff = paired_difference(
+                        [float(mine[s].aggregates[town]["success_pct"]) for s in seeds],
+                        [float(base[s].aggregates[town]["success_pct"]) for s in seeds],
+                        seeds=seeds,
+                    )
+                    paired_rows.append(
+                        {"town": town, "algo": a, "baseline": b, "n": pdiff.n, "seeds": " ".join(map(str, seeds)),
+                         "mean_diff_pp": pdiff.mean, "ci_low": pdiff.low, "ci_high": pdiff.high, "t": pdiff.t,
+                         "df": pdiff.df, "p": pdiff.p}
+                    )
+                    md.append(
+                        f"| {town} | {display[a]} | {display[b]} | {pdiff.n} | {_fmt(pdiff.mean, 1)} | "
+                        f"[{_fmt(pdiff.low, 1)}, {_fmt(pdiff.high, 1)}] | {_fmt(pdiff.t, 1)} | {_fmt_p(pdiff.p)} |"
+                    )
+        md.append("")
+
+    # per-route success and failure modes, pooled across seeds
+    md += ["## Per-route success [%] (pooled across seeds: successes / episodes on that route)", ""]
+    routes = sorted({e["route"] for r in runs for e in r.episodes})
+    md += ["| Method | Town | " + " | ".join(routes) + " |", "|---|---|" + "---|" * len(routes)]
+    failure: dict[tuple[str, str], dict[str, int]] = {}
+    for town in towns:
+        for a in algos:
+            eps = [e for r in by_algo[a] for e in r.episodes if e["town"] == town]
+            if not eps:
+                continue
+            cells = [display[a], town]
+            for route in routes:
+                re_ = [e for e in eps if e["route"] == route]
+                k = sum(int(e["success"]) for e in re_)
+                pct = 100.0 * k / len(re_) if re_ else math.nan
+                route_rows.append({"town": town, "algo": a, "route": route, "episodes": len(re_), "successes": k, "success_pct": pct})
+                cells.append("-" if not re_ else f"{pct:.0f}")
+            md.append("| " + " | ".join(cells) + " |")
+            failed = [e for e in eps if not int(e["success"])]
+            counts: dict[str, int] = defaultdict(int)
+            for e in failed:
+                counts[e["termination"]] += 1
+            failure[(town, a)] = dict(counts)
+            for mode, c in sorted(counts.items()):
+                fail_rows.append({"town": town, "algo": a, "failed_episodes": len(failed), "mode": mode, "count": c,
+                                  "share_pct": 100.0 * c / len(failed)})
+    md.append("")
+    modes = sorted({m for c in failure.values() for m in c})
+    md += ["## Failure-mode composition among failed episodes [%] (pooled across seeds)", ""]
+    md += ["| Method | Town | failed | " + " | ".join(modes) + " |", "|---|---|---|" + "---|" * len(modes)]
+    for (town, a), c in failure.items():
+        nf = sum(c.values())
+        cells = [display[a], town, str(nf)] + [f"{100.0 * c.get(m, 0) / nf:.0f}" if nf else "-" for m in modes]
+        md.append("| " + " | ".join(cells) + " |")
+    md.append("")
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    csvs = []
+    metric_cols = [f"{k}_{s}" for k, _ in METRICS for s in ("mean", "std")]
+    for name, rows, cols in (
+        ("table.csv", table_rows, ["town", "algo", "method", "n_seeds", "seeds", *metric_cols]),
+        ("seeds.csv", seed_rows, ["town", "algo", "seed", "episodes", "successes", "collisions", "lane_invasions",
+                                  *[k for k, _ in METRICS]]),
+        ("success_ci.csv", ci_rows, ["town", "algo", "method", "n_seeds", "mean", "std", "ci_low", "ci_high",
+                                     "ci_low_clipped", "ci_high_clipped"]),
+        ("paired.csv", paired_rows, ["town", "algo", "baseline", "n", "seeds", "mean_diff_pp", "ci_low", "ci_high",
+                                     "t", "df", "p"]),
+        ("per_route.csv", route_rows, ["town", "algo", "route", "episodes", "successes", "success_pct"]),
+        ("failure_modes.csv", fail_rows, ["town", "algo", "failed_episodes", "mode", "count", "share_pct"]),
+    ):
+        atomic_write_csv(out_dir / name, rows, cols)
+        csvs.append(out_dir / name)
+    pngs = [
+        _success_chart(out_dir / "success.png", towns, algos, display, ac_input, summary),
+        _failure_chart(out_dir / "failure_modes.png", towns, algos, display, failure, modes),
+    ]
+    md += ["Files: " + ", ".join(p.name for p in (*csvs, *pngs)), ""]
+    md_path = out_dir / "report.md"
+    atomic_write_text(md_path, "\n".join(md))
+    return ReportFiles(md_path, tuple(csvs), tuple(pngs))
+
+
+_GROUP_TITLE = {"f_t": "actor-critic on f_t", "s_t": "actor-critic on s_t", "other": "other (SB3 / privileged)"}
+
+
+def _success_chart(path, towns, algos, display, ac_input, summary) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups = [g for g in ("f_t", "s_t", "other") if any(ac_input[a] == g for a in algos)]
+    ordered = [a for g in groups for a in algos if ac_input[a] == g]
+    colours = {"f_t": "tab:blue", "s_t": "tab:orange", "other": "tab:gray"}
+    fig, axes = plt.subplots(1, len(towns), figsize=(max(4.0, 0.6 * len(ordered) + 2) * len(towns), 4.2), squeeze=False)
+    for ax, town in zip(axes[0], towns, strict=True):
+        xs, x = [], 0.0
+        prev = None
+        for a in ordered:
+            if prev is not None and ac_input[a] != prev:
+                x += 0.8
+            xs.append(x)
+            x += 1.0
+            prev = ac_input[a]
+        for xi, a in zip(xs, ordered, strict=True):
+            iv = summary[town].get(a, {}).get("success_pct")
+            if iv is None:
+                continue
+            lo, hi = max(0.0, iv.low), min(100.0, iv.high)
+            yerr = None if math.isnan(lo) else [[iv.mean - lo], [hi - iv.mean]]
+            ax.bar(xi, iv.mean, color=colours[ac_input[a]], yerr=yerr, capsize=3,
+                   label=_GROUP_TITLE[ac_input[a]])
+        ax.set_xticks(xs, [display[a] for a in ordered], rotation=45, ha="right", fontsize=8)
+        ax.set_ylim(0, 100)
+        ax.set_ylabel("success [%]")
+        ax.set_title(f"{town} (mean across seeds, 95% t-interval)")
+        handles, labels = ax.get_legend_handles_labels()
+        uniq = dict(zip(labels, handles, strict=True))
+        ax.legend(uniq.values(), uniq.keys(), fontsize=8)
+    fig.tight_layout()
+    atomic_save(path, lambda tmp: fig.savefig(tmp, dpi=120))
+    plt.close(fig)
+    return path
+
+
+def _failure_chart(path, towns, algos, display, failure, modes) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(towns), figsize=(max(4.0, 0.6 * len(algos) + 2) * len(towns), 4.2), squeeze=False)
+    cmap = plt.get_cmap("tab10")
+    for ax, town in zip(axes[0], towns, strict=True):
+        present = [a for a in algos if (town, a) in failure]
+        bottom = np.zeros(len(present))
+        for j, m in enumerate(modes):
+            share = np.array(
+                [100.0 * failure[(town, a)].get(m, 0) / max(1, sum(failure[(town, a)].values())) for a in present]
+            )
+            ax.bar(range(len(present)), share, bottom=bottom, color=cmap(j % 10), label=m)
+            bottom += share
+        ax.set_xticks(range(len(present)), [display[a] for a in present], rotation=45, ha="right", fontsize=8)
+        ax.set_ylim(0, 100)
+        ax.set_ylabel("share of failed episodes [%]")
+        ax.set_title(f"{town}: failure modes")
+        if modes:
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        atomic_save(path, lambda tmp: fig.savefig(tmp, dpi=120))
+    plt.close(fig)
+    return path
