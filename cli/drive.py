@@ -1,0 +1,155 @@
+"""Interactive and visual commands: keyboard driving, town maps, videos of a trained checkpoint.
+
+pygame is imported only inside :func:`keyboard_drive` (it comes with highway-env as pygame-ce).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from cli import towns as townsmod
+from cli.rundir import RunDir
+
+#: Steering command reached by holding Left/Right for a while (positive steers left).
+STEER_STEPS = (0.0, 0.1, 0.25, 0.5)
+
+
+def key_action(up: bool, down: bool, left: bool, right: bool, hold_steps: int) -> int:
+    """The action index for a keyboard state.
+
+    Args:
+        up: throttle key held (full throttle).
+        down: brake key held (full brake; wins over throttle).
+        left: steer-left key held.
+        right: steer-right key held.
+        hold_steps: control steps the steering key has been held; the steering command grows
+            through :data:`STEER_STEPS` every 5 steps (0.25 s).
+
+    Returns:
+        The nearest of the 147 actions (``town_gym.actions.control_to_index``).
+    """
+    from town_gym.actions import control_to_index
+
+    level = STEER_STEPS[min(len(STEER_STEPS) - 1, 1 + hold_steps // 5)] if (left or right) else 0.0
+    steer = level if left and not right else -level if right and not left else 0.0
+    brake = 1.0 if down else 0.0
+    throttle = 0.0 if down else (1.0 if up else 0.0)
+    return control_to_index(steer, throttle, brake)
+
+
+def keyboard_drive(town: str, route: str, seed: int, max_steps: int | None, fps: int,
+                   echo: Callable[[str], None]) -> dict:
+    """Drive ``town``/``route`` with the keyboard in a pygame window; returns the last episode summary."""
+    try:
+        import pygame
+    except ImportError as e:  # pragma: no cover - pygame-ce ships with highway-env
+        raise RuntimeError("`town-gym drive` needs pygame: pip install pygame-ce") from e
+    import gymnasium as gym
+
+    import town_gym  # noqa: F401
+
+    env = gym.make(f"TownGym/{town}-v0", render_mode="rgb_array")
+    obs, info = env.reset(seed=seed, options={"town": town, "route": route})
+    frame = np.asarray(env.render())
+    pygame.init()
+    scale = max(1, 512 // max(frame.shape[:2]))
+    screen = pygame.display.set_mode((frame.shape[1] * scale, frame.shape[0] * scale + 24))
+    pygame.display.set_caption(f"town-gym drive: {town} {route}")
+    font = pygame.font.Font(None, 22)
+    clock = pygame.time.Clock()
+    hold, steps, ret, summary = 0, 0, 0.0, {}
+    running = True
+    while running:
+        for ev in pygame.event.get():
+            if ev.type == pygame.QUIT or (ev.type == pygame.KEYDOWN and ev.key == pygame.K_ESCAPE):
+                running = False
+            elif ev.type == pygame.KEYDOWN and ev.key == pygame.K_r:
+                obs, info = env.reset(seed=seed, options={"town": town, "route": route})
+                ret, hold = 0.0, 0
+        keys = pygame.key.get_pressed()
+        left, right = bool(keys[pygame.K_LEFT]), bool(keys[pygame.K_RIGHT])
+        hold = hold + 1 if (left or right) else 0
+        a = key_action(bool(keys[pygame.K_UP]), bool(keys[pygame.K_DOWN]), left, right, hold)
+        obs, r, term, trunc, info = env.step(a)
+        ret += float(r)
+        steps += 1
+        line = _metrics_line(info, ret)
+        frame = np.asarray(env.render())
+        surf = pygame.surfarray.make_surface(np.ascontiguousarray(frame.swapaxes(0, 1)))
+        screen.fill((0, 0, 0))
+        screen.blit(pygame.transform.scale(surf, (frame.shape[1] * scale, frame.shape[0] * scale)), (0, 0))
+        screen.blit(font.render(line, True, (255, 255, 255)), (4, frame.shape[0] * scale + 4))
+        pygame.display.flip()
+        if term or trunc:
+            summary = townsmod.episode_metrics(info)
+            echo(f"episode end: {summary['termination']}, success {summary['success']}, "
+                 f"distance {summary['distance_m']:.1f} m, return {ret:.1f}")
+            obs, info = env.reset(seed=seed, options={"town": town, "route": route})
+            ret, hold = 0.0, 0
+        if max_steps is not None and steps >= max_steps:
+            running = False
+        clock.tick(fps)
+    env.close()
+    pygame.quit()
+    return summary
+
+
+def _metrics_line(info: dict, ret: float) -> str:
+    def g(*names):
+        for n in names:
+            if n in info:
+                return float(info[n])
+        return float("nan")
+
+    return (f"v {g('speed_kmh'):5.1f} km/h  lat {g('lateral_distance', 'd_lat'):5.2f} m  "
+            f"head {g('heading_error', 'e_head'):5.3f}  progress {g('progress'):6.1f} m  return {ret:8.1f}")
+
+
+def render_maps(towns: list[str], out: Path) -> list[Path]:
+    """Write ``<town>.png`` maps with the six routes overlaid (``town_gym.town_map``)."""
+    try:
+        tm = importlib.import_module("town_gym.town_map")
+    except ImportError as e:
+        raise RuntimeError(f"town maps need town_gym.town_map, which this town_gym lacks: {e}") from e
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for t in towns:
+        p = out / f"{t}.png"
+        tm.save_town_map(t, p)
+        paths.append(p)
+    return paths
+
+
+def record_video(rd: RunDir, town: str, route: str | None, episodes: int, out: Path) -> list[Path]:
+    """Record held-out episodes of the selected checkpoint with ``gymnasium.wrappers.RecordVideo``."""
+    from gymnasium.wrappers import RecordVideo
+
+    from cli import protocol
+    from cli.evaluation import EpisodeSpec, held_out_episodes, run_episode
+
+    cfg = rd.read_config()
+    townsmod.check_town(town)
+    if route is not None:
+        townsmod.check_route(town, route)
+    if town not in townsmod.held_out_towns():
+        specs = protocol.validation_episodes(max(episodes, 2))
+        specs = [s for s in specs if s.town == town][:episodes]
+    else:
+        specs = held_out_episodes(town, episodes)
+    if route is not None:
+        specs = [EpisodeSpec(town, route, s.env_seed) for s in specs]
+    actor, step = protocol.load_selected_actor(rd, cfg)
+    env_id = townsmod.HELD_OUT_ENV_ID if town in townsmod.held_out_towns() else townsmod.SOURCE_ENV_ID
+    env = townsmod.make_env(env_id, cfg["env"], render_mode="rgb_array")
+    prefix = f"{cfg['algo']}_seed{cfg['seed']}_step{step}_{town}"
+    env = RecordVideo(env, str(out), episode_trigger=lambda i: True, name_prefix=prefix, disable_logger=True)
+    try:
+        for s in specs:
+            run_episode(env, actor, s)
+    finally:
+        env.close()
+    return sorted(out.glob(f"{prefix}*.mp4"))

@@ -1,0 +1,212 @@
+"""Closed-loop episodes, per-episode records and per-seed aggregates (the paper's evaluation protocol).
+
+Held-out evaluation: the selected checkpoint drives ``episodes`` (60) episodes per held-out town;
+each episode's route is drawn uniformly from the town's six routes by a generator seeded with the
+fixed :data:`EVAL_SEED` and the town, so every run (every algorithm, every training seed) faces the
+same episode list. Metrics of one seed and town:
+
+- success [%]: episodes that reached the goal / episodes;
+- distance [km]: total distance driven over the seed's episodes;
+- collisions/km and lane invasions/100 m: total events / total distance (not a mean of ratios);
+- off-center [m], heading error [rad], mean speed [km/h]: mean over episodes of each episode's
+  mean (the paper's "episode-averaged ..., averaged over evaluation episodes").
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+
+from cli import towns as townsmod
+from cli.rundir import RunDir, atomic_write_csv, atomic_write_json
+
+#: Seed of the generator that draws the held-out evaluation episode lists (route and env seed).
+EVAL_SEED = 20260
+#: Episodes per held-out town and seed in the paper.
+EVAL_EPISODES = 60
+
+EPISODE_FIELDS = [
+    "algo", "seed", "checkpoint_step", "town", "episode", "route", "env_seed", "success", "termination",
+    "distance_m", "collisions", "lane_invasions", "off_center_m", "heading_error_rad", "mean_speed_kmh",
+    "steps", "return",
+]
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One closed-loop episode: town, route and the ``reset`` seed."""
+
+    town: str
+    route: str
+    env_seed: int
+
+
+class Actor(Protocol):
+    """Something that drives an episode: ``reset()`` at the start, ``act(obs, env)`` every step."""
+
+    def reset(self) -> None: ...  # noqa: D102
+
+    def act(self, obs: Any, env: gym.Env) -> int: ...  # noqa: D102
+
+
+class ModelActor:
+    """Drives with a trained model's ``predict`` (deterministic), carrying recurrent state.
+
+    Args:
+        model: anything with SB3's ``predict(obs, state, episode_start, deterministic)``.
+    """
+
+    def __init__(self, model: Any):
+        self.model = model
+        self._state = None
+        self._start = np.ones((1,), dtype=bool)
+
+    def reset(self) -> None:  # noqa: D102
+        self._state = None
+        self._start = np.ones((1,), dtype=bool)
+
+    def act(self, obs: Any, env: gym.Env) -> int:  # noqa: D102
+        action, self._state = self.model.predict(obs, state=self._state, episode_start=self._start, deterministic=True)
+        self._start = np.zeros((1,), dtype=bool)
+        return int(np.asarray(action).reshape(-1)[0])
+
+
+def held_out_episodes(town: str, episodes: int = EVAL_EPISODES, eval_seed: int = EVAL_SEED) -> list[EpisodeSpec]:
+    """The fixed held-out evaluation episode list of ``town``: routes drawn uniformly.
+
+    Raises:
+        click-free ValueError: for a town that is not held out.
+    """
+    townsmod.check_town(town)
+    if town not in townsmod.held_out_towns():
+        raise ValueError(f"{town} is a source town; held-out evaluation uses {', '.join(townsmod.held_out_towns())}")
+    rng = np.random.default_rng([eval_seed, int(town.removeprefix("Town"))])
+    routes = townsmod.routes(town)
+    idx = rng.integers(0, len(routes), size=episodes)
+    seeds = rng.integers(0, 2**31 - 1, size=episodes)
+    return [EpisodeSpec(town, routes[i], int(s)) for i, s in zip(idx, seeds, strict=True)]
+
+
+def run_episode(env: gym.Env, actor: Actor, spec: EpisodeSpec) -> dict[str, Any]:
+    """Drive one episode to its end and return its record (metrics from ``info["episode"]``)."""
+    obs, info = env.reset(seed=spec.env_seed, options={"town": spec.town, "route": spec.route})
+    actor.reset()
+    ret, steps = 0.0, 0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(actor.act(obs, env))
+        ret += float(reward)
+        steps += 1
+        if terminated or truncated:
+            break
+    return {**townsmod.episode_metrics(info), "route": spec.route, "town": spec.town, "env_seed": spec.env_seed,
+            "steps": steps, "return": ret}
+
+
+def run_episodes(
+    env: gym.Env, actor: Actor, specs: Sequence[EpisodeSpec], on_episode: Callable[[int], None] | None = None
+) -> list[dict[str, Any]]:
+    """Run ``specs`` in order; ``on_episode(i)`` is called after each (for progress bars)."""
+    out = []
+    for i, spec in enumerate(specs):
+        out.append(run_episode(env, actor, spec))
+        if on_episode is not None:
+            on_episode(i)
+    return out
+
+
+def _rate(events: float, distance: float) -> float:
+    if distance > 0:
+        return events / distance
+    return 0.0 if events == 0 else math.inf
+
+
+def aggregate(records: Iterable[dict[str, Any]]) -> dict[str, Any]:
+    """Per-seed aggregate of episode records (event rates are totals over total distance)."""
+    recs = list(records)
+    if not recs:
+        raise ValueError("aggregate needs at least one episode record")
+    n = len(recs)
+    succ = sum(int(bool(r["success"])) for r in recs)
+    dist_m = float(sum(float(r["distance_m"]) for r in recs))
+    col = int(sum(int(r["collisions"]) for r in recs))
+    inv = int(sum(int(r["lane_invasions"]) for r in recs))
+    return {
+        "episodes": n,
+        "successes": succ,
+        "success_pct": 100.0 * succ / n,
+        "distance_km": dist_m / 1000.0,
+        "collisions": col,
+        "collisions_per_km": _rate(col, dist_m / 1000.0),
+        "lane_invasions": inv,
+        "lane_invasions_per_100m": _rate(inv, dist_m / 100.0),
+        "off_center_m": float(np.mean([float(r["off_center_m"]) for r in recs])),
+        "heading_error_rad": float(np.mean([float(r["heading_error_rad"]) for r in recs])),
+        "mean_speed_kmh": float(np.mean([float(r["mean_speed_kmh"]) for r in recs])),
+        "mean_return": float(np.mean([float(r["return"]) for r in recs])),
+    }
+
+
+def evaluate_run(
+    run_dir: Path,
+    towns: Sequence[str] | None = None,
+    episodes: int = EVAL_EPISODES,
+    eval_seed: int = EVAL_SEED,
+    device: str = "auto",
+    progress: Callable[[str, int, int], None] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Evaluate a run's selected checkpoint on held-out towns; write ``eval/`` files.
+
+    Args:
+        run_dir: a run directory whose training finished (``selection.json`` present).
+        towns: held-out towns (default: all of them).
+        episodes: episodes per town.
+        eval_seed: seed of the episode-list generator (keep the default to compare with others).
+        device: torch device for loading the model.
+        progress: ``progress(town, done, total)`` callback.
+
+    Returns:
+        The per-town aggregates that were written to ``eval/aggregates.json``.
+    """
+    from cli import protocol
+
+    rd = RunDir(Path(run_dir))
+    cfg = rd.read_config()
+    towns = list(towns) if towns else list(townsmod.held_out_towns())
+    for t in towns:
+        townsmod.check_town(t)
+        if t not in townsmod.held_out_towns():
+            raise ValueError(
+                f"{t} is a source town; `eval` reports held-out towns only ({', '.join(townsmod.held_out_towns())})"
+            )
+    actor, step = protocol.load_selected_actor(rd, cfg, device=device)
+    env = protocol.make_eval_env(cfg, held_out=True)
+    t0 = time.time()
+    rows: list[dict[str, Any]] = []
+    aggregates: dict[str, dict[str, Any]] = {}
+    try:
+        for town in towns:
+            specs = held_out_episodes(town, episodes, eval_seed)
+            recs = run_episodes(env, actor, specs, None if progress is None else (lambda i, t=town: progress(t, i + 1, episodes)))
+            for i, r in enumerate(recs):
+                rows.append({**r, "algo": cfg["algo"], "seed": cfg["seed"], "checkpoint_step": step, "episode": i})
+            aggregates[town] = aggregate(recs)
+    finally:
+        env.close()
+    atomic_write_csv(rd.episodes_csv, rows, EPISODE_FIELDS)
+    meta = {"eval_seed": eval_seed, "episodes_per_town": episodes, "checkpoint_step": step, "wall_s": time.time() - t0}
+    atomic_write_json(rd.eval_dir / "meta.json", meta)
+    atomic_write_json(rd.aggregates_json, aggregates)
+    rd.set_status("evaluated", **meta)
+    return aggregates
+
+
+def spec_dict(spec: EpisodeSpec) -> dict[str, Any]:
+    """A spec as a plain dict (for logs)."""
+    return asdict(spec)

@@ -1,0 +1,471 @@
+"""The ``town-gym`` command: train, eval, sweep, report, list, drive, render-map, video, demo.
+
+Run ``town-gym COMMAND --help`` for each command's options and examples.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import click
+
+from cli import registry
+from cli.rundir import RunDir
+
+CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
+
+
+def _fail(e: BaseException) -> click.ClickException:
+    msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+    return click.ClickException(msg)
+
+
+def _csv_list(value: str | None) -> list[str]:
+    return [v.strip() for v in value.split(",") if v.strip()] if value else []
+
+
+@click.group(context_settings=CONTEXT)
+@click.version_option(package_name="town-gym")
+def cli() -> None:
+    """Zero-shot cross-town driving: train on Town05/Town06, evaluate on held-out Town03/Town04.
+
+    \b
+    Examples:
+      town-gym list
+      town-gym train --algo sem_adv_aux --seed 2 --preset debug --out runs/sem/seed_2
+      town-gym eval runs/sem/seed_2
+      town-gym sweep --algos dreamer_aug,sem_adv_aux --seeds 2,3,4,5,6 --jobs 2
+      town-gym report runs --baseline dreamer_aug --baseline dreamer_dann
+    """
+
+
+# --------------------------------------------------------------------------------------------
+# train
+
+
+def _default_out(algo: str, seed: int) -> Path:
+    return Path("runs") / algo / f"seed_{seed}"
+
+
+def run_train(algo, seed, steps, preset, sets, out, device, eval_every, val_episodes, resume, progress,
+              overwrite=False, echo=click.echo) -> RunDir:
+    """Resolve, create and train one run (the body of ``town-gym train``)."""
+    from cli import protocol
+
+    out = Path(out) if out else _default_out(algo, seed)
+    rd = RunDir(out)
+    if resume and rd.config.is_file():
+        cfg = rd.read_config()
+        if cfg["algo"] != algo or int(cfg["seed"]) != int(seed):
+            raise click.UsageError(f"{out} holds {cfg['algo']} seed {cfg['seed']}, not {algo} seed {seed}")
+        if rd.reached("trained"):
+            echo(f"{out}: already trained (selection.json final); nothing to do")
+            return rd
+        created = False
+    else:
+        if rd.config.is_file() and not overwrite:
+            raise click.UsageError(f"{out} already holds a run; pass --resume to continue it or --overwrite")
+        try:
+            if algo == registry.FOLLOWER:
+                cfg = protocol.follower_config(seed)
+            else:
+                cfg = protocol.make_run_config(algo, seed, preset, steps, eval_every, val_episodes, device, sets)
+        except (registry.RegistryError, protocol.ConfigError, ValueError, TypeError) as e:
+            raise click.UsageError(str(e).splitlines()[0]) from e
+        existed = out.exists()
+        protocol.prepare_run_dir(out, cfg, overwrite=overwrite)
+        created = not existed or overwrite
+        if algo == registry.FOLLOWER:
+            rd.set_status("trained", steps=0)
+            echo(f"{out}: privileged route follower (no training); evaluate with `town-gym eval {out}`")
+            return rd
+        echo(f"{out}: {algo} seed {seed}, preset {preset}, {cfg.steps} steps, policy {cfg.policy}, "
+             f"validation every {cfg.eval_every} steps on {cfg.val_episodes} source-town episodes")
+    t0 = time.time()
+    try:
+        sel = protocol.train(rd, progress_bar=progress, echo=echo)
+    except Exception as e:
+        if created and not rd.checkpoint_steps():
+            shutil.rmtree(out, ignore_errors=True)
+        raise _fail(e) from e
+    echo(f"trained in {time.time() - t0:.0f} s; selected step {sel['selected_step']} "
+         f"(source success {sel['success_pct']:.1f}%), checkpoint {out / sel['checkpoint']}")
+    return rd
+
+
+@cli.command(context_settings=CONTEXT)
+@click.option("--algo", required=True, help="Registry name (see `town-gym list`), or `follower`.")
+@click.option("--seed", type=int, default=2, show_default=True, help="Training seed (paper: 2 3 4 5 6).")
+@click.option("--steps", type=int, default=None, help="Training budget in env steps [preset's].")
+@click.option("--preset", default="paper", show_default=True, help="Hyperparameter preset of the algorithm's YAML.")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
+              help="Override: algo.<kwarg>, env.<kwarg>, steps, eval_every, val_episodes, n_envs. Repeatable.")
+@click.option("--out", type=click.Path(path_type=Path), default=None, help="Run directory [runs/ALGO/seed_N].")
+@click.option("--device", default="auto", show_default=True, help="torch device (auto: CUDA when present).")
+@click.option("--eval-every", type=int, default=None, help="Env steps between validations [preset's; paper 10000].")
+@click.option("--val-episodes", type=int, default=None, help="Source-town validation episodes [preset's; paper 20].")
+@click.option("--resume", is_flag=True, help="Continue a run directory from its latest checkpoint.")
+@click.option("--overwrite", is_flag=True, help="Replace an existing run directory.")
+@click.option("--progress/--no-progress", default=True, show_default=True, help="Progress bar with ETA.")
+def train(algo, seed, steps, preset, sets, out, device, eval_every, val_episodes, resume, overwrite, progress):
+    """Train on the source towns with periodic source-town validation and checkpoint selection.
+
+    Every --eval-every steps the model is saved and driven on --val-episodes fixed Town05/Town06
+    episodes; the checkpoint with the best success (ties: fewer collisions/km) is selected.
+    Held-out towns are never used.
+
+    \b
+    Examples:
+      town-gym train --algo ppo --seed 2 --preset debug
+      town-gym train --algo sem_adv_aux --seed 3 --preset paper --device cuda
+      town-gym train --algo ppo --set algo.learning_rate=1e-4 --set env.observation=state
+      town-gym train --algo ppo --seed 2 --resume
+    """
+    run_train(algo, seed, steps, preset, sets, out, device, eval_every, val_episodes, resume, progress, overwrite)
+
+
+# --------------------------------------------------------------------------------------------
+# eval
+
+
+def run_eval(run_dir, towns, episodes, device="auto", progress=True, echo=click.echo):
+    """Body of ``town-gym eval``."""
+    from cli import evaluation
+
+    rd = RunDir(Path(run_dir))
+    if not rd.config.is_file():
+        raise click.UsageError(f"{run_dir} is not a run directory (no config.yaml); create one with `town-gym train`")
+    if not rd.reached("trained"):
+        raise click.UsageError(f"{run_dir} has not finished training; continue it with `town-gym train --resume`")
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=episodes * max(1, len(towns) if towns else 2), desc="eval", unit="ep", leave=False)
+    try:
+        aggs = evaluation.evaluate_run(
+            rd.root, towns or None, episodes, device=device,
+            progress=None if bar is None else (lambda t, i, n: bar.update(1)),
+        )
+    except (ValueError, FileNotFoundError) as e:
+        raise click.UsageError(str(e).splitlines()[0]) from e
+    finally:
+        if bar is not None:
+            bar.close()
+    for town, a in aggs.items():
+        echo(f"{town}: success {a['success_pct']:.1f}% ({a['successes']}/{a['episodes']}), "
+             f"distance {a['distance_km']:.2f} km, collisions/km {a['collisions_per_km']:.2f}, "
+             f"lane inv./100 m {a['lane_invasions_per_100m']:.2f}, speed {a['mean_speed_kmh']:.1f} km/h")
+    echo(f"wrote {rd.episodes_csv} and {rd.aggregates_json}")
+    return aggs
+
+
+@cli.command("eval", context_settings=CONTEXT)
+@click.argument("run_dir", type=click.Path(path_type=Path))
+@click.option("--towns", default=None, help="Comma-separated held-out towns [Town03,Town04].")
+@click.option("--episodes", type=int, default=60, show_default=True, help="Episodes per town (paper: 60).")
+@click.option("--device", default="auto", show_default=True)
+@click.option("--progress/--no-progress", default=True, show_default=True)
+def eval_cmd(run_dir, towns, episodes, device, progress):
+    """Evaluate a run's selected checkpoint on the held-out towns.
+
+    Each town gets --episodes closed-loop episodes with routes drawn uniformly by a fixed
+    evaluation seed (the same list for every run). Writes eval/episodes.csv and eval/aggregates.json.
+
+    \b
+    Examples:
+      town-gym eval runs/ppo/seed_2
+      town-gym eval runs/ppo/seed_2 --towns Town03 --episodes 10
+      town-gym train --algo follower --out runs/follower/seed_0 && town-gym eval runs/follower/seed_0
+    """
+    if episodes < 1:
+        raise click.UsageError("--episodes must be at least 1")
+    run_eval(run_dir, _csv_list(towns), episodes, device, progress)
+
+
+# --------------------------------------------------------------------------------------------
+# sweep
+
+
+def _sweep_one(algo, seed, out, preset, steps, sets, device, towns, episodes, log_dir) -> str:
+    rd = RunDir(out / algo / f"seed_{seed}")
+    if rd.reached("evaluated"):
+        return f"{algo} seed {seed}: done, skipped"
+    py = [sys.executable, "-m", "cli.main"]
+    cmds = []
+    if not rd.reached("trained"):
+        cmd = [*py, "train", "--algo", algo, "--seed", str(seed), "--out", str(rd.root), "--no-progress"]
+        if rd.config.is_file():
+            cmd.append("--resume")
+        else:
+            cmd += ["--preset", preset, "--device", device] + (["--steps", str(steps)] if steps else [])
+            for s in sets:
+                cmd += ["--set", s]
+        cmds.append(cmd)
+    cmds.append([*py, "eval", str(rd.root), "--episodes", str(episodes), "--no-progress", "--device", device]
+                + (["--towns", ",".join(towns)] if towns else []))
+    log = log_dir / f"{algo}_seed_{seed}.log"
+    log_dir.mkdir(parents=True, exist_ok=True)
+    with open(log, "a") as f:
+        for cmd in cmds:
+            f.write("$ " + " ".join(cmd) + "\n")
+            f.flush()
+            rc = subprocess.call(cmd, stdout=f, stderr=subprocess.STDOUT)
+            if rc != 0:
+                return f"{algo} seed {seed}: FAILED ({cmd[3]}), see {log}"
+    return f"{algo} seed {seed}: " + ("resumed and evaluated" if len(cmds) == 2 and "--resume" in cmds[0] else
+                                        "trained and evaluated" if len(cmds) == 2 else "evaluated")
+
+
+@cli.command(context_settings=CONTEXT)
+@click.option("--algos", required=True, help="Comma-separated algorithm names.")
+@click.option("--seeds", default="2,3,4,5,6", show_default=True, help="Comma-separated training seeds.")
+@click.option("--preset", default="paper", show_default=True)
+@click.option("--steps", type=int, default=None, help="Training budget [preset's].")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Passed to every `train`.")
+@click.option("--out", type=click.Path(path_type=Path), default=Path("runs"), show_default=True)
+@click.option("--jobs", type=int, default=1, show_default=True, help="Parallel local processes.")
+@click.option("--device", default="auto", show_default=True)
+@click.option("--towns", default=None, help="Held-out towns to evaluate [Town03,Town04].")
+@click.option("--episodes", type=int, default=60, show_default=True, help="Evaluation episodes per town.")
+def sweep(algos, seeds, preset, steps, sets, out, jobs, device, towns, episodes):
+    """Train and evaluate many (algorithm, seed) runs in parallel local processes; resumable.
+
+    Runs go to OUT/ALGO/seed_N. A finished run is skipped, a trained one only evaluated, a broken
+    one restarted from its last checkpoint. Per-run logs go to OUT/sweep_logs/.
+
+    \b
+    Examples:
+      town-gym sweep --algos dreamer_aug,dreamer_dann,sem_adv_aux --seeds 2,3,4,5,6 --jobs 2
+      town-gym sweep --algos ppo,a2c --seeds 2,3 --preset debug --episodes 6 --out runs/smoke
+    """
+    from cli import protocol
+
+    algo_list, seed_list = _csv_list(algos), _csv_list(seeds)
+    if not algo_list:
+        raise click.UsageError("--algos is empty")
+    try:
+        seed_ints = [int(s) for s in seed_list]
+    except ValueError as e:
+        raise click.UsageError(f"--seeds must be integers, got {seeds!r}") from e
+    for a in algo_list:
+        if a == registry.FOLLOWER:
+            continue
+        try:
+            protocol.make_run_config(a, seed_ints[0], preset, steps, None, None, device, sets)
+        except (registry.RegistryError, protocol.ConfigError, ValueError, TypeError) as e:
+            raise click.UsageError(str(e).splitlines()[0]) from e
+    if jobs < 1:
+        raise click.UsageError("--jobs must be at least 1")
+    town_list = _csv_list(towns)
+    jobs_list = [(a, s) for a in algo_list for s in seed_ints]
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        futs = [pool.submit(_sweep_one, a, s, Path(out), preset, steps, sets, device, town_list, episodes,
+                            Path(out) / "sweep_logs") for a, s in jobs_list]
+        results = [f.result() for f in futs]
+    for r in results:
+        click.echo(r)
+    if any("FAILED" in r for r in results):
+        raise click.ClickException("some runs failed; rerun the same sweep to resume them")
+    click.echo(f"all {len(results)} runs evaluated; next: town-gym report {out}")
+
+
+# --------------------------------------------------------------------------------------------
+# report
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("runs_dir", type=click.Path(path_type=Path))
+@click.option("--baseline", "baselines", multiple=True, help="Baseline algorithm for seed-paired tests. Repeatable.")
+@click.option("--out", type=click.Path(path_type=Path), default=None, help="Output folder [RUNS_DIR/report].")
+def report(runs_dir, baselines, out):
+    """Build the paper's held-out tables from evaluated run directories (Markdown, CSV, PNG).
+
+    \b
+    Examples:
+      town-gym report runs
+      town-gym report runs --baseline dreamer_aug --baseline dreamer_dann --out paper_tables
+    """
+    from cli.report import build_report
+
+    try:
+        files = build_report(runs_dir, out, baselines)
+    except (FileNotFoundError, KeyError, ValueError) as e:
+        raise click.UsageError(str(e).strip("'\"").splitlines()[0]) from e
+    click.echo(f"report: {files.markdown}")
+    click.echo("tables: " + ", ".join(str(p) for p in files.csv))
+    click.echo("figures: " + ", ".join(str(p) for p in files.png))
+
+
+# --------------------------------------------------------------------------------------------
+# list
+
+
+@cli.command("list", context_settings=CONTEXT)
+def list_cmd():
+    """Show algorithms (with presets), environments, towns and routes.
+
+    \b
+    Example:
+      town-gym list
+    """
+    import gymnasium as gym
+
+    from cli import towns as townsmod
+
+    click.echo("Algorithms (--algo):")
+    known = registry.algorithms()
+    for name, spec in known.items():
+        try:
+            spec.load()
+            pres = ", ".join(registry.presets(name)) if spec.hyperparams_file.is_file() else "(class defaults)"
+            click.echo(f"  {name:22s} {spec.display:30s} input={spec.ac_input:5s} presets: {pres}  [{spec.source}]")
+        except registry.RegistryError as e:
+            click.echo(f"  {name:22s} unavailable: {str(e).splitlines()[0]}")
+    click.echo(f"  {registry.FOLLOWER:22s} {registry.DISPLAY_NAMES[registry.FOLLOWER]:30s} (evaluation only)")
+    import town_gym  # noqa: F401
+
+    click.echo("Environments:")
+    for env_id in sorted(k for k in gym.registry if k.startswith("TownGym/")):
+        click.echo(f"  {env_id}")
+    click.echo("Towns and routes:")
+    for t in townsmod.all_towns():
+        role = "source" if t in townsmod.source_towns() else "held-out"
+        click.echo(f"  {t} ({role}): {', '.join(townsmod.routes(t))}")
+
+
+# --------------------------------------------------------------------------------------------
+# drive, render-map, video
+
+
+@cli.command(context_settings=CONTEXT)
+@click.option("--town", default="Town03", show_default=True)
+@click.option("--route", default="R0", show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--max-steps", type=int, default=None, help="Stop after this many steps (default: episode end).")
+@click.option("--fps", type=int, default=20, show_default=True, help="Frames per second (20 = real time).")
+def drive(town, route, seed, max_steps, fps):
+    """Drive a route with the keyboard in a pygame window.
+
+    \b
+    Keys: Up throttle, Down brake, Left/Right steer (hold for more), R reset, Esc quit.
+    The 147-action table maps each key state to the nearest (steer, throttle, brake) action.
+
+    \b
+    Examples:
+      town-gym drive --town Town03 --route R2
+      town-gym drive --town Town05 --route R0 --fps 10
+    """
+    from cli import towns as townsmod
+    from cli.drive import keyboard_drive
+
+    try:
+        townsmod.check_town(town)
+        townsmod.check_route(town, route)
+    except ValueError as e:
+        raise click.UsageError(str(e)) from e
+    keyboard_drive(town, route, seed, max_steps, fps, click.echo)
+
+
+@cli.command("render-map", context_settings=CONTEXT)
+@click.option("--towns", default=None, help="Comma-separated towns [all four].")
+@click.option("--out", type=click.Path(path_type=Path), default=Path("runs/maps"), show_default=True)
+def render_map(towns, out):
+    """Write a PNG map of each town with its six routes overlaid.
+
+    \b
+    Examples:
+      town-gym render-map
+      town-gym render-map --towns Town03 --out maps
+    """
+    from cli import towns as townsmod
+
+    town_list = _csv_list(towns) or list(townsmod.all_towns())
+    for t in town_list:
+        try:
+            townsmod.check_town(t)
+        except ValueError as e:
+            raise click.UsageError(str(e)) from e
+    from cli.drive import render_maps
+
+    for p in render_maps(town_list, Path(out)):
+        click.echo(f"wrote {p}")
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("run_dir", type=click.Path(path_type=Path))
+@click.option("--town", default="Town03", show_default=True)
+@click.option("--route", default=None, help="Route (default: the first evaluation episode's route).")
+@click.option("--episodes", type=int, default=1, show_default=True)
+@click.option("--out", type=click.Path(path_type=Path), default=None, help="Folder [RUN_DIR/videos].")
+def video(run_dir, town, route, episodes, out):
+    """Record MP4s of the selected checkpoint driving held-out episodes (gymnasium RecordVideo).
+
+    \b
+    Examples:
+      town-gym video runs/ppo/seed_2
+      town-gym video runs/ppo/seed_2 --town Town04 --route R1 --episodes 2
+    """
+    from cli.drive import record_video
+
+    rd = RunDir(Path(run_dir))
+    if not rd.config.is_file():
+        raise click.UsageError(f"{run_dir} is not a run directory (no config.yaml)")
+    try:
+        paths = record_video(rd, town, route, episodes, Path(out) if out else rd.root / "videos")
+    except (ValueError, FileNotFoundError) as e:
+        raise click.UsageError(str(e).splitlines()[0]) from e
+    for p in paths:
+        click.echo(f"wrote {p}")
+
+
+# --------------------------------------------------------------------------------------------
+# demo (the README's main job)
+
+
+@cli.command(context_settings=CONTEXT)
+@click.option("--out", type=click.Path(path_type=Path), default=Path("runs/demo"), show_default=True)
+@click.option("--algo", default="sem_adv_aux", show_default=True)
+@click.option("--preset", default="demo", show_default=True, help="A CPU preset that trains in a few minutes.")
+@click.option("--seeds", default="2", show_default=True)
+@click.option("--episodes", type=int, default=12, show_default=True, help="Held-out episodes per town.")
+@click.option("--progress/--no-progress", default=True, show_default=True)
+def demo(out, algo, preset, seeds, episodes, progress):
+    """The main job: train ALGO at a CPU preset, evaluate it on Town03/Town04, write the report.
+
+    Also evaluates the privileged route follower as an upper bound beside it.
+
+    \b
+    Examples:
+      town-gym demo
+      town-gym demo --algo ppo --preset debug --out runs/demo_ppo
+    """
+    out = Path(out)
+    t0 = time.time()
+    for s in _csv_list(seeds):
+        rd = RunDir(out / algo / f"seed_{s}")
+        if not rd.reached("trained"):
+            run_train(algo, int(s), None, preset, (), rd.root, "auto", None, None, rd.config.is_file(), progress)
+        if not rd.reached("evaluated"):
+            run_eval(rd.root, [], episodes, "auto", progress)
+    fol = RunDir(out / registry.FOLLOWER / "seed_0")
+    if not fol.reached("trained"):
+        run_train(registry.FOLLOWER, 0, None, "none", (), fol.root, "cpu", None, None, False, False, overwrite=True)
+    if not fol.reached("evaluated"):
+        run_eval(fol.root, [], episodes, "cpu", progress)
+    from cli.report import build_report
+
+    files = build_report(out, out / "report", ())
+    click.echo(f"demo finished in {time.time() - t0:.0f} s")
+    click.echo(f"report (Markdown): {files.markdown}")
+    click.echo("tables (CSV): " + ", ".join(str(p) for p in files.csv))
+    click.echo("figures (PNG): " + ", ".join(str(p) for p in files.png))
+
+
+if __name__ == "__main__":
+    cli()

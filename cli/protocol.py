@@ -1,0 +1,466 @@
+"""The paper's training protocol: source-town training, periodic validation, checkpoint selection.
+
+Every ``eval_every`` environment steps (10K in the paper) the current model is saved and driven on
+``val_episodes`` (20) fixed closed-loop validation episodes drawn from the *source* towns' route
+pools (towns alternate Town05/Town06, routes uniform, by a generator seeded with
+:data:`VALIDATION_SEED`). The selected checkpoint has the highest validation success; ties go to
+the lower collision rate (collision events per km over the validation episodes), then to the
+earlier checkpoint. Every validation is one row of ``selection.csv``.
+
+Held-out towns never enter training or selection: the training and validation environments are
+built only on source towns, every reset is checked by :class:`SourceTownsOnly`, and a held-out
+town in a validation list raises :class:`~cli.towns.HeldOutTownError`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from cli import registry, towns as townsmod
+from cli.evaluation import EpisodeSpec, ModelActor, aggregate, run_episodes
+from cli.rundir import RunDir, atomic_save, atomic_write_csv, atomic_write_json, atomic_write_yaml, read_csv
+
+#: Seed of the generator that draws the source-town validation episodes.
+VALIDATION_SEED = 10101
+
+SELECTION_FIELDS = [
+    "step", "episodes", "successes", "success_pct", "collisions", "distance_km", "collisions_per_km",
+    "lane_invasions_per_100m", "mean_speed_kmh", "mean_return", "best", "wall_s",
+]
+SELECTION_RULE = (
+    "highest mean source-validation success; ties broken by lower collisions/km, then the earlier checkpoint"
+)
+
+
+class ConfigError(ValueError):
+    """A bad run configuration; the message lists the valid choices."""
+
+
+# --------------------------------------------------------------------------------------------
+# configuration
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Resolved configuration of one training run (saved as ``config.yaml``).
+
+    Attributes:
+        algo: registry name.
+        seed: training seed (the paper uses 2, 3, 4, 5, 6).
+        preset: hyperparameter preset of the algorithm's YAML.
+        steps: training budget in environment steps.
+        eval_every: environment steps between validations.
+        val_episodes: validation episodes per validation.
+        n_envs: parallel training environments (DummyVecEnv).
+        device: torch device ("auto" picks CUDA when present).
+        env_id: the training environment (always the source-town pool).
+        env: keyword arguments of every environment of this run.
+        algo_kwargs: keyword arguments of the algorithm's constructor.
+        policy: policy name passed to the constructor.
+        display: report label.
+        ac_input: actor-critic input ("f_t", "s_t", "other") for the report's grouping.
+        keep_all_checkpoints: keep every validation checkpoint (default: only the best and latest).
+        validation_seed: seed of the validation episode list.
+    """
+
+    algo: str
+    seed: int
+    preset: str
+    steps: int
+    eval_every: int
+    val_episodes: int
+    n_envs: int
+    device: str
+    env_id: str
+    env: Mapping[str, Any] = field(default_factory=dict)
+    algo_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    policy: str = "MlpPolicy"
+    display: str = ""
+    ac_input: str = "other"
+    keep_all_checkpoints: bool = False
+    validation_seed: int = VALIDATION_SEED
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-data view (for YAML)."""
+        d = asdict(self)
+        d["env"], d["algo_kwargs"] = dict(self.env), dict(self.algo_kwargs)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> RunConfig:
+        """Rebuild from :meth:`to_dict` output, rejecting unknown keys."""
+        names = {f.name for f in fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise ConfigError(f"unknown config keys {sorted(unknown)}; valid: {', '.join(sorted(names))}")
+        return cls(**d)
+
+
+def parse_value(text: str) -> Any:
+    """Parse a ``--set`` value: int, float, bool, null, list/dict (YAML flow), else the string."""
+    import yaml
+
+    try:
+        v = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+    if isinstance(v, str):
+        try:
+            return float(text)
+        except ValueError:
+            return v
+    return v
+
+
+def make_run_config(
+    algo: str,
+    seed: int,
+    preset: str = "paper",
+    steps: int | None = None,
+    eval_every: int | None = None,
+    val_episodes: int | None = None,
+    device: str = "auto",
+    sets: Sequence[str] = (),
+) -> RunConfig:
+    """Resolve a run's configuration: YAML defaults, the preset, explicit options, then ``--set``.
+
+    ``--set`` keys: ``algo.<constructor kwarg>``, ``env.<environment kwarg>``, or a protocol key
+    (``steps``, ``eval_every``, ``val_episodes``, ``n_envs``, ``keep_all_checkpoints``).
+
+    Raises:
+        registry.RegistryError: unknown algorithm or preset.
+        ConfigError: malformed or unknown ``--set`` key, or a held-out town in the environment.
+    """
+    spec = registry.get_algorithm(algo)
+    cls = spec.load()
+    hp = registry.resolve_hyperparams(algo, preset)
+    algo_kwargs = dict(hp.get("algo") or {})
+    env_kwargs = dict(hp.get("env") or {})
+    proto = {k: hp[k] for k in registry.PROTOCOL_KEYS if k in hp}
+    proto.setdefault("keep_all_checkpoints", False)
+    valid_algo = sorted(set(registry.constructor_keys(cls)) | set(algo_kwargs))
+    unknown_algo = sorted(set(algo_kwargs) - set(valid_algo))
+    if unknown_algo:
+        raise ConfigError(f"{spec.hyperparams_file}: unknown keys {unknown_algo} for {algo}; valid: {', '.join(valid_algo)}")
+    valid_env = townsmod.env_config_keys()
+    for item in sets:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ConfigError(f"--set expects key=value, got {item!r}")
+        value = parse_value(raw)
+        section, dot, name = key.partition(".")
+        if dot and section == "algo":
+            if name not in valid_algo:
+                raise ConfigError(f"unknown --set key {key!r}; valid algo keys: {', '.join('algo.' + k for k in valid_algo)}")
+            algo_kwargs[name] = value
+        elif dot and section == "env":
+            if name not in valid_env:
+                raise ConfigError(f"unknown --set key {key!r}; valid env keys: {', '.join('env.' + k for k in valid_env)}")
+            env_kwargs[name] = value
+        elif not dot and key in proto or key in registry.PROTOCOL_KEYS:
+            proto[key] = value
+        else:
+            valid = [*registry.PROTOCOL_KEYS, "keep_all_checkpoints", "algo.<key>", "env.<key>"]
+            raise ConfigError(f"unknown --set key {key!r}; valid: {', '.join(valid)}")
+    for k, v in (("steps", steps), ("eval_every", eval_every), ("val_episodes", val_episodes)):
+        if v is not None:
+            proto[k] = v
+    townsmod.check_training_env_kwargs(env_kwargs)
+    for k in ("steps", "eval_every", "val_episodes", "n_envs"):
+        if not isinstance(proto.get(k), (int, float)) or int(proto[k]) < 1 or int(proto[k]) != proto[k]:
+            raise ConfigError(f"{k} must be a positive integer, got {proto.get(k)!r}")
+    env_probe = townsmod.make_env(townsmod.SOURCE_ENV_ID, env_kwargs)
+    try:
+        policy = registry.choose_policy(cls, env_probe.observation_space)
+    finally:
+        env_probe.close()
+    return RunConfig(
+        algo=algo, seed=int(seed), preset=preset, steps=int(proto["steps"]), eval_every=int(proto["eval_every"]),
+        val_episodes=int(proto["val_episodes"]), n_envs=int(proto["n_envs"]), device=device,
+        env_id=townsmod.SOURCE_ENV_ID, env=env_kwargs, algo_kwargs=algo_kwargs, policy=policy,
+        display=spec.display, ac_input=spec.ac_input, keep_all_checkpoints=bool(proto["keep_all_checkpoints"]),
+    )
+
+
+def follower_config(seed: int = 0) -> RunConfig:
+    """Configuration of a run directory for the privileged route follower (no training)."""
+    return RunConfig(
+        algo=registry.FOLLOWER, seed=int(seed), preset="none", steps=0, eval_every=1, val_episodes=1, n_envs=1,
+        device="cpu", env_id=townsmod.SOURCE_ENV_ID, env={}, algo_kwargs={}, policy="privileged",
+        display=registry.DISPLAY_NAMES[registry.FOLLOWER], ac_input="other",
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# validation and selection
+
+
+def validation_episodes(n: int, seed: int = VALIDATION_SEED) -> list[EpisodeSpec]:
+    """The fixed source-town validation list: towns alternate, routes uniform per town."""
+    rng = np.random.default_rng(seed)
+    srcs = townsmod.source_towns()
+    out = []
+    for i in range(n):
+        town = srcs[i % len(srcs)]
+        rts = townsmod.routes(town)
+        out.append(EpisodeSpec(town, rts[int(rng.integers(len(rts)))], int(rng.integers(0, 2**31 - 1))))
+    check_source_only(out)
+    return out
+
+
+def check_source_only(specs: Sequence[EpisodeSpec]) -> None:
+    """Raise :class:`~cli.towns.HeldOutTownError` if any episode is in a held-out town."""
+    for s in specs:
+        townsmod.assert_source_town(s.town, "validation")
+
+
+def is_better(candidate: Mapping[str, float], best: Mapping[str, float] | None) -> bool:
+    """The selection rule: higher success, then lower collisions/km (equal: keep the earlier)."""
+    if best is None:
+        return True
+    if candidate["success_pct"] != best["success_pct"]:
+        return candidate["success_pct"] > best["success_pct"]
+    return candidate["collisions_per_km"] < best["collisions_per_km"]
+
+
+class SourceTownsOnly(gym.Wrapper):
+    """Refuses any episode in a held-out town (the enforcement point of the protocol)."""
+
+    def reset(self, **kwargs):  # noqa: D102
+        opts = kwargs.get("options") or {}
+        if "town" in opts:
+            townsmod.assert_source_town(opts["town"], "training/selection")
+        obs, info = self.env.reset(**kwargs)
+        townsmod.assert_source_town(townsmod.current_town(self.env, info), "training/selection")
+        return obs, info
+
+
+class ValidationCallback(BaseCallback):
+    """SB3 callback: every ``eval_every`` steps save a checkpoint, validate it and update the selection.
+
+    Args:
+        run_dir: the run directory.
+        cfg: the run configuration.
+        rows: selection rows of earlier validations (resume), oldest first.
+        echo: prints one line per validation.
+    """
+
+    def __init__(self, run_dir: RunDir, cfg: RunConfig, rows: list[dict[str, Any]] | None = None,
+                 echo: Callable[[str], None] | None = None):
+        super().__init__(verbose=0)
+        self.rd, self.cfg, self.echo = run_dir, cfg, echo
+        self.rows = list(rows or [])
+        self.specs = validation_episodes(cfg.val_episodes, cfg.validation_seed)
+        self.val_env: gym.Env | None = None
+        self.t0 = time.time()
+        done = [int(r["step"]) for r in self.rows]
+        self.last_step = max(done) if done else 0
+        self.next_eval = (self.last_step // cfg.eval_every + 1) * cfg.eval_every
+
+    def _on_training_start(self) -> None:
+        self.val_env = make_validation_env(self.cfg)
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self.next_eval:
+            self.validate(self.num_timesteps)
+            self.next_eval = (self.num_timesteps // self.cfg.eval_every + 1) * self.cfg.eval_every
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.num_timesteps > self.last_step:
+            self.validate(self.num_timesteps)
+        if self.val_env is not None:
+            self.val_env.close()
+
+    def best_row(self) -> dict[str, Any] | None:
+        """The currently selected validation row."""
+        best = None
+        for r in self.rows:
+            cand = {"success_pct": float(r["success_pct"]), "collisions_per_km": float(r["collisions_per_km"])}
+            if best is None or is_better(cand, {"success_pct": float(best["success_pct"]),
+                                               "collisions_per_km": float(best["collisions_per_km"])}):
+                best = r
+        return best
+
+    def validate(self, step: int) -> dict[str, Any]:
+        """Save the checkpoint of ``step``, run the validation episodes, log and select."""
+        assert self.val_env is not None
+        ckpt = self.rd.checkpoint(step)
+        atomic_save(ckpt, lambda tmp: self.model.save(tmp))
+        recs = run_episodes(self.val_env, ModelActor(self.model), self.specs)
+        agg = aggregate(recs)
+        row = {"step": step, **{k: agg[k] for k in SELECTION_FIELDS if k in agg}, "wall_s": time.time() - self.t0}
+        prev_best = self.best_row()
+        self.rows.append(row)
+        best = self.best_row()
+        for r in self.rows:
+            r["best"] = int(r is best)
+        atomic_write_csv(self.rd.selection_csv, self.rows, SELECTION_FIELDS)
+        write_selection(self.rd, best, final=False)
+        self._prune(best, prev_best)
+        self.last_step = step
+        for k in ("success_pct", "collisions_per_km", "mean_return", "mean_speed_kmh"):
+            self.logger.record(f"val/{k}", float(agg[k]))
+        self.logger.record("val/best_step", int(best["step"]))
+        if self.echo:
+            self.echo(
+                f"[val] step {step}: success {agg['success_pct']:.1f}% ({agg['successes']}/{agg['episodes']}), "
+                f"collisions/km {agg['collisions_per_km']:.2f}, return {agg['mean_return']:.1f}; best step {best['step']}"
+            )
+        return row
+
+    def _prune(self, best: Mapping[str, Any], prev_best: Mapping[str, Any] | None) -> None:
+        if self.cfg.keep_all_checkpoints:
+            return
+        keep = {int(best["step"]), int(self.rows[-1]["step"])}
+        for s in self.rd.checkpoint_steps():
+            if s not in keep:
+                self.rd.checkpoint(s).unlink(missing_ok=True)
+
+
+def write_selection(rd: RunDir, best: Mapping[str, Any], final: bool) -> None:
+    """Write ``selection.json`` for the selected row."""
+    atomic_write_json(rd.selection_json, {
+        "selected_step": int(best["step"]),
+        "checkpoint": str(rd.checkpoint(int(best["step"])).relative_to(rd.root)),
+        "success_pct": float(best["success_pct"]),
+        "collisions_per_km": float(best["collisions_per_km"]),
+        "rule": SELECTION_RULE,
+        "final": final,
+    })
+
+
+# --------------------------------------------------------------------------------------------
+# environments
+
+
+def make_validation_env(cfg: RunConfig | Mapping[str, Any]) -> gym.Env:
+    """A single source-town environment for validation episodes."""
+    env_kwargs = cfg.env if isinstance(cfg, RunConfig) else cfg["env"]
+    return SourceTownsOnly(townsmod.make_env(townsmod.SOURCE_ENV_ID, env_kwargs))
+
+
+def make_eval_env(cfg: Mapping[str, Any], held_out: bool = True) -> gym.Env:
+    """A single environment over the held-out towns with the run's environment settings."""
+    return townsmod.make_env(townsmod.HELD_OUT_ENV_ID if held_out else townsmod.SOURCE_ENV_ID, cfg["env"])
+
+
+def make_training_env(cfg: RunConfig):
+    """The vectorised source-town training environment (DummyVecEnv, each env checked by SourceTownsOnly)."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    def factory(i: int):
+        def _make():
+            env = SourceTownsOnly(townsmod.make_env(cfg.env_id, cfg.env))
+            env = Monitor(env)
+            env.reset(seed=cfg.seed * 1000 + i)
+            return env
+
+        return _make
+
+    townsmod.assert_source_env(cfg.env_id)
+    venv = DummyVecEnv([factory(i) for i in range(cfg.n_envs)])
+    venv.seed(cfg.seed * 1000)
+    return venv
+
+
+# --------------------------------------------------------------------------------------------
+# training
+
+
+def prepare_run_dir(root: Path, cfg: RunConfig, overwrite: bool = False) -> RunDir:
+    """Create the run directory and write its resolved config.
+
+    Raises:
+        FileExistsError: when ``root`` already holds a run and ``overwrite`` is false.
+    """
+    rd = RunDir(Path(root))
+    if rd.config.exists() and not overwrite:
+        raise FileExistsError(f"{root} already holds a run; use --resume to continue it or pick another --out")
+    if rd.root.exists() and overwrite:
+        shutil.rmtree(rd.root)
+    rd.root.mkdir(parents=True, exist_ok=True)
+    atomic_write_yaml(rd.config, cfg.to_dict())
+    rd.set_status("configured")
+    return rd
+
+
+def train(rd: RunDir, progress_bar: bool = True, echo: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Train (or resume) the run in ``rd`` to its budget and finalise the selection.
+
+    Resuming loads the latest ``step_<N>.zip`` and the selection rows up to N, then trains the
+    remaining ``steps - N`` environment steps.
+
+    Returns:
+        The ``selection.json`` content.
+    """
+    from stable_baselines3.common.logger import configure
+
+    cfg = RunConfig.from_dict(rd.read_config())
+    if cfg.algo == registry.FOLLOWER:
+        raise ConfigError("the route follower needs no training; use `town-gym eval --follower`")
+    cls = registry.get_algorithm(cfg.algo).load()
+    venv = make_training_env(cfg)
+    steps_done = rd.checkpoint_steps()
+    rows: list[dict[str, Any]] = []
+    log_dir = rd.logs
+    if steps_done and rd.selection_csv.is_file():
+        start = steps_done[-1]
+        rows = [r for r in read_csv(rd.selection_csv) if int(r["step"]) <= start]
+        model = cls.load(str(rd.checkpoint(start)), env=venv, device=cfg.device)
+        log_dir = rd.logs / f"resume_{start}"
+        if echo:
+            echo(f"resuming {rd.root} from step {start}")
+    else:
+        start = 0
+        model = cls(cfg.policy, venv, seed=cfg.seed, device=cfg.device, **dict(cfg.algo_kwargs))
+    model.set_logger(configure(str(log_dir), ["csv", "tensorboard"]))
+    rd.set_status("training", from_step=start)
+    cb = ValidationCallback(rd, cfg, rows=rows, echo=echo)
+    remaining = cfg.steps - start
+    try:
+        if remaining > 0:
+            model.learn(total_timesteps=remaining, callback=cb, progress_bar=progress_bar, reset_num_timesteps=start == 0)
+        elif not cb.rows:
+            cb.init_callback(model)
+            cb.on_training_start(locals(), globals())
+            cb.on_training_end()
+    finally:
+        venv.close()
+    best = cb.best_row()
+    if best is None:
+        raise RuntimeError(f"{rd.root}: training produced no validation; check eval_every ({cfg.eval_every})")
+    write_selection(rd, best, final=True)
+    rd.set_status("trained", steps=int(model.num_timesteps))
+    return json.loads(rd.selection_json.read_text())
+
+
+def load_selected_actor(rd: RunDir, cfg: Mapping[str, Any], device: str = "auto"):
+    """The actor of a run's selected checkpoint (or the privileged follower) and its step."""
+    if cfg["algo"] == registry.FOLLOWER:
+        return townsmod.FollowerActor(), 0
+    sel = rd.read_selection()
+    path = rd.root / sel["checkpoint"]
+    if not path.is_file():
+        raise FileNotFoundError(f"selected checkpoint {path} is missing; retrain with `town-gym train --resume`")
+    cls = registry.get_algorithm(cfg["algo"]).load()
+    model = cls.load(str(path), device=device)
+    return ModelActor(model), int(sel["selected_step"])
+
+
+def finite(x: float) -> bool:
+    """Whether ``x`` is a finite float."""
+    return not (math.isnan(x) or math.isinf(x))

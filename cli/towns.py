@@ -1,0 +1,154 @@
+"""The CLI's view of ``town_gym``: town split, routes, environment construction, episode metrics.
+
+All knowledge of the environment's names lives here, so the protocol code reads the same whatever
+the environment package calls things. Held-out enforcement helpers are here too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import fields
+from typing import Any
+
+import gymnasium as gym
+
+SOURCE_ENV_ID = "TownGym/SourceTowns-v0"
+HELD_OUT_ENV_ID = "TownGym/HeldOutTowns-v0"
+
+
+class HeldOutTownError(RuntimeError):
+    """A held-out town was about to be used for training or checkpoint selection."""
+
+
+def _config():
+    import town_gym.config as c
+
+    return c
+
+
+def all_towns() -> tuple[str, ...]:
+    """Every town name."""
+    return tuple(_config().ALL_TOWNS)
+
+
+def source_towns() -> tuple[str, ...]:
+    """Training towns (Town05, Town06)."""
+    return tuple(_config().SOURCE_TOWNS)
+
+
+def held_out_towns() -> tuple[str, ...]:
+    """Evaluation-only towns (Town03, Town04)."""
+    return tuple(_config().HELD_OUT_TOWNS)
+
+
+def routes(town: str) -> tuple[str, ...]:
+    """Route names of ``town`` (R0 ... R5)."""
+    check_town(town)
+    return tuple(_config().ROUTE_NAMES)
+
+
+def check_town(town: str) -> None:
+    """Raise ValueError listing the valid towns when ``town`` is unknown."""
+    if town not in all_towns():
+        raise ValueError(f"unknown town {town!r}; valid: {', '.join(all_towns())}")
+
+
+def check_route(town: str, route: str) -> None:
+    """Raise ValueError listing the valid routes when ``route`` is not one of ``town``'s."""
+    rts = routes(town)
+    if route not in rts:
+        raise ValueError(f"unknown route {route!r} for {town}; valid: {', '.join(rts)}")
+
+
+def assert_source_town(town: str | None, purpose: str) -> None:
+    """Raise :class:`HeldOutTownError` unless ``town`` is a source town."""
+    if town not in source_towns():
+        raise HeldOutTownError(
+            f"{town!r} may not be used for {purpose}: only the source towns {', '.join(source_towns())} are; "
+            f"held-out towns {', '.join(held_out_towns())} are for final evaluation only"
+        )
+
+
+def assert_source_env(env_id: str) -> None:
+    """Raise :class:`HeldOutTownError` unless ``env_id`` is the source-town pool or a source town."""
+    allowed = {SOURCE_ENV_ID, *(f"TownGym/{t}-v0" for t in source_towns())}
+    if env_id not in allowed:
+        raise HeldOutTownError(f"training environment {env_id!r} is not a source-town environment; use {SOURCE_ENV_ID}")
+
+
+def env_config_keys() -> list[str]:
+    """Keyword arguments of the environment (``--set env.<key>=...``)."""
+    return [f.name for f in fields(_config().EnvConfig)]
+
+
+def check_training_env_kwargs(env_kwargs: Mapping[str, Any]) -> None:
+    """Reject a training configuration whose town pool holds a held-out town."""
+    towns = env_kwargs.get("towns")
+    if towns is None:
+        return
+    for t in (towns,) if isinstance(towns, str) else towns:
+        assert_source_town(t, "training")
+
+
+def make_env(env_id: str, env_kwargs: Mapping[str, Any], **extra: Any) -> gym.Env:
+    """``gym.make(env_id, **env_kwargs)``; the town pool is the one of ``env_id``.
+
+    ``towns`` in ``env_kwargs`` applies to training only: validation and evaluation envs use
+    their id's pool, so it is dropped for them (``route`` likewise: those lists pick routes).
+    """
+    import town_gym  # noqa: F401  (registers the ids)
+
+    kwargs = dict(env_kwargs)
+    if env_id != SOURCE_ENV_ID or kwargs.get("towns") is None:
+        kwargs.pop("towns", None)
+    return gym.make(env_id, **kwargs, **extra)
+
+
+def make_training_env_single(env_kwargs: Mapping[str, Any]) -> gym.Env:
+    """One training environment on the source pool (or the subset of source towns configured)."""
+    check_training_env_kwargs(env_kwargs)
+    return make_env(SOURCE_ENV_ID, env_kwargs)
+
+
+def current_town(env: gym.Env, info: Mapping[str, Any]) -> str | None:
+    """The town of the episode that just started."""
+    if "town" in info:
+        return str(info["town"])
+    return getattr(env.unwrapped, "town_name", None)
+
+
+def episode_metrics(info: Mapping[str, Any]) -> dict[str, Any]:
+    """The CLI's per-episode record from the environment's final ``info["episode"]``."""
+    ep = info.get("episode")
+    if not isinstance(ep, Mapping) or "success" not in ep:
+        raise RuntimeError(
+            "the environment's final info has no town_gym episode summary (info['episode']); "
+            "do not wrap evaluation envs in SB3's Monitor, which overwrites it"
+        )
+    return {
+        "success": int(bool(ep["success"])),
+        "termination": str(ep.get("termination", info.get("termination", ""))),
+        "distance_m": float(ep["distance"]),
+        "collisions": int(ep["collisions"]),
+        "lane_invasions": int(ep["lane_invasions"]),
+        "off_center_m": float(ep["mean_off_center"]),
+        "heading_error_rad": float(ep["mean_heading_error"]),
+        "mean_speed_kmh": float(ep["mean_speed_kmh"]),
+    }
+
+
+class FollowerActor:
+    """The privileged route follower as an :class:`~cli.evaluation.Actor` (an upper bound)."""
+
+    def __init__(self) -> None:
+        self._follower = None
+
+    def reset(self) -> None:  # noqa: D102
+        self._follower = None
+
+    def act(self, obs: Any, env: gym.Env) -> int:  # noqa: D102
+        from town_gym.follower import RouteFollower
+
+        if self._follower is None:
+            self._follower = RouteFollower()
+        return int(self._follower.act(env.unwrapped))
