@@ -28,6 +28,7 @@ Hyperparameters are data, one YAML per algorithm in ``cli/hyperparams/`` (as rl-
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import inspect
 from collections.abc import Mapping
@@ -112,7 +113,19 @@ class AlgoSpec:
         """Actor-critic input for the report's grouping: ``f_t``, ``s_t`` or ``other``."""
         if self.source == "builtin":
             return "other"
-        return str(getattr(self.load(), "ac_input", "other"))
+        cls = self.load()
+        if isinstance(getattr(cls, "ac_input", None), str):
+            return cls.ac_input
+        # DreamerV3-style classes: the ``ac_input`` field ("f" or "s") of their default preset.
+        presets = getattr(cls, "presets", None)
+        config_class = getattr(cls, "config_class", None)
+        if isinstance(presets, Mapping) and dataclasses.is_dataclass(config_class):
+            default = {f.name: f.default for f in dataclasses.fields(config_class)}.get("ac_input")
+            first = next(iter(presets.values()), {})
+            value = first.get("ac_input", default) if isinstance(first, Mapping) else default
+            if value in ("f", "s"):
+                return f"{value}_t"
+        return "other"
 
     @property
     def hyperparams_file(self) -> Path:
@@ -244,5 +257,10 @@ def resolve_hyperparams(name: str, preset: str) -> dict[str, Any]:
 def constructor_keys(algo_cls: type) -> list[str]:
     """Keyword arguments the algorithm's constructor accepts (beyond policy/env/seed/device)."""
     params = inspect.signature(algo_cls.__init__).parameters
-    skip = {"self", "policy", "env", "seed", "device", "_init_setup_model", "tensorboard_log", "verbose"}
-    return [p for p, v in params.items() if p not in skip and v.kind not in (v.VAR_KEYWORD, v.VAR_POSITIONAL)]
+    skip = {"self", "policy", "env", "seed", "device", "_init_setup_model", "tensorboard_log", "verbose", "config"}
+    keys = [p for p, v in params.items() if p not in skip and v.kind not in (v.VAR_KEYWORD, v.VAR_POSITIONAL)]
+    # Classes configured by a dataclass through **overrides (dreamer_plugin) accept its fields too.
+    config_class = getattr(algo_cls, "config_class", None)
+    if dataclasses.is_dataclass(config_class) and any(v.kind == v.VAR_KEYWORD for v in params.values()):
+        keys += [f.name for f in dataclasses.fields(config_class) if f.name not in keys]
+    return keys

@@ -118,20 +118,23 @@ def current_town(env: gym.Env, info: Mapping[str, Any]) -> str | None:
 
 
 def episode_metrics(info: Mapping[str, Any]) -> dict[str, Any]:
-    """The CLI's per-episode record from the environment's final ``info["episode"]``."""
-    ep = info.get("episode")
+    """The CLI's per-episode record from the environment's final episode summary.
+
+    Reads ``info["episode_metrics"]`` (which SB3's ``Monitor`` leaves alone), else ``info["episode"]``.
+    """
+    ep = info.get("episode_metrics", info.get("episode"))
     if not isinstance(ep, Mapping) or "success" not in ep:
         raise RuntimeError(
-            "the environment's final info has no town_gym episode summary (info['episode']); "
-            "do not wrap evaluation envs in SB3's Monitor, which overwrites it"
+            "the environment's final info has no town_gym episode summary (info['episode_metrics']); "
+            "is this a town_gym environment?"
         )
     return {
         "success": int(bool(ep["success"])),
-        "termination": str(ep.get("termination", info.get("termination", ""))),
-        "distance_m": float(ep["distance"]),
+        "termination": str(ep["termination"]),
+        "distance_m": float(ep["distance_m"]),
         "collisions": int(ep["collisions"]),
         "lane_invasions": int(ep["lane_invasions"]),
-        "off_center_m": float(ep["mean_off_center"]),
+        "off_center_m": float(ep["mean_off_center_m"]),
         "heading_error_rad": float(ep["mean_heading_error"]),
         "mean_speed_kmh": float(ep["mean_speed_kmh"]),
     }
@@ -141,14 +144,12 @@ class FollowerActor:
     """The privileged route follower as an :class:`~cli.evaluation.Actor` (an upper bound)."""
 
     def __init__(self) -> None:
-        self._follower = None
-
-    def reset(self) -> None:  # noqa: D102
-        self._follower = None
-
-    def act(self, obs: Any, env: gym.Env) -> int:  # noqa: D102
         from town_gym.follower import RouteFollower
 
-        if self._follower is None:
-            self._follower = RouteFollower()
+        self._follower = RouteFollower()
+
+    def reset(self) -> None:  # noqa: D102
+        self._follower.reset()
+
+    def act(self, obs: Any, env: gym.Env) -> int:  # noqa: D102
         return int(self._follower.act(env.unwrapped))

@@ -1,0 +1,65 @@
+description: "dreamer_plugin variant full_aux (the paper's Full-Aux); switches and loss weights are the variant's own, fixed in dreamer_plugin.variants"
+# `algo.preset` picks a dreamer_plugin size preset (debug, small, medium, large, paper); any other
+# `algo.<key>` overrides a field of the agent's config (DreamerConfig / AuxConfig).
+defaults:
+  steps: 500000        # environment steps (the paper's budget)
+  eval_every: 10000    # environment steps between source-town validations
+  val_episodes: 20     # source-town validation episodes per validation
+  n_envs: 1
+  env: {}
+  algo:
+    preset: paper      # deter 4096, hidden 1024, stoch 32 x 32
+presets:
+  paper: {}
+  cpu:                 # CPU-sized run (tens of minutes on 2 cores)
+    steps: 20000
+    eval_every: 5000
+    val_episodes: 10
+    algo:
+      preset: debug
+      prefill: 1000
+      train_ratio: 64
+      clip_pretrained: null   # randomly initialised OpenCLIP ViT-B-32: no weights can be downloaded here
+  demo:                # the README's main job: a few minutes on a CPU
+    steps: 1500
+    eval_every: 500
+    val_episodes: 4
+    algo:
+      preset: debug
+      deter: 128
+      hidden: 128
+      units: 128
+      stoch: 16
+      classes: 16
+      batch_size: 8
+      batch_length: 32
+      prefill: 300
+      train_ratio: 32
+      sem_dim: 128
+      ctx_dim: 128
+      aux_hidden: 128
+      adv_hidden: 128
+      clip_pretrained: null   # randomly initialised OpenCLIP ViT-B-32 (set clip_weights for the real one)
+  debug:               # seconds: smoke tests
+    steps: 256
+    eval_every: 128
+    val_episodes: 2
+    algo:
+      preset: debug
+      deter: 32
+      hidden: 32
+      units: 32
+      stoch: 4
+      classes: 4
+      mlp_layers: 1
+      head_layers: 1
+      cnn_depth: 4
+      batch_size: 2
+      batch_length: 8
+      prefill: 32
+      train_ratio: 16
+      sem_dim: 32
+      ctx_dim: 32
+      aux_hidden: 32
+      adv_hidden: 32
+      clip_pretrained: null
