@@ -1,1 +1,44 @@
-"""town-gym: CARLA Town03-06-like driving environments for zero-shot cross-town transfer."""
+"""town-gym: CARLA Town03-06-like driving environments for zero-shot cross-town transfer.
+
+Importing the package registers the environments with Gymnasium:
+
+==========================  ==========================================
+id                          towns (sampled uniformly at each reset)
+==========================  ==========================================
+``TownGym/Town03-v0``       Town03 (held-out)
+``TownGym/Town04-v0``       Town04 (held-out)
+``TownGym/Town05-v0``       Town05 (source, domain label 0)
+``TownGym/Town06-v0``       Town06 (source, domain label 1)
+``TownGym/SourceTowns-v0``  Town05, Town06
+``TownGym/HeldOutTowns-v0`` Town03, Town04
+==========================  ==========================================
+
+``gym.make("town_gym:TownGym/Town05-v0")`` imports the package first, so it also works in
+subprocess vector envs.
+"""
+import os
+
+# pygame must never try to open a real display in tests.
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+
+from gymnasium.envs.registration import register, registry  # noqa: E402
+
+ENV_TOWNS: dict[str, tuple[str, ...]] = {
+    "TownGym/Town03-v0": ("Town03",),
+    "TownGym/Town04-v0": ("Town04",),
+    "TownGym/Town05-v0": ("Town05",),
+    "TownGym/Town06-v0": ("Town06",),
+    "TownGym/SourceTowns-v0": ("Town05", "Town06"),
+    "TownGym/HeldOutTowns-v0": ("Town03", "Town04"),
+}
+"""Registered environment ids and their town pools."""
+
+for _env_id, _towns in ENV_TOWNS.items():
+    if _env_id not in registry:
+        register(
+            id=_env_id,
+            entry_point="town_gym.env:TownDrivingEnv",
+            kwargs={"towns": _towns},
+            max_episode_steps=2000,
+        )

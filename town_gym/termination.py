@@ -293,3 +293,143 @@ class StructureIndex:
 def boxes_overlap(a, b) -> bool:
     """Exact overlap of two oriented boxes given as ``EgoState``-like objects."""
     return box_polygon_overlap(a.x, a.y, a.yaw, a.length, a.width, a.corners(), b.corners())
+
+
+# ---------------------------------------------------------------------------------------------
+# Lane status: off-road, wrong lane, lane invasion
+# ---------------------------------------------------------------------------------------------
+
+_EDGE_MARGIN = 0.5  # m; corners within this of the lane edge (first-order estimate) are checked exactly
+
+
+class LaneState:
+    """The ego's relation to the lanes at one step (read by observations).
+
+    Attributes:
+        lane: the current lane (the lane under the ego centre best aligned with its heading;
+            on a tie the previous lane, then the smallest ``|lat|``), ``None`` off-road.
+        s: longitudinal coordinate on ``lane``, m.
+        lat: lateral coordinate on ``lane``, m, positive left.
+        heading: lane heading at ``s``, rad.
+        half_width: half the lane width at ``s``, m.
+        off_road: the off-road indicator.
+        wrong_lane: the wrong-lane indicator.
+    """
+
+    __slots__ = ("lane", "s", "lat", "heading", "half_width", "off_road", "wrong_lane")
+
+    def __init__(self) -> None:
+        self.lane = None
+        self.s = 0.0
+        self.lat = 0.0
+        self.heading = 0.0
+        self.half_width = 0.0
+        self.off_road = True
+        self.wrong_lane = False
+
+
+class LaneMonitor:
+    """Computes off-road, wrong-lane and lane-invasion events for one town (see module docstring).
+
+    All lane queries go through the town's spatial lane index (``Town.locate`` and
+    ``Town.lane_coordinates``); the bounding-box corners are only looked up when a first-order
+    estimate puts them within ``_EDGE_MARGIN`` of the current lane's side edges.
+
+    Args:
+        town: the :class:`town_gym.town.Town`.
+    """
+
+    def __init__(self, town) -> None:
+        self.town = town
+        self.junction = town.junction_lanes
+        self.state = LaneState()
+        self._invaded: frozenset = frozenset()
+        self._lanes: dict = {}
+        self._neighbours_in_sequence: dict = {}
+
+    def _lane(self, lane_id):
+        lane = self._lanes.get(lane_id)
+        if lane is None:
+            lane = self._lanes[lane_id] = self.town.lane(lane_id)
+        return lane
+
+    def _in_sequence(self, a, b) -> bool:
+        """Whether lane b continues lane a or the reverse (sharing an end, not a side marking)."""
+        key = (a, b)
+        r = self._neighbours_in_sequence.get(key)
+        if r is None:
+            r = b in self.town.successors(a) or a in self.town.successors(b)
+            self._neighbours_in_sequence[key] = r
+        return r
+
+    def reset(self, ego) -> LaneState:
+        """Start an episode: locate the ego; markings already straddled at reset are no event."""
+        self.state = LaneState()
+        self._invaded = frozenset()
+        self.update(ego)
+        return self.state
+
+    def update(self, ego) -> int:
+        """Update :attr:`state` for the ego's new pose; returns the number of new invasion events."""
+        st = self.state
+        prev = st.lane
+        hits = self.town.locate(ego.x, ego.y)
+        if not hits:
+            st.lane = None
+            st.off_road = True
+            st.wrong_lane = False
+            self._invaded = frozenset()
+            return 0
+        yaw = ego.yaw
+        best = None
+        best_key = None
+        for lane_id, s, lat in hits:
+            lane = self._lane(lane_id)
+            h = lane.heading_at(s)
+            aligned = math.cos(yaw - h) > 0.0
+            key = (not aligned, lane_id != prev, abs(lat))
+            if best_key is None or key < best_key:
+                best_key = key
+                best = (lane_id, s, lat, h, lane)
+        lane_id, s, lat, h, lane = best
+        st.lane = lane_id
+        st.s = s
+        st.lat = lat
+        st.heading = h
+        st.half_width = hw_lane = 0.5 * lane.width_at(s)
+        st.off_road = False
+        st.wrong_lane = best_key[0]
+        if lane_id in self.junction:
+            self._invaded = frozenset()
+            return 0
+        # first-order corner lateral offsets in the lane frame
+        phi = yaw - h
+        sp = math.sin(phi)
+        cp = math.cos(phi)
+        hl = 0.5 * ego.length
+        hw = 0.5 * ego.width
+        limit = hw_lane - _EDGE_MARGIN
+        invaded = None
+        corners = None
+        for k, (a, b) in enumerate(((hl, hw), (hl, -hw), (-hl, -hw), (-hl, hw))):
+            est = lat + a * sp + b * cp
+            if -limit <= est <= limit:
+                continue
+            if corners is None:
+                corners = ego.corners()
+            cx, cy = corners[k]
+            _, clat = self.town.lane_coordinates(lane_id, cx, cy)
+            if abs(clat) <= hw_lane:
+                continue
+            for other, _, _ in self.town.locate(cx, cy):
+                if other == lane_id or other in self.junction or self._in_sequence(lane_id, other):
+                    continue
+                if invaded is None:
+                    invaded = set()
+                invaded.add(frozenset((lane_id, other)))
+        if invaded is None:
+            self._invaded = frozenset()
+            return 0
+        new = len(invaded - self._invaded)
+        self._invaded = frozenset(invaded)
+        return new

@@ -1,0 +1,116 @@
+"""Environment configuration: one frozen dataclass, built by a function that rejects unknown keys.
+
+``gym.make("town_gym:TownGym/Town05-v0", **kwargs)`` passes its keyword arguments through
+:func:`make_config`, so a typo is an error, never a silent default.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from town_gym.camera.config import CameraConfig, make_camera_config
+from town_gym.dynamics import EgoParams
+
+ALL_TOWNS: tuple[str, ...] = ("Town03", "Town04", "Town05", "Town06")
+SOURCE_TOWNS: tuple[str, ...] = ("Town05", "Town06")
+"""Training towns; their domain labels are 0 (Town05) and 1 (Town06)."""
+HELD_OUT_TOWNS: tuple[str, ...] = ("Town03", "Town04")
+"""Evaluation-only towns (domain label -1 in ``info["domain_label"]``)."""
+ROUTE_NAMES: tuple[str, ...] = ("R0", "R1", "R2", "R3", "R4", "R5")
+
+
+def domain_label(town: str) -> int:
+    """The town-adversarial domain label: 0 Town05, 1 Town06, -1 for a held-out town."""
+    return SOURCE_TOWNS.index(town) if town in SOURCE_TOWNS else -1
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Settings of a :class:`town_gym.env.TownDrivingEnv`.
+
+    Attributes:
+        towns: the town pool; ``reset`` samples a town uniformly from it (one town: always that one).
+            A reset option may only pick a town inside the pool.
+        route: a fixed route name (``"R0"`` ... ``"R5"``) or ``None`` to sample one uniformly at
+            each reset.
+        observation: name of the observation type (see ``town_gym.observations.OBSERVATION_TYPES``).
+        max_steps: truncation horizon, control steps (the paper: 2000).
+        dt: control step, s (the paper: 0.05, 20 Hz).
+        traffic: other vehicles. The paper's runs are ego-only and so is this version: only
+            ``False`` is accepted.
+        ego: the ego car's physical parameters.
+        camera: front-camera and bird's-eye-view settings (used by the image observations).
+    """
+
+    towns: tuple[str, ...] = ("Town05",)
+    route: str | None = None
+    observation: str = "state"
+    max_steps: int = 2000
+    dt: float = 0.05
+    traffic: bool = False
+    ego: EgoParams = field(default_factory=EgoParams)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+
+    def __post_init__(self) -> None:
+        if not self.towns:
+            raise ValueError(f"towns must name at least one of {list(ALL_TOWNS)}")
+        bad = [t for t in self.towns if t not in ALL_TOWNS]
+        if bad:
+            raise ValueError(f"unknown town(s) {bad}; valid towns: {list(ALL_TOWNS)}")
+        if len(set(self.towns)) != len(self.towns):
+            raise ValueError(f"towns lists a town twice: {list(self.towns)}")
+        if self.route is not None and self.route not in ROUTE_NAMES:
+            raise ValueError(f"unknown route {self.route!r}; valid routes: {list(ROUTE_NAMES)} or None")
+        if not isinstance(self.max_steps, int) or isinstance(self.max_steps, bool) or self.max_steps < 1:
+            raise ValueError(f"max_steps must be a positive int, got {self.max_steps!r}")
+        if not (isinstance(self.dt, (int, float)) and 0.0 < self.dt <= 1.0):
+            raise ValueError(f"dt must be a step length in (0, 1] s, got {self.dt!r}")
+        if self.traffic:
+            raise ValueError(
+                "traffic=True is not supported: this version is ego-only, as the paper's runs are. "
+                "Leave traffic=False."
+            )
+        if not isinstance(self.observation, str):
+            raise ValueError(f"observation must be a name (str), got {self.observation!r}")
+        if not isinstance(self.ego, EgoParams):
+            raise ValueError("ego must be an EgoParams (or a dict of its fields passed to make_config)")
+        if not isinstance(self.camera, CameraConfig):
+            raise ValueError("camera must be a CameraConfig (or a dict of its fields passed to make_config)")
+
+
+def make_ego_params(**kwargs: Any) -> EgoParams:
+    """Build :class:`EgoParams`, rejecting unknown keys (the message lists the valid ones)."""
+    valid = [f.name for f in fields(EgoParams)]
+    unknown = sorted(set(kwargs) - set(valid))
+    if unknown:
+        raise ValueError(f"unknown ego parameter(s) {unknown}; valid keys: {', '.join(valid)}")
+    return EgoParams(**kwargs)
+
+
+def make_config(**kwargs: Any) -> EnvConfig:
+    """Build an :class:`EnvConfig`, rejecting unknown keys.
+
+    Args:
+        **kwargs: fields of :class:`EnvConfig`. ``towns`` may be one name or a sequence of names;
+            ``ego`` and ``camera`` may be dicts of their fields.
+
+    Returns:
+        The frozen config.
+
+    Raises:
+        ValueError: for an unknown key (the message lists the valid ones) or an invalid value.
+    """
+    valid = [f.name for f in fields(EnvConfig)]
+    unknown = sorted(set(kwargs) - set(valid))
+    if unknown:
+        raise ValueError(f"unknown env config key(s) {unknown}; valid keys: {', '.join(valid)}")
+    if "towns" in kwargs:
+        towns = kwargs["towns"]
+        kwargs["towns"] = (towns,) if isinstance(towns, str) else tuple(towns)
+    if isinstance(kwargs.get("ego"), Mapping):
+        kwargs["ego"] = make_ego_params(**kwargs["ego"])
+    if isinstance(kwargs.get("camera"), Mapping):
+        kwargs["camera"] = make_camera_config(**kwargs["camera"])
+    return EnvConfig(**kwargs)

@@ -1,0 +1,501 @@
+"""The town driving environment (Gymnasium API) and the reference-path tracker."""
+
+from __future__ import annotations
+
+import bisect
+import importlib
+import importlib.util
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from town_gym.actions import _CONTROLS, N_ACTIONS, validate_action
+from town_gym.config import EnvConfig, domain_label, make_config
+from town_gym.dynamics import EgoState, initial_state, wrap_angle
+from town_gym.dynamics import step as dynamics_step
+from town_gym.metrics import EpisodeMetrics
+from town_gym.observations import make_observation
+from town_gym.reward import RewardInputs, reward_terms, total
+from town_gym.termination import (
+    GOAL_RADIUS,
+    OVERSHOOT_MARGIN,
+    LaneMonitor,
+    StructureIndex,
+    TerminationTracker,
+    boxes_overlap,
+)
+
+KMH = 3.6  # (km/h) / (m/s)
+HEADING_NORMALISATION = "e_head = |wrap(yaw - path_heading)| / pi, in [0, 1]"
+RESET_OPTIONS = ("town", "route")
+
+
+@dataclass(frozen=True, slots=True)
+class PathState:
+    """The ego's pose relative to the route's reference path.
+
+    Attributes:
+        progress: arc length of the projection onto the reference polyline, m (extrapolated
+            along the first and last segments before the start and past the end).
+        lateral: signed distance to the polyline, m, positive left of the path direction.
+        distance: unsigned distance to the polyline, m (``d_lat`` of the reward).
+        heading_error: ``wrap(yaw - path heading)``, rad.
+        e_head: normalised heading error ``|heading_error| / pi`` in ``[0, 1]``.
+        path_heading: tangent heading at the projection, rad.
+        v_par: velocity along the tangent, m/s.
+        v_perp: velocity across the tangent, m/s, positive left.
+        index: segment of the projection (vertex ``index`` to ``index + 1``).
+        goal_distance: straight-line distance from the ego centre to the goal, m.
+        remaining: goal arc length minus progress, m.
+    """
+
+    progress: float
+    lateral: float
+    distance: float
+    heading_error: float
+    e_head: float
+    path_heading: float
+    v_par: float
+    v_perp: float
+    index: int
+    goal_distance: float
+    remaining: float
+
+
+class ReferencePath:
+    """A route's reference polyline, precomputed as Python floats for per-step queries.
+
+    The projection searches a window of segments around the previous one (a few behind, and ahead
+    as far as the car can move in one step plus a margin), never the whole path.
+
+    Args:
+        route: the :class:`town_gym.town.Route`.
+    """
+
+    BACK = 4  # segments searched behind the previous projection
+    AHEAD = 6  # segments searched ahead beyond the step's travel
+
+    def __init__(self, route) -> None:
+        path = np.asarray(route.path, dtype=np.float64)
+        if path.ndim != 2 or path.shape[0] < 2 or path.shape[1] != 2:
+            raise ValueError(f"route {route.town}/{route.name}: path must be (N >= 2, 2)")
+        self.route = route
+        self.xs = path[:, 0].tolist()
+        self.ys = path[:, 1].tolist()
+        self.s = np.asarray(route.s, dtype=np.float64).tolist()
+        self.h = np.asarray(route.heading, dtype=np.float64).tolist()
+        n = len(self.xs)
+        self.n_seg = n - 1
+        tx, ty, ln, ds = [], [], [], []
+        for j in range(self.n_seg):
+            dx = self.xs[j + 1] - self.xs[j]
+            dy = self.ys[j + 1] - self.ys[j]
+            length = math.hypot(dx, dy)
+            if length <= 1e-9:
+                raise ValueError(f"route {route.town}/{route.name}: repeated path point at index {j}")
+            tx.append(dx / length)
+            ty.append(dy / length)
+            ln.append(length)
+            ds.append((self.s[j + 1] - self.s[j]) / length)
+        self.tx, self.ty, self.seg_len, self.seg_scale = tx, ty, ln, ds
+        self.min_seg = min(ln)
+        self.dh = [wrap_angle(self.h[j + 1] - self.h[j]) for j in range(self.n_seg)]
+        # curvature at vertices: heading change over the arc between the neighbouring vertices
+        kappa = []
+        for j in range(n):
+            a, b = max(j - 1, 0), min(j + 1, n - 1)
+            span = self.s[b] - self.s[a]
+            kappa.append(wrap_angle(self.h[b] - self.h[a]) / span if span > 0 else 0.0)
+        self.kappa = kappa
+        self.length = self.s[-1]
+        self.goal = (float(route.goal[0]), float(route.goal[1]))
+        j, u, rho, _, _ = self._project_range(self.goal[0], self.goal[1], 0, self.n_seg)
+        self.goal_progress = rho
+
+    def _project_range(self, x: float, y: float, j0: int, j1: int) -> tuple[int, float, float, float, float]:
+        """Best projection over segments ``j0 .. j1 - 1``: (segment, u, progress, lateral, d^2)."""
+        xs, ys, tx, ty, ln = self.xs, self.ys, self.tx, self.ty, self.seg_len
+        last = self.n_seg - 1
+        best_j, best_u, best_d2 = j0, 0.0, math.inf
+        for j in range(j0, j1):
+            dx = x - xs[j]
+            dy = y - ys[j]
+            u = dx * tx[j] + dy * ty[j]
+            if u < 0.0 and j > 0:
+                u = 0.0
+            elif u > ln[j] and j < last:
+                u = ln[j]
+            ex = dx - u * tx[j]
+            ey = dy - u * ty[j]
+            d2 = ex * ex + ey * ey
+            if d2 < best_d2:
+                best_j, best_u, best_d2 = j, u, d2
+        j = best_j
+        dx = x - xs[j]
+        dy = y - ys[j]
+        cross = tx[j] * dy - ty[j] * dx
+        d = math.sqrt(best_d2)
+        lateral = d if cross >= 0.0 else -d
+        rho = self.s[j] + best_u * self.seg_scale[j]
+        return j, best_u, rho, lateral, best_d2
+
+    def project(self, ego: EgoState, hint: int | None, dt: float) -> PathState:
+        """Project the ego onto the path.
+
+        Args:
+            ego: the ego state.
+            hint: segment of the previous projection, or ``None`` for a full search (reset).
+            dt: control step, s (bounds how far the car moved since the hint).
+
+        Returns:
+            The path state.
+        """
+        x, y = ego.x, ego.y
+        if hint is None:
+            j0, j1 = 0, self.n_seg
+        else:
+            reach = int(ego.speed * dt / self.min_seg) + self.AHEAD
+            j0 = hint - self.BACK if hint > self.BACK else 0
+            j1 = hint + reach + 1
+            if j1 > self.n_seg:
+                j1 = self.n_seg
+        j, u, rho, lateral, d2 = self._project_range(x, y, j0, j1)
+        frac = u / self.seg_len[j]
+        if frac < 0.0:
+            frac = 0.0
+        elif frac > 1.0:
+            frac = 1.0
+        ph = self.h[j] + frac * self.dh[j]
+        he = wrap_angle(ego.yaw - ph)
+        rel = ego.yaw + ego.slip - ph
+        v = ego.speed
+        gx, gy = self.goal
+        return PathState(
+            rho, lateral, abs(lateral), he, abs(he) / math.pi, ph, v * math.cos(rel), v * math.sin(rel), j,
+            math.hypot(x - gx, y - gy), self.goal_progress - rho,
+        )
+
+    def point_at(self, s: float) -> tuple[float, float]:
+        """Point of the path at arc length ``s``, m (clamped to the path's ends)."""
+        if s <= 0.0:
+            return self.xs[0], self.ys[0]
+        if s >= self.length:
+            return self.xs[-1], self.ys[-1]
+        j = bisect.bisect_right(self.s, s) - 1
+        f = (s - self.s[j]) / (self.s[j + 1] - self.s[j])
+        return self.xs[j] + f * (self.xs[j + 1] - self.xs[j]), self.ys[j] + f * (self.ys[j + 1] - self.ys[j])
+
+    def heading_at(self, s: float) -> float:
+        """Tangent heading at arc length ``s``, rad (clamped to the path's ends)."""
+        if s <= 0.0:
+            return self.h[0]
+        if s >= self.length:
+            return self.h[-1]
+        j = bisect.bisect_right(self.s, s) - 1
+        f = (s - self.s[j]) / (self.s[j + 1] - self.s[j])
+        return wrap_angle(self.h[j] + f * self.dh[j])
+
+    def curvature_at(self, s: float) -> float:
+        """Path curvature at arc length ``s``, 1/m, positive for a left turn (0 past the ends)."""
+        if s < 0.0 or s > self.length:
+            return 0.0
+        j = bisect.bisect_right(self.s, s) - 1
+        if j >= self.n_seg:
+            return self.kappa[-1]
+        f = (s - self.s[j]) / (self.s[j + 1] - self.s[j])
+        return self.kappa[j] + f * (self.kappa[j + 1] - self.kappa[j])
+
+
+def _get_town(name: str):
+    from town_gym.towns import get_town
+
+    return get_town(name)
+
+
+class TownDrivingEnv(gym.Env):
+    """Drive a Tesla-Model-3-sized car along a fixed route in a CARLA-like town.
+
+    ## Description
+
+    A reproduction of the paper's CARLA protocol without a simulator server: four towns echoing
+    CARLA's Town03-Town06 (highway-env lanes as geometry, static scenery as polygons), six fixed
+    routes R0-R5 each. Each episode picks a town of the env's pool uniformly, then a route of it
+    uniformly (or the ones given in ``reset(options=...)``), places the car at the route's start
+    at rest, and asks the agent to reach the goal. The reference path of the route drives the
+    reward, the terminations and success; the paper's agents never observe it (the camera
+    observation), the privileged ``state`` observation does.
+
+    This class subclasses ``gymnasium.Env`` directly, not highway-env's ``AbstractEnv``:
+    ``AbstractEnv`` brings a shallowly-merged config dict (typos become defaults), a ``Vehicle``
+    whose bicycle uses the car length as wheelbase and reverses under braking, a closest-lane scan
+    over every lane each step, and per-frame redrawing of every lane. From highway-env we reuse the
+    ``RoadNetwork`` and lane classes as geometry (through ``town_gym.town``).
+
+    ## Action Space
+
+    ``Discrete(147)``: index = ``i_steer * 21 + i_long`` over steer
+    ``[-0.5, -0.25, -0.1, 0.0, 0.1, 0.25, 0.5]`` and longitudinal command
+    ``[-1.0, -0.9, ..., 1.0]`` (positive throttle, negative brake magnitude); see
+    :mod:`town_gym.actions` (``ACTION_TABLE``, ``index_to_control``, ``control_to_index``). Steer 1
+    is a 35 deg front-wheel angle (:class:`town_gym.dynamics.EgoParams`). An index outside
+    ``[0, 147)``, a float or an array of another shape raises ``ValueError``.
+
+    ## Observation Space
+
+    Pluggable (``observation=`` argument, :mod:`town_gym.observations`). The default ``"state"``
+    is a privileged ``Box(28,)`` float32 vector:
+
+    | index | field | unit |
+    |-------|-------|------|
+    | 0 | speed | m/s |
+    | 1 | lateral offset from the reference path (+ left) | m |
+    | 2, 3 | sin, cos of the heading error | - |
+    | 4, 5 | velocity along / across the path | m/s |
+    | 6-9 | path curvature 0, 5, 10, 20 m ahead | 1/m |
+    | 10-17 | path points 5, 10, 20, 40 m ahead in the ego frame (x fwd, y left) | m |
+    | 18, 19 | distance to the current lane's left / right edge | m |
+    | 20, 21 | off-road, wrong-lane indicators | - |
+    | 22 | remaining arc length to the goal | m |
+    | 23 | straight-line distance to the goal | m |
+    | 24-26 | last steer, throttle, brake | - |
+    | 27 | low-speed counter as a fraction of 10 s | - |
+
+    ## Rewards
+
+    The paper's equation (:mod:`town_gym.reward`): ``50 Δρ - 10 min(d_lat, 1.5)^2 - 20 wl
+    - 50 min(e_head, 0.5)^2 - (|v_par - 5| + 2 |v_perp| + 2 [v_par < -0.5]) + r_slow - 20 off
+    - 5 n_inv - 500 n_col + 200 goal - 0.05``, with ``e_head = |Δψ| / π``. Every term is in
+    ``info["reward_terms"]`` (they sum to the reward) and every raw quantity in ``info``.
+
+    ## Starting State
+
+    The route's start pose (x, y, heading), at rest, no steering. No noise: the episode is fully
+    determined by the (town, route) pair and the actions.
+
+    ## Episode End
+
+    Terminated (``info["termination"]``, :mod:`town_gym.termination`): ``"goal"`` (within 2.0 m),
+    ``"collision"`` (with a solid structure), ``"off_road"`` (1.0 s continuous), ``"wrong_lane"``
+    (3.0 s continuous), ``"low_speed"`` (below 1.0 km/h for 10 s), ``"overshoot"`` (2 m past the
+    goal along the path without reaching it). Off-road and wrong-lane only count after a 1.0 s
+    grace period. Truncated: ``"timeout"`` after ``max_steps`` (2000) steps. At the end
+    ``info["episode"]`` (and ``info["episode_metrics"]``, which SB3's ``Monitor`` and Gymnasium's
+    ``RecordEpisodeStatistics`` leave alone as they overwrite ``"episode"``) holds the per-episode
+    metrics of :mod:`town_gym.metrics`.
+
+    ## Arguments
+
+    ``gym.make("town_gym:TownGym/Town05-v0", **kwargs)`` with the fields of
+    :class:`town_gym.config.EnvConfig` as keyword arguments (unknown ones are an error):
+    ``towns``, ``route``, ``observation``, ``max_steps``, ``dt``, ``traffic`` (False only),
+    ``ego`` (dict or ``EgoParams``), ``camera`` (dict or ``CameraConfig``), plus ``render_mode``.
+    ``reset(seed=..., options={"town": "Town05", "route": "R2"})`` fixes the episode's town
+    (which must be in the pool) and route.
+
+    Registered ids: ``TownGym/Town03-v0`` ... ``TownGym/Town06-v0`` (one town each),
+    ``TownGym/SourceTowns-v0`` (Town05, Town06) and ``TownGym/HeldOutTowns-v0`` (Town03, Town04).
+
+    >>> import gymnasium as gym, town_gym
+    >>> env = gym.make("TownGym/Town05-v0")
+    >>> obs, info = env.reset(seed=0, options={"route": "R0"})
+    >>> obs.shape, info["town"], info["route"]
+    ((28,), 'Town05', 'R0')
+
+    ## Version History
+
+    * v0: initial version (ego-only, state observation; the camera observation is added by
+      ``town_gym.camera``).
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+
+    def __init__(
+        self, config: EnvConfig | None = None, render_mode: str | None = None, **kwargs: Any
+    ) -> None:
+        if config is not None and kwargs:
+            raise ValueError("pass either config=EnvConfig(...) or keyword arguments, not both")
+        self.config: EnvConfig = config if config is not None else make_config(**kwargs)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self.action_space = gym.spaces.Discrete(N_ACTIONS)
+        self._observation = make_observation(self.config.observation, self.config)
+        self.observation_space = self._observation.space()
+        self.dt = self.config.dt
+        self.params = self.config.ego
+        self.tracker = TerminationTracker(self.dt, self.config.max_steps)
+        self.metrics = EpisodeMetrics()
+        self._towns: dict = {}
+        self._refs: dict = {}
+        self._structures: dict = {}
+        self._monitors: dict = {}
+        self._renderer = None
+        self.town = None
+        self.route = None
+        self.reference: ReferencePath | None = None
+        self.ego: EgoState | None = None
+        self.vehicles: tuple[EgoState, ...] = ()
+        self.path_state: PathState | None = None
+        self.lane_state = None
+        self.last_control: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._needs_reset = True
+
+    # ---- set-up per episode ----------------------------------------------------------------
+    def _town(self, name: str):
+        town = self._towns.get(name)
+        if town is None:
+            town = self._towns[name] = _get_town(name)
+            self._structures[name] = StructureIndex(town.structures)
+            self._monitors[name] = LaneMonitor(town)
+        return town
+
+    def _choose(self, options: dict | None) -> tuple[str, str]:
+        options = {} if options is None else options
+        if not isinstance(options, dict):
+            raise ValueError(f"options must be a dict with keys among {list(RESET_OPTIONS)}, got {options!r}")
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; valid options: {list(RESET_OPTIONS)}")
+        pool = self.config.towns
+        town_name = options.get("town")
+        if town_name is None:
+            town_name = pool[int(self.np_random.integers(len(pool)))] if len(pool) > 1 else pool[0]
+        elif town_name not in pool:
+            raise ValueError(
+                f"town {town_name!r} is not in this env's town pool {list(pool)}; valid towns: {list(pool)}"
+            )
+        town = self._town(town_name)
+        route_name = options.get("route", self.config.route)
+        names = sorted(town.routes)
+        if route_name is None:
+            route_name = names[int(self.np_random.integers(len(names)))]
+        elif route_name not in town.routes:
+            raise ValueError(f"unknown route {route_name!r} for {town_name}; valid routes: {names}")
+        return town_name, route_name
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[Any, dict]:
+        """Start an episode (see the class docstring for ``options``)."""
+        super().reset(seed=seed)
+        town_name, route_name = self._choose(options)
+        self.town = self._towns[town_name]
+        self.route = self.town.routes[route_name]
+        key = (town_name, route_name)
+        ref = self._refs.get(key)
+        if ref is None:
+            ref = self._refs[key] = ReferencePath(self.route)
+        self.reference = ref
+        self._structure_index = self._structures[town_name]
+        self._lanes = self._monitors[town_name]
+        self._domain_label = domain_label(town_name)
+        x, y, yaw = self.route.start
+        self.ego = initial_state(self.params, x, y, yaw)
+        self.path_state = ref.project(self.ego, None, self.dt)
+        self.lane_state = self._lanes.reset(self.ego)
+        self._touching = frozenset(self._collisions(self.ego))
+        self.last_control = (0.0, 0.0, 0.0)
+        self.tracker.reset()
+        self.metrics.reset()
+        self._needs_reset = False
+        self._observation.reset(self)
+        info = {"town": town_name, "route": route_name, "domain_label": self._domain_label,
+                "termination": None, "e_head_normalisation": HEADING_NORMALISATION}
+        return self._observation.observe(self), info
+
+    @property
+    def n_slow(self) -> int:
+        """Consecutive steps below 1.0 km/h so far."""
+        return self.tracker.n_slow
+
+    def _collisions(self, ego: EgoState) -> list:
+        hits: list = [("structure", k) for k in self._structure_index.overlapping(
+            ego.x, ego.y, ego.yaw, ego.length, ego.width, ego.corners())]
+        for k, other in enumerate(self.vehicles):
+            if boxes_overlap(ego, other):
+                hits.append(("vehicle", k))
+        return hits
+
+    # ---- step ------------------------------------------------------------------------------
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+        """Apply one of the 147 actions for one control step (0.05 s)."""
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step() (the episode has ended or never started)")
+        control = _CONTROLS[validate_action(action)]
+        steer, throttle, brake = control
+        prev = self.ego
+        ego = dynamics_step(self.params, prev, steer, throttle, brake, self.dt)
+        self.ego = ego
+        self.last_control = control
+        prev_progress = self.path_state.progress
+        ps = self.reference.project(ego, self.path_state.index, self.dt)
+        self.path_state = ps
+        n_inv = self._lanes.update(ego)
+        lane = self._lanes.state
+        self.lane_state = lane
+        touching = self._touching
+        if self._structure_index.grid or self.vehicles:
+            now = frozenset(self._collisions(ego))
+            n_col = len(now - touching)
+            self._touching = now
+        else:
+            n_col = 0
+        goal = ps.goal_distance < GOAL_RADIUS
+        overshoot = ps.progress > self.reference.goal_progress + OVERSHOOT_MARGIN
+        speed_kmh = ego.speed * KMH
+        mode, truncated = self.tracker.update(
+            off_road=lane.off_road, wrong_lane=lane.wrong_lane, speed_kmh=speed_kmh,
+            n_collisions=n_col, goal=goal, overshoot=overshoot,
+        )
+        dp = ps.progress - prev_progress
+        q = RewardInputs(dp, ps.distance, ps.e_head, ps.v_par, ps.v_perp, lane.wrong_lane, lane.off_road,
+                         n_inv, n_col, goal, speed_kmh, self.tracker.n_slow)
+        terms = reward_terms(q, self.dt)
+        reward = total(terms)
+        terminated = mode is not None and not truncated
+        step_dist = math.hypot(ego.x - prev.x, ego.y - prev.y)
+        self.metrics.add(step_dist, ps.distance, abs(ps.heading_error), ego.speed, n_inv, n_col, reward)
+        info = {
+            "town": self.town.name, "route": self.route.name, "domain_label": self._domain_label,
+            "termination": mode, "reward_terms": terms,
+            "progress": ps.progress, "delta_progress": dp, "d_lat": ps.distance, "lateral_offset": ps.lateral,
+            "heading_error": ps.heading_error, "e_head": ps.e_head,
+            "e_head_normalisation": HEADING_NORMALISATION,
+            "v_par": ps.v_par, "v_perp": ps.v_perp, "speed_kmh": speed_kmh,
+            "wrong_lane": lane.wrong_lane, "off_road": lane.off_road, "n_invasions": n_inv,
+            "n_collisions": n_col, "goal": goal, "goal_distance": ps.goal_distance,
+            "n_slow": self.tracker.n_slow, "step": self.tracker.t,
+        }
+        if mode is not None:
+            self._needs_reset = True
+            ep = self.metrics.summary(mode, self.town.name, self.route.name)
+            info["episode"] = ep
+            info["episode_metrics"] = ep
+        obs = self._observation.observe(self)
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, truncated, info
+
+    # ---- rendering -------------------------------------------------------------------------
+    def render(self) -> Any:
+        """Render through ``town_gym.render`` (the camera package provides it)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self._renderer is None:
+            if importlib.util.find_spec("town_gym.render") is None:
+                raise RuntimeError(
+                    "rendering needs town_gym.render, which this installation does not have yet; "
+                    "use render_mode=None"
+                )
+            self._renderer = importlib.import_module("town_gym.render").make_renderer(self)
+        return self._renderer.render(self)
+
+    def close(self) -> None:
+        """Release the renderer, if any."""
+        if self._renderer is not None and hasattr(self._renderer, "close"):
+            self._renderer.close()
+        self._renderer = None
