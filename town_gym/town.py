@@ -1,0 +1,625 @@
+"""Town data model: lanes (a highway-env ``RoadNetwork``), scenery polygons, routes and a lane index.
+
+Frames (see ``docs/architecture.md``): x east, y north, metres; heading counter-clockwise from +x.
+A lane's lateral coordinate is positive to the LEFT of its direction of travel. highway-env's
+``StraightLane``, ``SineLane`` and ``PolyLaneFixedWidth`` follow that rule in this y-up frame as they
+are. ``CircularLane`` also does, but its ``clockwise`` flag is named for highway-env's y-down drawing:
+``clockwise=True`` means the phase *increases* along the lane, which is counter-clockwise (a left
+curve) in our y-up frame. The builders in ``town_gym/towns`` construct every arc through one helper
+that takes the turning direction in our frame, so nothing else needs to know.
+
+The :class:`LaneIndex` answers "which lanes contain this point" and "which lane is closest" without
+calling highway-env's generic ``local_coordinates`` (slow for ``PolyLane`` and a full scan in
+``RoadNetwork.get_closest_lane_index``). It samples every lane's centre line once (exact two-point
+segments for straight pieces, <= 0.5 m chords for curves, whose chord error is below 4 mm for the
+8 m minimum radius), buckets the segments into a uniform grid and projects points with a compiled
+kernel that only looks at the segments of one cell.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+from highway_env.road.lane import AbstractLane, CircularLane, SineLane, StraightLane
+from highway_env.road.road import RoadNetwork
+
+LaneId = tuple[str, str, int]
+
+MARKING_KINDS = ("broken_white", "solid_white", "double_yellow", "stop_line")
+
+
+@dataclass(frozen=True)
+class Marking:
+    """A painted line on the road surface.
+
+    Attributes:
+        kind: one of ``MARKING_KINDS``.
+        points: (N, 2) polyline, metres.
+        width: line width in metres (``double_yellow``: total width of both lines and the gap).
+    """
+
+    kind: str
+    points: np.ndarray
+    width: float = 0.15
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A flat ground polygon; surfaces are painted in list order (later ones on top).
+
+    Attributes:
+        kind: ``"road"``, ``"sidewalk"``, ``"curb"``, ``"grass"``, ``"median"``, ``"water"``, ...
+        polygon: (N, 2) vertices, metres.
+    """
+
+    kind: str
+    polygon: np.ndarray
+
+
+@dataclass(frozen=True)
+class Structure:
+    """A vertical prism: the camera shows it and the car collides with it when ``solid``.
+
+    Attributes:
+        kind: ``"building"``, ``"barrier"``, ``"tunnel_wall"``, ``"pole"``, ``"pillar"``, ``"wall"``.
+        polygon: (N, 2) footprint, counter-clockwise, metres.
+        height: top above ground, metres.
+        solid: whether touching it is a collision.
+    """
+
+    kind: str
+    polygon: np.ndarray
+    height: float
+    solid: bool = True
+
+
+@dataclass(frozen=True)
+class Ceiling:
+    """An overhead slab (tunnel roof, overpass deck).
+
+    Attributes:
+        polygon: (N, 2) footprint, metres.
+        height: height of its underside above the ground, metres.
+    """
+
+    polygon: np.ndarray
+    height: float
+
+
+@dataclass(frozen=True)
+class Route:
+    """A fixed driving task: a connected lane sequence with a dense reference path.
+
+    Attributes:
+        name: ``"R0"`` ... ``"R5"``.
+        town: the town's name.
+        lanes: connected lane sequence (highway-env lane indices).
+        start: start pose (x, y, heading), metres and radians.
+        goal: goal position (x, y), metres.
+        path: (N, 2) reference polyline from start to goal, spacing <= 0.5 m.
+        s: (N,) arc length along ``path``, metres, ``s[0] == 0``.
+        heading: (N,) tangent heading of ``path``, radians.
+        lane_of_point: (N,) index into ``lanes`` of the lane each path point lies on.
+        tags: feature tags (``"straight"``, ``"curve"``, ``"left_turn"``, ``"right_turn"``, ...).
+    """
+
+    name: str
+    town: str
+    lanes: tuple[LaneId, ...]
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    path: np.ndarray
+    s: np.ndarray
+    heading: np.ndarray
+    tags: tuple[str, ...]
+    lane_of_point: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @property
+    def length(self) -> float:
+        """Route length from start to goal along the reference path, metres."""
+        return float(self.s[-1])
+
+
+# --------------------------------------------------------------------------------------------
+# Lane index
+# --------------------------------------------------------------------------------------------
+
+# Columns of the packed per-segment float table: chord start, unit direction, chord length, half
+# width, lane s at the start, s per chord metre; for arcs also centre, radius, start phase, +1/-1
+# for counter-clockwise / clockwise travel (y-up) and the segment's arc length.
+_AX, _AY, _UX, _UY, _LEN, _HW, _S0, _SCALE, _CX, _CY, _R, _PHI, _DIR, _SLEN = range(14)
+_NF = 14
+# Columns of the packed per-segment int table: lane number, first / last segment of its lane, arc.
+_LANE, _FIRST, _LAST, _ARC = range(4)
+
+_CURVE_SPACING = 0.5  # metres between centre-line samples of curved lanes
+_STRAIGHT_PIECE = 5.0  # metres; straight lanes are cut into pieces so that grid boxes stay tight
+
+
+@numba.njit(cache=True)
+def _locate_kernel(x, y, grid, ptr, segs, fl, it, out_lane, out_s, out_lat):  # pragma: no cover
+    """Lanes whose surface contains (x, y); writes lane numbers, s and lat; returns the count."""
+    ix = int(math.floor((x - grid[0]) * grid[2]))
+    iy = int(math.floor((y - grid[1]) * grid[2]))
+    nx = int(grid[3])
+    ny = int(grid[4])
+    if ix < 0 or iy < 0 or ix >= nx or iy >= ny:
+        return 0
+    c = iy * nx + ix
+    n = 0
+    found = -1
+    cap = out_lane.shape[0]
+    for k in range(ptr[c], ptr[c + 1]):
+        j = segs[k]
+        ln = it[j, _LANE]
+        if ln == found:
+            continue
+        dx = x - fl[j, _AX]
+        dy = y - fl[j, _AY]
+        ux = fl[j, _UX]
+        uy = fl[j, _UY]
+        t = dx * ux + dy * uy
+        lat = ux * dy - uy * dx
+        h = fl[j, _HW]
+        inside = False
+        s = 0.0
+        if it[j, _ARC] == 1:
+            # exact annulus sector of a circular lane
+            cx = x - fl[j, _CX]
+            cy = y - fl[j, _CY]
+            r = math.sqrt(cx * cx + cy * cy)
+            dphi = math.atan2(cy, cx) - fl[j, _PHI]
+            dphi = (dphi + math.pi) % (2.0 * math.pi) - math.pi
+            sl = fl[j, _DIR] * dphi * fl[j, _R]
+            lat = fl[j, _DIR] * (fl[j, _R] - r)
+            if sl >= 0.0 and sl <= fl[j, _SLEN] and abs(lat) <= h:
+                if n < cap:
+                    out_lane[n] = ln
+                    out_s[n] = fl[j, _S0] + sl
+                    out_lat[n] = lat
+                    n += 1
+                    found = ln
+            continue
+        if t >= 0.0 and t <= fl[j, _LEN] and abs(lat) <= h:
+            inside = True
+            s = fl[j, _S0] + t * fl[j, _SCALE]
+        elif it[j, _FIRST] == 0 and t < 0.0:
+            # outer side of a bend: the wedge between this segment and the previous one
+            d2 = dx * dx + dy * dy
+            q = j - 1
+            t_prev = (x - fl[q, _AX]) * fl[q, _UX] + (y - fl[q, _AY]) * fl[q, _UY]
+            if d2 <= h * h and t_prev > fl[q, _LEN]:
+                inside = True
+                s = fl[j, _S0]
+                lat = math.sqrt(d2) if lat >= 0.0 else -math.sqrt(d2)
+        if inside and n < cap:
+            out_lane[n] = ln
+            out_s[n] = s
+            out_lat[n] = lat
+            n += 1
+            found = ln
+    return n
+
+
+@numba.njit(cache=True)
+def _near_kernel(x, y, k0, k1, segs, fl, it, out_lane, out_s, out_lat, out_d):  # pragma: no cover
+    """Per lane among segments segs[k0:k1] (grouped by lane): projection with extended ends.
+
+    The lateral coordinate is measured from the nearest segment (its line when the foot falls on
+    it, the vertex distance otherwise); before the first and after the last segment the lane is
+    extended straight, as highway-env's ``StraightLane`` does. ``out_d`` gets highway-env's
+    ``AbstractLane.distance``: ``|lat| + max(s - length, 0) + max(-s, 0)``. Returns the lane count.
+    """
+    n = -1
+    cur = -1
+    best = 1e300
+    cap = out_lane.shape[0]
+    for k in range(k0, k1):
+        j = segs[k]
+        ln = it[j, _LANE]
+        if ln != cur:
+            if n + 1 >= cap:
+                break
+            n += 1
+            cur = ln
+            best = 1e300
+            out_lane[n] = ln
+        if it[j, _ARC] == 1:
+            cx = x - fl[j, _CX]
+            cy = y - fl[j, _CY]
+            r = math.sqrt(cx * cx + cy * cy)
+            dphi = math.atan2(cy, cx) - fl[j, _PHI]
+            dphi = (dphi + math.pi) % (2.0 * math.pi) - math.pi
+            rad = fl[j, _R]
+            sl = fl[j, _DIR] * dphi * rad
+            tc = sl
+            if tc < 0.0 and it[j, _FIRST] == 0:
+                tc = 0.0
+            if tc > fl[j, _SLEN] and it[j, _LAST] == 0:
+                tc = fl[j, _SLEN]
+            lat = fl[j, _DIR] * (rad - r)
+            if tc == sl:
+                d2 = (rad - r) * (rad - r)
+            else:
+                ph = fl[j, _PHI] + fl[j, _DIR] * tc / rad
+                ex = cx - rad * math.cos(ph)
+                ey = cy - rad * math.sin(ph)
+                d2 = ex * ex + ey * ey
+                lat = math.sqrt(d2) if lat >= 0.0 else -math.sqrt(d2)
+            if d2 < best:
+                best = d2
+                out_s[n] = fl[j, _S0] + tc
+                out_lat[n] = lat
+            continue
+        dx = x - fl[j, _AX]
+        dy = y - fl[j, _AY]
+        ux = fl[j, _UX]
+        uy = fl[j, _UY]
+        t = dx * ux + dy * uy
+        seg_len = fl[j, _LEN]
+        tc = t
+        if tc < 0.0 and it[j, _FIRST] == 0:
+            tc = 0.0
+        if tc > seg_len and it[j, _LAST] == 0:
+            tc = seg_len
+        px = dx - tc * ux
+        py = dy - tc * uy
+        d2 = px * px + py * py
+        if d2 < best:
+            best = d2
+            lat = ux * dy - uy * dx
+            if tc != t:
+                lat = math.sqrt(d2) if lat >= 0.0 else -math.sqrt(d2)
+            s = fl[j, _S0] + tc * fl[j, _SCALE]
+            out_s[n] = s
+            out_lat[n] = lat
+    count = n + 1
+    for m in range(count):
+        ln = out_lane[m]
+        s = out_s[m]
+        d = abs(out_lat[m])
+        if s < 0.0:
+            d += -s
+        out_d[m] = d
+    return count
+
+
+@numba.njit(cache=True)
+def _over_length(out_s, out_d, lengths, out_lane, count):  # pragma: no cover
+    for m in range(count):
+        extra = out_s[m] - lengths[out_lane[m]]
+        if extra > 0.0:
+            out_d[m] += extra
+
+
+class LaneIndex:
+    """Uniform-grid index over sampled lane centre lines.
+
+    Args:
+        lane_ids: the lanes, in a fixed order (lane number = position in this list).
+        lanes: the matching highway-env lanes.
+        cell: grid cell size, metres.
+        near_margin: extra reach of the closest-lane grid, metres: a lane whose centre line passes
+            within this distance of a point is always among that point's candidates.
+    """
+
+    def __init__(
+        self,
+        lane_ids: Sequence[LaneId],
+        lanes: Sequence[AbstractLane],
+        cell: float = 10.0,
+        near_margin: float = 6.0,
+    ) -> None:
+        self.lane_ids: tuple[LaneId, ...] = tuple(lane_ids)
+        self.number: dict[LaneId, int] = {lid: i for i, lid in enumerate(self.lane_ids)}
+        self.lanes: tuple[AbstractLane, ...] = tuple(lanes)
+        self.cell = float(cell)
+        self.near_margin = float(near_margin)
+        self.lengths = np.array([float(lane.length) for lane in self.lanes])
+        self.centrelines: list[np.ndarray] = []
+        rows_f, rows_i = [], []
+        for n, lane in enumerate(self.lanes):
+            pts = _sample_centreline(lane)
+            self.centrelines.append(pts)
+            d = np.diff(pts, axis=0)
+            seg_len = np.hypot(d[:, 0], d[:, 1])
+            keep = seg_len > 1e-9
+            pts_a, d, seg_len = pts[:-1][keep], d[keep], seg_len[keep]
+            poly_len = float(seg_len.sum())
+            scale = float(lane.length) / poly_len if poly_len > 0 else 1.0
+            s0 = np.concatenate([[0.0], np.cumsum(seg_len)[:-1]]) * scale
+            m = len(seg_len)
+            f = np.zeros((m, _NF))
+            f[:, _AX], f[:, _AY] = pts_a[:, 0], pts_a[:, 1]
+            f[:, _UX], f[:, _UY] = d[:, 0] / seg_len, d[:, 1] / seg_len
+            f[:, _LEN] = seg_len
+            f[:, _HW] = 0.5 * float(lane.width_at(0.0))
+            f[:, _S0] = s0
+            f[:, _SCALE] = scale
+            i = np.zeros((m, 4), dtype=np.int64)
+            i[:, _LANE] = n
+            i[0, _FIRST] = 1
+            i[-1, _LAST] = 1
+            if isinstance(lane, CircularLane):
+                i[:, _ARC] = 1
+                f[:, _CX], f[:, _CY] = lane.center[0], lane.center[1]
+                f[:, _R] = lane.radius
+                f[:, _DIR] = float(lane.direction)
+                s_edges = np.linspace(0.0, float(lane.length), len(pts))[:-1][keep]
+                f[:, _S0] = s_edges
+                f[:, _SLEN] = np.diff(np.append(s_edges, float(lane.length)))
+                f[:, _PHI] = lane.start_phase + lane.direction * s_edges / lane.radius
+            rows_f.append(f)
+            rows_i.append(i)
+        self._fl = np.ascontiguousarray(np.concatenate(rows_f))
+        self._it = np.ascontiguousarray(np.concatenate(rows_i))
+        fl = self._fl
+        bx = np.concatenate([fl[:, _AX], fl[:, _AX] + fl[:, _UX] * fl[:, _LEN]])
+        by = np.concatenate([fl[:, _AY], fl[:, _AY] + fl[:, _UY] * fl[:, _LEN]])
+        pad = float(fl[:, _HW].max()) + self.near_margin + cell
+        x0, y0 = float(bx.min()) - pad, float(by.min()) - pad
+        nx = int(math.ceil((float(bx.max()) + pad - x0) / cell))
+        ny = int(math.ceil((float(by.max()) + pad - y0) / cell))
+        self._grid = np.array([x0, y0, 1.0 / cell, nx, ny], dtype=np.float64)
+        self._surf_ptr, self._surf_segs = self._bucket(0.0)
+        self._near_ptr, self._near_segs = self._bucket(self.near_margin)
+        cap = len(self.lane_ids)
+        self._buf_lane = np.zeros(cap, dtype=np.int64)
+        self._buf_s = np.zeros(cap)
+        self._buf_lat = np.zeros(cap)
+        self._buf_d = np.zeros(cap)
+        self._all = np.arange(len(fl), dtype=np.int64)
+
+    def _bucket(self, margin: float) -> tuple[np.ndarray, np.ndarray]:
+        """CSR table cell -> segment numbers whose box (grown by half width + margin) meets the cell."""
+        fl = self._fl
+        x0, y0, inv, nx, ny = self._grid
+        nx, ny = int(nx), int(ny)
+        ex = fl[:, _AX] + fl[:, _UX] * fl[:, _LEN]
+        ey = fl[:, _AY] + fl[:, _UY] * fl[:, _LEN]
+        grow = fl[:, _HW] + margin + 1e-6
+        ix0 = np.floor((np.minimum(fl[:, _AX], ex) - grow - x0) * inv).astype(np.int64)
+        ix1 = np.floor((np.maximum(fl[:, _AX], ex) + grow - x0) * inv).astype(np.int64)
+        iy0 = np.floor((np.minimum(fl[:, _AY], ey) - grow - y0) * inv).astype(np.int64)
+        iy1 = np.floor((np.maximum(fl[:, _AY], ey) + grow - y0) * inv).astype(np.int64)
+        wx = ix1 - ix0 + 1
+        wy = iy1 - iy0 + 1
+        counts = wx * wy
+        seg = np.repeat(np.arange(len(fl)), counts)
+        start = np.repeat(np.cumsum(counts) - counts, counts)
+        local = np.arange(int(counts.sum())) - start
+        cx = ix0[seg] + local % wx[seg]
+        cy = iy0[seg] + local // wx[seg]
+        cells = cy * nx + cx
+        order = np.lexsort((seg, cells))
+        cells, seg = cells[order], seg[order]
+        ptr = np.searchsorted(cells, np.arange(nx * ny + 1)).astype(np.int64)
+        return ptr, np.ascontiguousarray(seg.astype(np.int64))
+
+    # ---- queries ---------------------------------------------------------------------------
+    def locate(self, x: float, y: float) -> list[tuple[LaneId, float, float]]:
+        """Lanes whose surface contains the point, with the point's lane coordinates.
+
+        Args:
+            x: east coordinate, metres.
+            y: north coordinate, metres.
+
+        Returns:
+            ``(lane_id, s, lat)`` for every lane with ``0 <= s <= length`` and
+            ``|lat| <= width / 2`` (lat positive to the left of the lane direction), metres.
+        """
+        n = _locate_kernel(
+            float(x), float(y), self._grid, self._surf_ptr, self._surf_segs, self._fl, self._it,
+            self._buf_lane, self._buf_s, self._buf_lat,
+        )
+        ids = self.lane_ids
+        return [(ids[self._buf_lane[k]], float(self._buf_s[k]), float(self._buf_lat[k])) for k in range(n)]
+
+    def lanes_at(self, x: float, y: float) -> list[LaneId]:
+        """Lanes whose surface contains the point (x, y), metres."""
+        n = _locate_kernel(
+            float(x), float(y), self._grid, self._surf_ptr, self._surf_segs, self._fl, self._it,
+            self._buf_lane, self._buf_s, self._buf_lat,
+        )
+        ids = self.lane_ids
+        buf = self._buf_lane
+        return [ids[buf[k]] for k in range(n)]
+
+    def lane_numbers_at(self, x: float, y: float) -> np.ndarray:
+        """Like :meth:`lanes_at` but returns lane numbers (positions in ``lane_ids``), a new array."""
+        n = _locate_kernel(
+            float(x), float(y), self._grid, self._surf_ptr, self._surf_segs, self._fl, self._it,
+            self._buf_lane, self._buf_s, self._buf_lat,
+        )
+        return self._buf_lane[:n].copy()
+
+    def _near(self, x: float, y: float, everything: bool) -> int:
+        if everything:
+            segs, k0, k1 = self._all, 0, len(self._all)
+        else:
+            ix = int(math.floor((x - self._grid[0]) * self._grid[2]))
+            iy = int(math.floor((y - self._grid[1]) * self._grid[2]))
+            nx, ny = int(self._grid[3]), int(self._grid[4])
+            if ix < 0 or iy < 0 or ix >= nx or iy >= ny:
+                return 0
+            c = iy * nx + ix
+            segs, k0, k1 = self._near_segs, int(self._near_ptr[c]), int(self._near_ptr[c + 1])
+        n = _near_kernel(
+            x, y, k0, k1, segs, self._fl, self._it, self._buf_lane, self._buf_s, self._buf_lat, self._buf_d
+        )
+        _over_length(self._buf_s, self._buf_d, self.lengths, self._buf_lane, n)
+        return n
+
+    def closest_lane(self, x: float, y: float, heading: float | None = None) -> LaneId:
+        """The lane closest to a point, as highway-env's ``RoadNetwork.get_closest_lane_index``.
+
+        The distance is highway-env's ``|lat| + max(s - length, 0) + max(-s, 0)`` plus, when a
+        heading is given, ``|wrap(heading - lane heading at s)|`` (weight 1 rad per metre).
+
+        Args:
+            x: east coordinate, metres.
+            y: north coordinate, metres.
+            heading: optional heading, radians.
+
+        Returns:
+            The lane id with the smallest distance (scanning every lane only when no lane passes
+            within ``near_margin`` of the point).
+        """
+        x, y = float(x), float(y)
+        for everything in (False, True):
+            n = self._near(x, y, everything)
+            if n == 0:
+                continue
+            d = self._buf_d[:n].copy()
+            if heading is not None:
+                for k in range(n):
+                    lane = self.lanes[self._buf_lane[k]]
+                    d[k] += abs(_wrap(heading - lane.heading_at(float(self._buf_s[k]))))
+            k = int(np.argmin(d))
+            if everything or d[k] <= self.near_margin:
+                return self.lane_ids[self._buf_lane[k]]
+        raise ValueError("the town has no lanes")
+
+    def lane_coordinates(self, lane_id: LaneId, x: float, y: float) -> tuple[float, float]:
+        """Lane coordinates (s, lat) of a point w.r.t. one lane, metres (ends extended straight)."""
+        n = self.number[lane_id]
+        rows = self._lane_rows(n)
+        _near_kernel(
+            float(x), float(y), 0, len(rows), rows, self._fl, self._it,
+            self._buf_lane, self._buf_s, self._buf_lat, self._buf_d,
+        )
+        return float(self._buf_s[0]), float(self._buf_lat[0])
+
+    def _lane_rows(self, n: int) -> np.ndarray:
+        if not hasattr(self, "_lane_ptr"):
+            self._lane_ptr = np.searchsorted(self._it[:, _LANE], np.arange(len(self.lane_ids) + 1))
+        return self._all[self._lane_ptr[n] : self._lane_ptr[n + 1]]
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _sample_centreline(lane: AbstractLane) -> np.ndarray:
+    """Centre-line samples: straight pieces of <= 5 m for straight lanes, <= 0.5 m chords otherwise."""
+    length = float(lane.length)
+    exact_straight = isinstance(lane, StraightLane) and not isinstance(lane, SineLane)
+    spacing = _STRAIGHT_PIECE if exact_straight else _CURVE_SPACING
+    n = max(2, int(math.ceil(length / spacing)) + 1)
+    s = np.linspace(0.0, length, n)
+    return np.array([lane.position(float(si), 0.0) for si in s], dtype=np.float64)
+
+
+# --------------------------------------------------------------------------------------------
+# Town
+# --------------------------------------------------------------------------------------------
+
+
+class Town:
+    """A built town: lanes, scenery, junction lanes, routes and the lane index.
+
+    Build one through :func:`town_gym.towns.get_town`; the fields are read-only by convention.
+
+    Attributes:
+        name: ``"Town03"`` ... ``"Town06"``.
+        domain_label: 0 for Town05, 1 for Town06, ``None`` for the held-out towns.
+        bounds: (xmin, ymin, xmax, ymax) of all geometry, metres.
+        network: the highway-env road network (lane ids are its ``(from, to, index)`` triples).
+        surfaces, markings, structures, ceilings: static scenery.
+        routes: ``{"R0": Route, ...}``.
+        junction_lanes: lanes inside junctions (connectors, roundabout rings): no lane markings
+            there, so no lane-invasion events.
+        lane_index: the spatial index.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        domain_label: int | None,
+        network: RoadNetwork,
+        surfaces: Iterable[Surface],
+        markings: Iterable[Marking],
+        structures: Iterable[Structure],
+        ceilings: Iterable[Ceiling],
+        junction_lanes: Iterable[LaneId],
+        bounds: tuple[float, float, float, float] | None = None,
+        description: str = "",
+    ) -> None:
+        self.name = name
+        self.domain_label = domain_label
+        self.network = network
+        self.surfaces = tuple(surfaces)
+        self.markings = tuple(markings)
+        self.structures = tuple(structures)
+        self.ceilings = tuple(ceilings)
+        self.junction_lanes = frozenset(junction_lanes)
+        self.description = description
+        ids, lanes = [], []
+        for a, to_dict in network.graph.items():
+            for b, lane_list in to_dict.items():
+                for i, lane in enumerate(lane_list):
+                    ids.append((a, b, i))
+                    lanes.append(lane)
+        unknown = self.junction_lanes - set(ids)
+        if unknown:
+            raise ValueError(f"{name}: junction lanes not in the network: {sorted(unknown)[:5]}")
+        self.lane_index = LaneIndex(ids, lanes)
+        if bounds is None:
+            pts = [p.polygon for p in self.surfaces] + [c for c in self.lane_index.centrelines]
+            allp = np.concatenate(pts)
+            bounds = (float(allp[:, 0].min()), float(allp[:, 1].min()),
+                      float(allp[:, 0].max()), float(allp[:, 1].max()))
+        self.bounds = bounds
+        self.routes: dict[str, Route] = {}
+
+    # ---- lanes -----------------------------------------------------------------------------
+    @property
+    def lane_ids(self) -> tuple[LaneId, ...]:
+        """All lane ids in index order."""
+        return self.lane_index.lane_ids
+
+    def lane(self, lane_id: LaneId) -> AbstractLane:
+        """The highway-env lane of an id; raises ``KeyError`` naming the id if unknown."""
+        try:
+            return self.lane_index.lanes[self.lane_index.number[tuple(lane_id)]]
+        except KeyError:
+            raise KeyError(f"{self.name} has no lane {tuple(lane_id)!r}") from None
+
+    def lanes_at(self, x: float, y: float) -> list[LaneId]:
+        """Lanes whose surface contains the point (0 <= s <= length, |lat| <= width / 2)."""
+        return self.lane_index.lanes_at(x, y)
+
+    def locate(self, x: float, y: float) -> list[tuple[LaneId, float, float]]:
+        """``(lane_id, s, lat)`` for every lane containing the point (see :meth:`LaneIndex.locate`)."""
+        return self.lane_index.locate(x, y)
+
+    def closest_lane(self, x: float, y: float, heading: float | None = None) -> LaneId:
+        """Closest lane, as ``RoadNetwork.get_closest_lane_index`` (see :meth:`LaneIndex.closest_lane`)."""
+        return self.lane_index.closest_lane(x, y, heading)
+
+    def lane_coordinates(self, lane_id: LaneId, x: float, y: float) -> tuple[float, float]:
+        """(s, lat) of a point w.r.t. one lane, metres; lat positive to the lane's left."""
+        return self.lane_index.lane_coordinates(tuple(lane_id), x, y)
+
+    def is_junction_lane(self, lane_id: LaneId) -> bool:
+        """Whether a lane lies inside a junction (no markings, no lane invasion)."""
+        return tuple(lane_id) in self.junction_lanes
+
+    def successors(self, lane_id: LaneId) -> list[LaneId]:
+        """Lanes that start at the node where this lane ends and continue it geometrically."""
+        a, b, i = lane_id
+        end = self.lane(lane_id).position(self.lane(lane_id).length, 0.0)
+        out = []
+        for c, lane_list in self.network.graph.get(b, {}).items():
+            for j, lane in enumerate(lane_list):
+                if np.hypot(*(lane.position(0.0, 0.0) - end)) <= 0.1:
+                    out.append((b, c, j))
+        return out
+
+    def __repr__(self) -> str:
+        return (f"Town({self.name!r}, lanes={len(self.lane_ids)}, junction_lanes={len(self.junction_lanes)}, "
+                f"routes={sorted(self.routes)})")

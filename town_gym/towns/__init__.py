@@ -1,0 +1,58 @@
+"""The four towns: builders, names, the source / held-out split and a per-process cache.
+
+>>> from town_gym.towns import get_town
+>>> town = get_town("Town05")
+>>> sorted(town.routes)
+['R0', 'R1', 'R2', 'R3', 'R4', 'R5']
+"""
+
+from __future__ import annotations
+
+import importlib
+from functools import cache
+
+from town_gym.town import Town
+
+TOWN_NAMES: tuple[str, ...] = ("Town03", "Town04", "Town05", "Town06")
+SOURCE_TOWNS: tuple[str, ...] = ("Town05", "Town06")
+HELDOUT_TOWNS: tuple[str, ...] = ("Town03", "Town04")
+DOMAIN_LABELS: dict[str, int] = {"Town05": 0, "Town06": 1}
+
+
+def check_town_name(name: str) -> str:
+    """Return ``name`` if it is a town, else raise ``ValueError`` listing the valid names."""
+    if name not in TOWN_NAMES:
+        raise ValueError(f"unknown town {name!r}; valid towns: {', '.join(TOWN_NAMES)}")
+    return name
+
+
+def build_town(name: str) -> Town:
+    """Build a town and its validated routes from scratch (no cache); see :func:`get_town`."""
+    from town_gym.routes import load_routes
+
+    check_town_name(name)
+    module = importlib.import_module(f"town_gym.towns.{name.lower()}")
+    town = module.build()
+    town.routes.update(load_routes(town))
+    return town
+
+
+@cache
+def _cached(name: str) -> Town:
+    return build_town(name)
+
+
+def get_town(name: str) -> Town:
+    """The town of that name, built once per process and shared afterwards.
+
+    Args:
+        name: one of ``TOWN_NAMES``.
+
+    Raises:
+        ValueError: for an unknown name (the message lists the valid ones).
+    """
+    return _cached(check_town_name(name))
+
+
+__all__ = ["DOMAIN_LABELS", "HELDOUT_TOWNS", "SOURCE_TOWNS", "TOWN_NAMES", "build_town", "check_town_name",
+           "get_town"]
