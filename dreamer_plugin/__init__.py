@@ -1,0 +1,27 @@
+"""DreamerV3-style learner (2023 recipe) in PyTorch with the Stable-Baselines3 API shape.
+
+Public API: :class:`DreamerV3`, :func:`make_config`, :class:`DreamerConfig`, :data:`PRESETS`, and
+the extension point :class:`LossTerm` (with :class:`PosteriorContext`, :class:`TermOutput`,
+:class:`FieldSpec`) for auxiliary losses. See ``docs/dreamer.md``.
+"""
+
+from .agent import DreamerPolicy, DreamerV3
+from .config import PRESETS, DreamerConfig, make_config
+from .rssm import RSSM, LoggedRollout, State
+from .world_model import FieldSpec, LossTerm, PosteriorContext, TermOutput, WorldModel
+
+__all__ = [
+    "DreamerV3",
+    "DreamerPolicy",
+    "DreamerConfig",
+    "PRESETS",
+    "make_config",
+    "LossTerm",
+    "PosteriorContext",
+    "TermOutput",
+    "FieldSpec",
+    "WorldModel",
+    "RSSM",
+    "State",
+    "LoggedRollout",
+]

@@ -1,0 +1,705 @@
+"""The DreamerV3 learner with the Stable-Baselines3 algorithm API.
+
+``DreamerV3`` subclasses SB3's ``BaseAlgorithm``, so environment wrapping (Monitor, DummyVecEnv,
+VecTransposeImage), callbacks (``CheckpointCallback``, ``EvalCallback``, ``CallbackList``, plain
+functions), the logger (stdout, csv, tensorboard), the progress bar and
+``evaluate_policy`` work as for SB3's own algorithms. ``predict`` carries the recurrent state the
+way sb3-contrib's ``RecurrentPPO`` does: pass the returned ``state`` and the ``episode_start``
+flags back in on the next call.
+
+Example::
+
+    from dreamer_plugin import DreamerV3
+    model = DreamerV3("MlpPolicy", "CartPole-v1", seed=0, preset="debug")
+    model.learn(20_000)
+    action, state = model.predict(obs, state=None, episode_start=np.ones(1, bool))
+
+Extension points for subclasses (the paper's auxiliaries):
+    - ``config_class`` / ``presets``: a :class:`DreamerConfig` subclass with extra fields and
+      variant presets (``make_config`` rejects unknown keys for them too).
+    - ``build_terms()``: return the :class:`~dreamer_plugin.world_model.LossTerm` modules to attach
+      to the world model; their replay fields, recorders, losses and features are wired in
+      automatically, and they are rebuilt from the saved config on ``load``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
+from stable_baselines3.common.utils import safe_mean
+from stable_baselines3.common.utils import set_random_seed as sb3_set_random_seed
+from stable_baselines3.common.vec_env import VecEnv
+from torch import nn
+
+from .behavior import ActorCritic
+from .config import PRESETS, DreamerConfig, _check_keys, config_from_dict, config_to_dict, make_config
+from .replay import Replay
+from .rssm import State
+from .world_model import FieldSpec, LossTerm, ObsLayout, WorldModel, action_dim
+
+__all__ = ["DreamerV3", "DreamerPolicy"]
+
+_FORMAT = 1
+_POLICIES = ("CnnPolicy", "MlpPolicy", "MultiInputPolicy")
+
+
+class DreamerPolicy(nn.Module):
+    """World model plus actor-critic: the module SB3 knows as ``model.policy``.
+
+    Args:
+        observation_space: Observation space as the VecEnv returns it.
+        action_space: Action space.
+        cfg: Configuration.
+        terms: Loss terms attached to the world model.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        cfg: DreamerConfig,
+        terms: Sequence[LossTerm] = (),
+    ) -> None:
+        super().__init__()
+        self.observation_space, self.action_space = observation_space, action_space
+        self.wm = WorldModel(observation_space, action_space, cfg, terms)
+        self.ac = ActorCritic(self.wm.ac_feature_dim, action_space, cfg)
+
+    def set_training_mode(self, mode: bool) -> None:
+        """SB3 compatibility: switch train/eval mode."""
+        self.train(mode)
+
+
+class DreamerV3(BaseAlgorithm):
+    """DreamerV3 (2023 recipe) with the SB3 API.
+
+    Args:
+        policy: "CnnPolicy" (image observations), "MlpPolicy" (vector observations) or
+            "MultiInputPolicy" (Dict observations of images and/or vectors). All select the same
+            world-model agent; the name is checked against the observation space.
+        env: Gymnasium env, env id, or VecEnv (DummyVecEnv and SubprocVecEnv work).
+        seed: Seed of torch, numpy, the env and the replay sampler.
+        preset: Size preset (see :data:`dreamer_plugin.config.PRESETS`).
+        device: "auto" (CUDA when available), "cpu", "cuda", ...
+        verbose: 0 silent, 1 info (SB3's stdout logger).
+        tensorboard_log: Folder for tensorboard logs (None = off).
+        monitor_wrapper: Wrap single envs in SB3's Monitor (episode statistics).
+        stats_window_size: Episodes averaged in ``rollout/ep_rew_mean``.
+        config: A complete configuration to use instead of ``preset`` (overrides still apply).
+        _init_setup_model: Build the networks now (``load`` passes False).
+        **overrides: Any :class:`~dreamer_plugin.config.DreamerConfig` field, e.g. ``deter=512``,
+            ``augment=True``, ``train_ratio=256``. Unknown names raise ``TypeError`` listing the
+            valid ones.
+    """
+
+    config_class: ClassVar[type[DreamerConfig]] = DreamerConfig
+    presets: ClassVar[dict[str, dict[str, Any]]] = PRESETS
+    policy_aliases: ClassVar[dict[str, type]] = {name: DreamerPolicy for name in _POLICIES}
+    policy: DreamerPolicy
+
+    def __init__(
+        self,
+        policy: str,
+        env: GymEnv | str | None,
+        seed: int | None = None,
+        preset: str = "debug",
+        device: torch.device | str = "auto",
+        verbose: int = 0,
+        tensorboard_log: str | None = None,
+        monitor_wrapper: bool = True,
+        stats_window_size: int = 100,
+        config: DreamerConfig | None = None,
+        _init_setup_model: bool = True,
+        **overrides: Any,
+    ) -> None:
+        if not isinstance(policy, str) or policy not in _POLICIES:
+            raise ValueError(f"Unknown policy {policy!r}; DreamerV3 accepts one of {', '.join(_POLICIES)}")
+        if config is None:
+            self.cfg = make_config(preset, config_class=self.config_class, presets=self.presets, **overrides)
+        else:
+            if not isinstance(config, self.config_class):
+                raise TypeError(f"config must be a {self.config_class.__name__}, got {type(config).__name__}")
+            _check_keys(self.config_class, overrides, "overrides")
+            self.cfg = dataclasses.replace(config, **overrides)
+        self.policy_name = policy
+        super().__init__(
+            policy=policy,
+            env=env,
+            learning_rate=self.cfg.model_lr,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+            device=device,
+            support_multi_env=True,
+            monitor_wrapper=monitor_wrapper,
+            seed=seed,
+            stats_window_size=stats_window_size,
+            supported_action_spaces=(spaces.Discrete, spaces.Box),
+        )
+        self._check_policy_name(policy, self.observation_space if env is not None else None)
+        if self.device.type == "cpu":
+            torch.set_num_threads(self.cfg.torch_threads or os.cpu_count() or 1)
+        self.replay_buffer: Replay | None = None
+        self._act_state: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+        self._pending_reward: np.ndarray | None = None
+        self._updates_due = 0.0
+        self._last_metrics: dict[str, float] = {}
+        if _init_setup_model:
+            self._setup_model()
+
+    # ------------------------------------------------------------------ setup
+    @staticmethod
+    def _check_policy_name(policy: str, space: spaces.Space | None) -> None:
+        if space is None:
+            return
+        layout = ObsLayout.from_space(space)
+        if policy == "MultiInputPolicy" and not isinstance(space, spaces.Dict):
+            raise ValueError(
+                f"MultiInputPolicy needs a Dict observation space, got {space}; use "
+                f"{'CnnPolicy' if layout.image_keys else 'MlpPolicy'}"
+            )
+        if policy == "CnnPolicy" and not layout.image_keys:
+            raise ValueError(
+                f"CnnPolicy needs uint8 image observations (H, W, C), got {space}; use MlpPolicy"
+            )
+        if policy == "MlpPolicy" and layout.image_keys:
+            raise ValueError(f"MlpPolicy got image observations {space}; use CnnPolicy")
+
+    def build_terms(self) -> list[LossTerm]:
+        """Loss terms to attach to the world model (none for plain DreamerV3; subclasses override)."""
+        return []
+
+    def _replay_fields(self) -> dict[str, FieldSpec]:
+        wm = self.policy.wm
+        fields: dict[str, FieldSpec] = {}
+        space = self.observation_space
+        items = space.spaces.items() if isinstance(space, spaces.Dict) else [("obs", space)]
+        for key, sub in items:
+            dtype = "uint8" if sub.dtype == np.uint8 else "float32"
+            fields[f"obs/{key}"] = FieldSpec(tuple(sub.shape), dtype)
+        fields["action"] = FieldSpec((action_dim(self.action_space),), "float32")
+        fields["reward"] = FieldSpec((), "float32")
+        fields["is_first"] = FieldSpec((), "bool")
+        fields["is_terminal"] = FieldSpec((), "bool")
+        for name, spec in wm.replay_fields().items():
+            if name in fields:
+                raise ValueError(f"Replay field {name!r} of a loss term clashes with a built-in field")
+            fields[name] = spec
+        return fields
+
+    def _setup_model(self) -> None:
+        self.set_random_seed(self.seed)
+        cfg = self.cfg
+        self.policy = DreamerPolicy(self.observation_space, self.action_space, cfg, self.build_terms()).to(
+            self.device
+        )
+        wm, ac = self.policy.wm, self.policy.ac
+        self.model_opt = torch.optim.Adam(wm.parameters(), lr=cfg.model_lr, eps=cfg.model_eps)
+        self.actor_opt = torch.optim.Adam(ac.actor.parameters(), lr=cfg.actor_lr, eps=cfg.actor_eps)
+        self.critic_opt = torch.optim.Adam(ac.critic.parameters(), lr=cfg.critic_lr, eps=cfg.critic_eps)
+        n_envs = self.n_envs if self.env is not None else 1
+        self.replay_buffer = Replay(cfg.replay_capacity, n_envs, self._replay_fields(), seed=self.seed)
+
+    def set_random_seed(self, seed: int | None = None) -> None:
+        """Seed python, numpy, torch, the action space and the env (SB3 semantics)."""
+        if seed is None:
+            return
+        sb3_set_random_seed(seed, using_cuda=self.device.type == torch.device("cuda").type)
+        self.action_space.seed(seed)
+        if self.env is not None:
+            self.env.seed(seed)
+
+    # ------------------------------------------------------------------ acting
+    def _obs_to_batch(self, obs: np.ndarray | dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+        """Observations (n, ...) -> device tensors keyed "obs/<key>" with a time axis of 1."""
+        items = obs.items() if isinstance(obs, dict) else [("obs", obs)]
+        out = {}
+        for key, val in items:
+            t = torch.as_tensor(np.asarray(val), device=self.device)
+            out[f"obs/{key}"] = t[:, None]
+        return out
+
+    def _initial_act_state(self, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        init = self.policy.wm.rssm.initial(n)
+        prev = torch.zeros(n, self.policy.wm.act_dim, device=self.device)
+        return init.deter.detach().clone(), init.stoch.detach().clone(), prev
+
+    @torch.no_grad()
+    def _act(
+        self,
+        obs: np.ndarray | dict[str, np.ndarray],
+        state: tuple[torch.Tensor, ...],
+        is_first: np.ndarray,
+        deterministic: bool,
+    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
+        """One filtering + policy step for n envs; returns (model action vectors, new state)."""
+        wm, ac = self.policy.wm, self.policy.ac
+        batch = self._obs_to_batch(obs)
+        embed = wm.encode(wm.images(batch), wm.vectors(batch))[:, 0]
+        deter, stoch, prev_action = state
+        prev = State(deter, stoch, torch.zeros_like(stoch))
+        first = torch.as_tensor(np.asarray(is_first, dtype=bool), device=self.device)
+        post, _ = wm.rssm.obs_step(prev, prev_action, embed, first, sample=not deterministic)
+        dist = ac.actor.dist(wm.ac_feature(post))
+        sample = ac.actor.mode(dist) if deterministic else dist.sample()
+        vec = ac.actor.to_vector(sample)
+        if not ac.actor.discrete:
+            vec = vec.clamp(-1.0, 1.0)
+        return vec, (post.deter, post.stoch.detach(), vec)
+
+    def _to_env_action(self, vec: torch.Tensor) -> np.ndarray:
+        if isinstance(self.action_space, spaces.Discrete):
+            return vec.argmax(-1).cpu().numpy()
+        low, high = self.action_space.low, self.action_space.high
+        a = vec.cpu().numpy()
+        return (low + (a + 1.0) * 0.5 * (high - low)).astype(self.action_space.dtype)
+
+    def _from_env_action(self, actions: np.ndarray) -> np.ndarray:
+        if isinstance(self.action_space, spaces.Discrete):
+            return np.eye(int(self.action_space.n), dtype=np.float32)[np.asarray(actions).reshape(-1)]
+        low, high = self.action_space.low, self.action_space.high
+        return (2.0 * (np.asarray(actions, np.float32) - low) / (high - low) - 1.0).astype(np.float32)
+
+    def _prepare_obs(self, observation: np.ndarray | dict[str, np.ndarray]) -> tuple[Any, bool]:
+        """Add a batch axis if needed and transpose channel-last images for a channel-first space."""
+        space = self.observation_space
+        items = list(observation.items()) if isinstance(observation, dict) else [("obs", observation)]
+        subspaces = space.spaces if isinstance(space, spaces.Dict) else {"obs": space}
+        if isinstance(space, spaces.Dict) and not isinstance(observation, dict):
+            raise TypeError(
+                f"Expected a dict observation with keys {list(subspaces)}, got {type(observation)}"
+            )
+        vectorized = None
+        out = {}
+        for key, val in items:
+            if key not in subspaces:
+                raise KeyError(f"Unexpected observation key {key!r}; expected {list(subspaces)}")
+            sub = subspaces[key]
+            val = np.asarray(val)
+            shape = tuple(sub.shape)
+            if (
+                len(shape) == 3
+                and val.shape[-3:] != shape
+                and val.shape[-3:] == (shape[1], shape[2], shape[0])
+            ):
+                val = np.moveaxis(val, -1, -3)  # raw channel-last frame for a VecTransposeImage'd model
+            if val.shape == shape:
+                val, vec = val[None], False
+            elif val.shape[1:] == shape:
+                vec = True
+            else:
+                raise ValueError(
+                    f"Observation {key!r} has shape {val.shape}; expected {shape} or (n, *{shape})"
+                )
+            vectorized = vec if vectorized is None else vectorized
+            out[key] = val
+        return (out if isinstance(space, spaces.Dict) else out["obs"]), bool(vectorized)
+
+    def predict(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+        """Act from observations, carrying the recurrent state like sb3-contrib's RecurrentPPO.
+
+        Args:
+            observation: One observation or a batch (n, ...) (dict of such for Dict spaces).
+            state: The state returned by the previous call, (deter, stoch, prev_action) arrays with
+                a leading env axis; None starts every env from the initial state.
+            episode_start: (n,) bool, True where an episode begins (resets that env's state).
+            deterministic: Take the posterior's and the actor's modes instead of sampling.
+
+        Returns:
+            Actions (n,) / (n, action_dim) (unbatched if the input was) and the next state.
+        """
+        self.policy.set_training_mode(False)
+        obs, vectorized = self._prepare_obs(observation)
+        first_val = next(iter(obs.values())) if isinstance(obs, dict) else obs
+        n = first_val.shape[0]
+        if state is None:
+            st = self._initial_act_state(n)
+            episode_start = np.ones(n, dtype=bool)
+        else:
+            st = tuple(torch.as_tensor(np.asarray(s), device=self.device, dtype=torch.float32) for s in state)
+        if episode_start is None:
+            episode_start = np.zeros(n, dtype=bool)
+        vec, new = self._act(obs, st, np.asarray(episode_start, dtype=bool).reshape(n), deterministic)
+        actions = self._to_env_action(vec)
+        new_state = tuple(s.cpu().numpy() for s in new)
+        if not vectorized:
+            actions = actions[0]
+        return actions, new_state
+
+    # ------------------------------------------------------------------ training
+    def _batch_to_device(self, data: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+        """One host-to-device copy per field (pinned and asynchronous on CUDA)."""
+        cuda = self.device.type == "cuda"
+        out = {}
+        for k, v in data.items():
+            t = torch.from_numpy(np.ascontiguousarray(v))
+            if cuda:
+                t = t.pin_memory().to(self.device, non_blocking=True)
+            out[k] = t
+        return out
+
+    def train_step(self) -> dict[str, torch.Tensor]:
+        """One gradient update of world model, actor and critic on a replay batch; returns metrics."""
+        cfg = self.cfg
+        wm, ac = self.policy.wm, self.policy.ac
+        self.policy.set_training_mode(True)
+        batch = self._batch_to_device(self.replay_buffer.sample(cfg.batch_size, cfg.batch_length))
+        progress = float(np.clip(1.0 - self._current_progress_remaining, 0.0, 1.0))
+        loss, post, metrics = wm.loss(batch, progress)
+        self.model_opt.zero_grad(set_to_none=True)
+        loss.backward()
+        metrics["grad_norm_model"] = nn.utils.clip_grad_norm_(wm.parameters(), cfg.model_clip)
+        self.model_opt.step()
+        B, T = batch["is_first"].shape
+        start = post.detach().map(lambda x: x.reshape(B * T, *x.shape[2:]))
+        actor_loss, critic_loss, ac_metrics = ac.loss(wm, start, batch["is_terminal"].reshape(B * T))
+        metrics.update(ac_metrics)
+        actor_params = list(ac.actor.parameters())
+        critic_params = list(ac.critic.parameters())
+        self.actor_opt.zero_grad(set_to_none=True)
+        actor_loss.backward(inputs=actor_params)
+        metrics["grad_norm_actor"] = nn.utils.clip_grad_norm_(actor_params, cfg.actor_clip)
+        self.actor_opt.step()
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward(inputs=critic_params)
+        metrics["grad_norm_critic"] = nn.utils.clip_grad_norm_(critic_params, cfg.critic_clip)
+        self.critic_opt.step()
+        ac.update_slow()
+        self._n_updates += 1
+        return metrics
+
+    def _record_metrics(self, metrics: dict[str, Any]) -> None:
+        vals = {k: float(v) for k, v in metrics.items()}
+        self._last_metrics = vals
+        for k, v in vals.items():
+            self.logger.record(f"train/{k}", v)
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+
+    def _record_infos(self, obs: Any, infos: Sequence[dict[str, Any]]) -> dict[str, np.ndarray]:
+        """Extra replay fields from the loss terms for one vectorised step."""
+        out: dict[str, np.ndarray] = {}
+        if not self.policy.wm.terms:
+            return out
+        obs_dict = obs if isinstance(obs, dict) else {"obs": obs}
+        for term in self.policy.wm.terms.values():
+            out.update(term.record(obs_dict, infos))
+        return out
+
+    @staticmethod
+    def _select(obs: Any, idx: np.ndarray) -> Any:
+        return {k: v[idx] for k, v in obs.items()} if isinstance(obs, dict) else obs[idx]
+
+    def _store(
+        self,
+        obs: Any,
+        action: np.ndarray,
+        reward: np.ndarray,
+        is_first: np.ndarray,
+        is_terminal: np.ndarray,
+        infos: Sequence[dict[str, Any]],
+        envs: np.ndarray | None = None,
+    ) -> None:
+        items = obs.items() if isinstance(obs, dict) else [("obs", obs)]
+        step = {f"obs/{k}": np.asarray(v) for k, v in items}
+        step.update(
+            action=action,
+            reward=np.asarray(reward, np.float32),
+            is_first=np.asarray(is_first, bool),
+            is_terminal=np.asarray(is_terminal, bool),
+        )
+        step.update(self._record_infos(obs, infos))
+        self.replay_buffer.add(step, envs)
+
+    def learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "DreamerV3",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> DreamerV3:
+        """Collect experience and train.
+
+        Each iteration acts in all envs (random actions during ``prefill``), stores the steps,
+        then runs as many updates as ``train_ratio`` asks (replayed steps per env step).
+
+        Args:
+            total_timesteps: Environment steps to collect (summed over envs).
+            callback: SB3 callback(s), a list of them, or a function ``f(locals, globals) -> bool``.
+            log_interval: Dump logs every this many finished episodes.
+            tb_log_name: Name of the tensorboard run.
+            reset_num_timesteps: Start the step counter (and the env) afresh.
+            progress_bar: Show SB3's tqdm/rich progress bar.
+
+        Returns:
+            self
+        """
+        if self.env is None:
+            raise ValueError("This model has no env; pass env= to DreamerV3.load(...) or call set_env(env)")
+        total_timesteps, callback = self._setup_learn(
+            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
+        )
+        cfg = self.cfg
+        env: VecEnv = self.env
+        n = env.num_envs
+        if self.replay_buffer.n_envs != n:
+            raise ValueError(
+                f"The replay was built for {self.replay_buffer.n_envs} env(s) but the env has {n}"
+            )
+        if reset_num_timesteps or self._act_state is None or self._pending_reward is None:
+            self._act_state = self._initial_act_state(n)
+            self._pending_reward = np.zeros(n, np.float32)
+            self._last_episode_starts = np.ones(n, dtype=bool)
+        per_step = cfg.train_ratio / (cfg.batch_size * cfg.batch_length)
+        callback.on_training_start(locals(), globals())
+        last_infos: list[dict[str, Any]] = list(getattr(env, "reset_infos", [{} for _ in range(n)]))
+        while self.num_timesteps < total_timesteps:
+            callback.on_rollout_start()
+            obs = self._last_obs
+            is_first = self._last_episode_starts.copy()
+            if self.num_timesteps < cfg.prefill:
+                env_actions = np.array([self.action_space.sample() for _ in range(n)])
+                vec = self._from_env_action(env_actions)
+                # keep the filter's state current so acting after prefill starts from real beliefs
+                _, self._act_state = self._act(obs, self._act_state, is_first, False)
+                self._act_state = (*self._act_state[:2], torch.as_tensor(vec, device=self.device))
+            else:
+                self.policy.set_training_mode(False)
+                vec_t, self._act_state = self._act(obs, self._act_state, is_first, False)
+                env_actions = self._to_env_action(vec_t)
+                vec = vec_t.cpu().numpy().astype(np.float32)
+            infos_now = [
+                env.reset_infos[i] if is_first[i] and hasattr(env, "reset_infos") else last_infos[i]
+                for i in range(n)
+            ]
+            self._store(obs, vec, self._pending_reward, is_first, np.zeros(n, bool), infos_now)
+            new_obs, rewards, dones, infos = env.step(env_actions)
+            self.num_timesteps += n
+            self._update_info_buffer(infos, dones)
+            callback.update_locals(locals())
+            if not callback.on_step():
+                callback.on_rollout_end()
+                break
+            done_idx = np.flatnonzero(dones)
+            if done_idx.size:
+                term_obs = [infos[i]["terminal_observation"] for i in done_idx]
+                if isinstance(new_obs, dict):
+                    t_obs = {k: np.stack([o[k] for o in term_obs]) for k in new_obs}
+                else:
+                    t_obs = np.stack(term_obs)
+                truncated = np.array([infos[i].get("TimeLimit.truncated", False) for i in done_idx])
+                self._store(
+                    t_obs,
+                    np.zeros((done_idx.size, vec.shape[1]), np.float32),
+                    rewards[done_idx],
+                    np.zeros(done_idx.size, bool),
+                    ~truncated,
+                    [infos[i] for i in done_idx],
+                    done_idx,
+                )
+            self._pending_reward = np.where(dones, 0.0, rewards).astype(np.float32)
+            self._last_obs = new_obs
+            self._last_episode_starts = dones.astype(bool)
+            last_infos = list(infos)
+            self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
+            for _ in range(done_idx.size):
+                self._episode_num += 1
+                if log_interval and self._episode_num % log_interval == 0:
+                    self.dump_logs()
+            callback.on_rollout_end()
+            if self.num_timesteps >= cfg.prefill and self.replay_buffer.can_sample(cfg.batch_length):
+                self._updates_due += n * per_step
+                while self._updates_due >= 1.0:
+                    self._updates_due -= 1.0
+                    metrics = self.train_step()
+                    if self._n_updates % cfg.log_every == 0 or self._n_updates == 1:
+                        self._record_metrics(metrics)
+        callback.on_training_end()
+        return self
+
+    def dump_logs(self) -> None:
+        """Write episode statistics, timing and the latest training metrics to the logger."""
+        elapsed = max((time.time_ns() - self.start_time) / 1e9, sys.float_info.epsilon)
+        fps = int((self.num_timesteps - self._num_timesteps_at_start) / elapsed)
+        self.logger.record("time/episodes", self._episode_num, exclude="tensorboard")
+        if self.ep_info_buffer and len(self.ep_info_buffer[0]) > 0:
+            self.logger.record("rollout/ep_rew_mean", safe_mean([e["r"] for e in self.ep_info_buffer]))
+            self.logger.record("rollout/ep_len_mean", safe_mean([e["l"] for e in self.ep_info_buffer]))
+        if self.ep_success_buffer:
+            self.logger.record("rollout/success_rate", safe_mean(self.ep_success_buffer))
+        self.logger.record("time/fps", fps)
+        self.logger.record("time/time_elapsed", int(elapsed), exclude="tensorboard")
+        self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.dump(step=self.num_timesteps)
+
+    # ------------------------------------------------------------------ persistence
+    @staticmethod
+    def _resolve(path: str | os.PathLike, must_exist: bool = False) -> Path:
+        p = Path(path)
+        if p.suffix == "":
+            p = p.with_suffix(".pt")
+        if must_exist and not p.exists():
+            if Path(path).exists():
+                return Path(path)
+            raise FileNotFoundError(
+                f"No DreamerV3 checkpoint at {path} (also tried {p}); save one with model.save(path)"
+            )
+        return p
+
+    def save(self, path: str | os.PathLike, exclude: Any = None, include: Any = None) -> None:
+        """Save weights, optimiser states, counters and config (atomic: temporary file, then rename).
+
+        A path without a suffix gets ``.pt``. The resolved config is also written as JSON next to
+        the checkpoint (``<name>.config.json``). The replay is not included; see :meth:`save_replay`.
+        """
+        path = self._resolve(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        payload = {
+            "format": _FORMAT,
+            "algo": type(self).__name__,
+            "policy_name": self.policy_name,
+            "config": config_to_dict(self.cfg),
+            "observation_space": self.observation_space,
+            "action_space": self.action_space,
+            "policy": self.policy.state_dict(),
+            "model_opt": self.model_opt.state_dict(),
+            "actor_opt": self.actor_opt.state_dict(),
+            "critic_opt": self.critic_opt.state_dict(),
+            "counters": {
+                "num_timesteps": self.num_timesteps,
+                "n_updates": self._n_updates,
+                "episode_num": self._episode_num,
+                "updates_due": self._updates_due,
+                "seed": self.seed,
+            },
+            "rng": {
+                "torch": torch.get_rng_state(),
+                "numpy_replay": self.replay_buffer.rng.bit_generator.state,
+            },
+        }
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+        os.close(fd)
+        try:
+            torch.save(payload, tmp)
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.remove(tmp)
+        cfg_path = path.with_name(path.stem + ".config.json")
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=cfg_path.name, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            json.dump(
+                {"algo": type(self).__name__, "policy": self.policy_name, **config_to_dict(self.cfg)},
+                f,
+                indent=2,
+            )
+        os.replace(tmp, cfg_path)
+
+    @classmethod
+    def load(
+        cls,
+        path: str | os.PathLike,
+        env: GymEnv | None = None,
+        device: torch.device | str = "auto",
+        **kwargs: Any,
+    ) -> DreamerV3:
+        """Rebuild a saved agent.
+
+        Args:
+            path: Checkpoint written by :meth:`save` (``.pt`` is added when the suffix is missing).
+            env: Env to continue training or evaluating on (must match the saved spaces).
+            device: Device to load onto.
+            **kwargs: Ignored SB3 ``load`` arguments (``custom_objects``, ``print_system_info``,
+                ``force_reset``) are accepted for compatibility; anything else is an error.
+
+        Returns:
+            The agent with weights, optimiser states, counters and config restored.
+        """
+        allowed = {"custom_objects", "print_system_info", "force_reset"}
+        bad = set(kwargs) - allowed
+        if bad:
+            raise TypeError(f"Unknown load argument(s) {sorted(bad)}; DreamerV3.load takes path, env, device")
+        p = cls._resolve(path, must_exist=True)
+        data = torch.load(p, map_location="cpu", weights_only=False)
+        if not isinstance(data, dict) or data.get("format") != _FORMAT:
+            raise ValueError(f"{p} is not a DreamerV3 checkpoint of format {_FORMAT}")
+        cfg = config_from_dict(data["config"], cls.config_class)
+        model = cls(data["policy_name"], env=None, device=device, config=cfg, _init_setup_model=False)
+        model.observation_space, model.action_space = data["observation_space"], data["action_space"]
+        model.n_envs = 1
+        if env is not None:
+            model.set_env(env)
+        counters = data["counters"]
+        model.seed = counters.get("seed")
+        model._setup_model_for_load()
+        model.policy.load_state_dict(data["policy"])
+        model.model_opt.load_state_dict(data["model_opt"])
+        model.actor_opt.load_state_dict(data["actor_opt"])
+        model.critic_opt.load_state_dict(data["critic_opt"])
+        model.num_timesteps = counters["num_timesteps"]
+        model._n_updates = counters["n_updates"]
+        model._episode_num = counters["episode_num"]
+        model._updates_due = counters["updates_due"]
+        torch.set_rng_state(data["rng"]["torch"])
+        model.replay_buffer.rng.bit_generator.state = data["rng"]["numpy_replay"]
+        return model
+
+    def _setup_model_for_load(self) -> None:
+        """Build networks and optimisers without reseeding (the checkpoint restores the RNG)."""
+        seed, self.seed = self.seed, None
+        try:
+            self._setup_model()
+        finally:
+            self.seed = seed
+
+    def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
+        """Attach an env (spaces must match) and rebuild the replay for its env count if needed."""
+        super().set_env(env, force_reset=force_reset)
+        self._act_state = None
+        if self.replay_buffer is not None and self.replay_buffer.n_envs != self.n_envs:
+            self.replay_buffer = Replay(
+                self.cfg.replay_capacity, self.n_envs, self._replay_fields(), seed=self.seed
+            )
+
+    def save_replay(self, path: str | os.PathLike) -> Path:
+        """Write the replay to ``path`` (.npz, atomic)."""
+        return self.replay_buffer.save(path)
+
+    def load_replay(self, path: str | os.PathLike) -> None:
+        """Load a replay written by :meth:`save_replay`."""
+        self.replay_buffer.load(path)
+
+    # SB3 names (CheckpointCallback(save_replay_buffer=True) calls these)
+    save_replay_buffer = save_replay
+    load_replay_buffer = load_replay
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        return ["policy", "model_opt", "actor_opt", "critic_opt"], []
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "model_opt", "actor_opt", "critic_opt", "_act_state"]
+
+    @property
+    def last_metrics(self) -> dict[str, float]:
+        """The most recently logged training metrics (floats)."""
+        return dict(self._last_metrics)

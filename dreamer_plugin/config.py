@@ -1,0 +1,290 @@
+"""Configuration of the DreamerV3 learner: one frozen dataclass, size presets, and a strict builder.
+
+The defaults are the 2023 DreamerV3 recipe as the paper's protocol table states it (Hafner et al.,
+"Mastering Diverse Domains through World Models"); the size presets change only the network sizes
+and, for ``debug``, the replay batch so that a CPU can train in minutes.
+
+Build a configuration with :func:`make_config`, which starts from the dataclass defaults, applies
+one preset, then the overrides, and rejects any key the dataclass does not have::
+
+    cfg = make_config("small", deter=768, augment=True)
+
+Subclasses of :class:`DreamerConfig` (the next issue's auxiliaries add fields) work with the same
+builder: ``make_config("debug", config_class=MyConfig, lambda_sem=0.3)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import json
+from dataclasses import dataclass, fields
+from typing import Any, TypeVar
+
+__all__ = ["DreamerConfig", "PRESETS", "make_config", "config_to_dict", "config_from_dict"]
+
+
+@dataclass(frozen=True)
+class DreamerConfig:
+    """All settings of the DreamerV3 learner.
+
+    Sizes:
+        deter: Size of the GRU's deterministic state d_t.
+        hidden: Hidden units of the RSSM's input and output layers.
+        stoch: Number of categorical variables in z_t.
+        classes: Classes per categorical variable in z_t.
+        units: Hidden units of the MLP encoder, decoder and heads.
+        mlp_layers: Layers of the vector encoder and decoder MLPs.
+        head_layers: Layers of the reward, continue, actor and critic MLPs.
+        cnn_depth: Channels of the first CNN stage (doubled per stage).
+        cnn_minres: Spatial size (pixels) where the CNN encoder stops halving.
+        unimix: Uniform mixture of the categorical latents and the discrete actor (0.01 = 1%).
+        bins: Bins of the two-hot symexp reward and value distributions.
+
+    World model loss:
+        free_bits: KL free bits (nats, per time step, summed over the latent).
+        dyn_scale: Weight of the dynamics KL, KL(sg(post) || prior).
+        rep_scale: Weight of the representation KL, KL(post || sg(prior)).
+        dec_scale: Weight of the reconstruction loss.
+        reward_scale: Weight of the reward head loss.
+        cont_scale: Weight of the continue head loss.
+
+    Behaviour:
+        imag_horizon: Imagination horizon (steps) from every replayed posterior state.
+        discount: Per-step discount, folded into the predicted continuation (0.997 = 1 - 1/333).
+        return_lambda: Lambda of the lambda-returns.
+        actor_entropy: Entropy bonus coefficient of the actor.
+        retnorm_decay: EMA decay of the 5th/95th return percentiles.
+        retnorm_low: Lower percentile (in percent) of the return normaliser.
+        retnorm_high: Upper percentile (in percent) of the return normaliser.
+        retnorm_max: The normaliser divides by max(retnorm_max, high - low).
+        slow_critic_fraction: EMA mixing fraction of the slow critic per update.
+        slow_critic_every: Update the slow critic every this many critic updates.
+        slowreg_scale: Weight of the critic's regulariser toward the slow critic's prediction.
+        actor_grad_discrete: Actor gradient for Discrete actions: "reinforce" or "backprop".
+        actor_grad_continuous: Actor gradient for Box actions: "backprop" or "reinforce".
+        actor_min_std: Minimum std of the bounded normal actor (actions in [-1, 1]).
+        actor_max_std: Maximum std of the bounded normal actor.
+        ac_input: Name of the feature the actor and critic consume ("f" = concat(d_t, z_t); loss
+            terms can register more, e.g. a semantic projection).
+
+    Optimisers (Adam):
+        model_lr, model_eps, model_clip: World model learning rate, epsilon, global grad-norm clip.
+        actor_lr, actor_eps, actor_clip: Actor learning rate, epsilon, grad-norm clip.
+        critic_lr, critic_eps, critic_clip: Critic learning rate, epsilon, grad-norm clip.
+
+    Replay and schedule:
+        batch_size: Sequences per training batch.
+        batch_length: Steps per sequence.
+        replay_capacity: Transitions kept in replay (shared over the vectorised envs).
+        train_ratio: Replayed steps per environment step (updates = env_steps * ratio / (B * T)).
+        prefill: Environment steps collected with random actions before the first update.
+
+    Augmentation (encoder input only; the paper's Dreamer-Aug):
+        augment: Switch the image augmentation on.
+        aug_brightness: Brightness factor range, multiplied by U(1 - x, 1 + x).
+        aug_contrast: Contrast factor range around the per-image mean.
+        aug_gamma: Gamma exponent range U(1 - x, 1 + x).
+        aug_blur_prob: Probability of a 3 x 3 Gaussian blur per sequence.
+        aug_noise_std: Std of additive Gaussian pixel noise (pixels scaled to [0, 1]).
+
+    Runtime:
+        torch_threads: CPU threads for torch; 0 = all cores of the machine.
+        log_every: Record training metrics every this many gradient updates.
+    """
+
+    # sizes
+    deter: int = 4096
+    hidden: int = 1024
+    stoch: int = 32
+    classes: int = 32
+    units: int = 1024
+    mlp_layers: int = 5
+    head_layers: int = 5
+    cnn_depth: int = 96
+    cnn_minres: int = 4
+    unimix: float = 0.01
+    bins: int = 255
+    # world model loss
+    free_bits: float = 1.0
+    dyn_scale: float = 0.5
+    rep_scale: float = 0.1
+    dec_scale: float = 1.0
+    reward_scale: float = 1.0
+    cont_scale: float = 1.0
+    # behaviour
+    imag_horizon: int = 15
+    discount: float = 0.997
+    return_lambda: float = 0.95
+    actor_entropy: float = 3e-4
+    retnorm_decay: float = 0.99
+    retnorm_low: float = 5.0
+    retnorm_high: float = 95.0
+    retnorm_max: float = 1.0
+    slow_critic_fraction: float = 0.02
+    slow_critic_every: int = 1
+    slowreg_scale: float = 1.0
+    actor_grad_discrete: str = "reinforce"
+    actor_grad_continuous: str = "backprop"
+    actor_min_std: float = 0.1
+    actor_max_std: float = 1.0
+    ac_input: str = "f"
+    # optimisers
+    model_lr: float = 1e-4
+    model_eps: float = 1e-8
+    model_clip: float = 1000.0
+    actor_lr: float = 3e-5
+    actor_eps: float = 1e-5
+    actor_clip: float = 100.0
+    critic_lr: float = 3e-5
+    critic_eps: float = 1e-5
+    critic_clip: float = 100.0
+    # replay and schedule
+    batch_size: int = 16
+    batch_length: int = 64
+    replay_capacity: int = 100_000
+    train_ratio: float = 512.0
+    prefill: int = 1024
+    # augmentation
+    augment: bool = False
+    aug_brightness: float = 0.2
+    aug_contrast: float = 0.2
+    aug_gamma: float = 0.2
+    aug_blur_prob: float = 0.2
+    aug_noise_std: float = 0.01
+    # runtime
+    torch_threads: int = 0
+    log_every: int = 100
+
+    def __post_init__(self) -> None:
+        positive = (
+            "deter",
+            "hidden",
+            "stoch",
+            "classes",
+            "units",
+            "cnn_depth",
+            "bins",
+            "imag_horizon",
+            "batch_size",
+            "batch_length",
+            "replay_capacity",
+            "slow_critic_every",
+            "log_every",
+        )
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"DreamerConfig.{name} must be > 0, got {getattr(self, name)}")
+        if self.bins % 2 == 0:
+            raise ValueError(f"DreamerConfig.bins must be odd so that 0 is a bin centre, got {self.bins}")
+        for name in ("actor_grad_discrete", "actor_grad_continuous"):
+            if getattr(self, name) not in ("reinforce", "backprop"):
+                raise ValueError(
+                    f"DreamerConfig.{name} must be 'reinforce' or 'backprop', got {getattr(self, name)!r}"
+                )
+        if not 0.0 <= self.unimix < 1.0:
+            raise ValueError(f"DreamerConfig.unimix must be in [0, 1), got {self.unimix}")
+        if not 0.0 < self.discount <= 1.0 or not 0.0 <= self.return_lambda <= 1.0:
+            raise ValueError("DreamerConfig.discount must be in (0, 1] and return_lambda in [0, 1]")
+        if self.replay_capacity < self.batch_length:
+            raise ValueError("DreamerConfig.replay_capacity must be at least batch_length")
+        if self.train_ratio < 0 or self.prefill < 0 or self.torch_threads < 0:
+            raise ValueError("DreamerConfig.train_ratio, prefill and torch_threads must be >= 0")
+
+
+#: Size presets (ordered small to large). Only sizes and, for ``debug``, the batch differ from the
+#: paper's recipe; learning rates and every loss setting stay the paper's in every preset.
+PRESETS: dict[str, dict[str, Any]] = {
+    # CPU size: trains CartPole in minutes on 2 cores (shorter chunks: 16 x 32 steps per batch).
+    "debug": dict(
+        deter=128,
+        hidden=128,
+        stoch=16,
+        classes=16,
+        units=128,
+        mlp_layers=2,
+        head_layers=2,
+        cnn_depth=16,
+        batch_size=16,
+        batch_length=32,
+    ),
+    # about DreamerV3's 12M size
+    "small": dict(
+        deter=1024, hidden=512, stoch=32, classes=32, units=512, mlp_layers=3, head_layers=3, cnn_depth=32
+    ),
+    # about DreamerV3's 50M size
+    "medium": dict(
+        deter=2048, hidden=640, stoch=32, classes=32, units=640, mlp_layers=4, head_layers=4, cnn_depth=48
+    ),
+    # about DreamerV3's 100M size
+    "large": dict(
+        deter=3072, hidden=768, stoch=32, classes=32, units=768, mlp_layers=4, head_layers=4, cnn_depth=64
+    ),
+    # the paper's protocol table: deter 4096, hidden 1024, stoch 32 x 32
+    "paper": dict(
+        deter=4096, hidden=1024, stoch=32, classes=32, units=1024, mlp_layers=5, head_layers=5, cnn_depth=96
+    ),
+}
+
+C = TypeVar("C", bound=DreamerConfig)
+
+
+def _check_keys(cls: type, keys: Any, where: str) -> None:
+    valid = [f.name for f in fields(cls)]
+    unknown = [k for k in keys if k not in valid]
+    if unknown:
+        hints = []
+        for k in unknown:
+            close = difflib.get_close_matches(k, valid, n=1)
+            hints.append(f"{k!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+        raise TypeError(
+            f"Unknown {cls.__name__} key(s) in {where}: {', '.join(hints)}. Valid keys: {', '.join(valid)}"
+        )
+
+
+def make_config(
+    preset: str = "debug",
+    config_class: type[C] = DreamerConfig,
+    presets: dict | None = None,
+    **overrides: Any,
+) -> C:
+    """Build a configuration from a size preset plus overrides.
+
+    Args:
+        preset: One of ``PRESETS`` (``debug``, ``small``, ``medium``, ``large``, ``paper``), or of
+            ``presets`` when given.
+        config_class: The dataclass to build (a subclass of :class:`DreamerConfig` for extensions).
+        presets: Preset table to use instead of ``PRESETS`` (extensions add variant presets).
+        **overrides: Field values that replace the preset's.
+
+    Returns:
+        The frozen configuration.
+
+    Raises:
+        ValueError: If the preset is unknown.
+        TypeError: If an override names a field the dataclass does not have (the message lists the
+            valid keys).
+    """
+    table = PRESETS if presets is None else presets
+    if preset not in table:
+        raise ValueError(f"Unknown preset {preset!r}; choose one of: {', '.join(table)}")
+    _check_keys(config_class, table[preset], f"preset {preset!r}")
+    _check_keys(config_class, overrides, "overrides")
+    return config_class(**{**table[preset], **overrides})
+
+
+def config_to_dict(cfg: DreamerConfig) -> dict[str, Any]:
+    """Return the configuration as a plain JSON-serialisable dict (with its class name)."""
+    return {"config_class": type(cfg).__name__, **dataclasses.asdict(cfg)}
+
+
+def config_from_dict(data: dict[str, Any], config_class: type[C] = DreamerConfig) -> C:
+    """Rebuild a configuration saved by :func:`config_to_dict`, rejecting unknown keys."""
+    data = {k: v for k, v in data.items() if k != "config_class"}
+    _check_keys(config_class, data, "saved config")
+    return config_class(**data)
+
+
+def config_to_json(cfg: DreamerConfig) -> str:
+    """Return the configuration as indented JSON text."""
+    return json.dumps(config_to_dict(cfg), indent=2, sort_keys=False)

@@ -1,0 +1,127 @@
+"""Train DreamerV3 (debug size, CPU) on CartPole-v1, evaluate it, and plot the learning curve.
+
+    .venv/bin/python examples/train_dreamer_cartpole.py --steps 30000 --out runs/dreamer_cartpole
+
+Writes to --out: SB3 logs (stdout + csv), EvalCallback's evaluations.npz, the final checkpoint
+(+ its config JSON) and curve.png (copied to --png when given).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import matplotlib
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import EvalCallback, StopTrainingOnRewardThreshold
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.monitor import Monitor
+
+from dreamer_plugin import DreamerV3
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--steps", type=int, default=30_000, help="env step budget")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--train-ratio", type=float, default=128.0, help="replayed steps per env step")
+    p.add_argument("--eval-freq", type=int, default=2000, help="env steps between evaluations")
+    p.add_argument("--eval-episodes", type=int, default=5)
+    p.add_argument("--stop-at", type=float, default=None, help="stop once the eval mean return reaches this")
+    p.add_argument("--out", type=Path, default=Path("runs/dreamer_cartpole"))
+    p.add_argument("--png", type=Path, default=None, help="also save the curve here")
+    p.add_argument(
+        "--override", type=json.loads, default={}, help="extra config as JSON, e.g. '{\"actor_lr\": 1e-4}'"
+    )
+    args = p.parse_args()
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(args.threads)
+    env = Monitor(gym.make("CartPole-v1"))
+    model = DreamerV3(
+        "MlpPolicy",
+        env,
+        seed=args.seed,
+        preset="debug",
+        torch_threads=args.threads,
+        train_ratio=args.train_ratio,
+        **args.override,
+    )
+    model.set_logger(configure(str(args.out), ["stdout", "csv"]))
+    eval_env = Monitor(gym.make("CartPole-v1"))
+    stop = StopTrainingOnRewardThreshold(args.stop_at, verbose=1) if args.stop_at else None
+    eval_cb = EvalCallback(
+        eval_env,
+        n_eval_episodes=args.eval_episodes,
+        eval_freq=args.eval_freq,
+        log_path=str(args.out),
+        best_model_save_path=None,
+        deterministic=True,
+        callback_on_new_best=stop,
+        verbose=1,
+    )
+    t0 = time.time()
+    model.learn(args.steps, callback=eval_cb, log_interval=10)
+    wall = time.time() - t0
+    model.save(args.out / "final")
+    mean, std = evaluate_policy(model, eval_env, n_eval_episodes=10, deterministic=True)
+    summary = {
+        "env_steps": model.num_timesteps,
+        "updates": model._n_updates,
+        "wall_s": round(wall, 1),
+        "final_eval_mean": float(mean),
+        "final_eval_std": float(std),
+        "threads": args.threads,
+        "train_ratio": args.train_ratio,
+        "override": args.override,
+    }
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2))
+    print(json.dumps(summary))
+
+    ev = np.load(args.out / "evaluations.npz")
+    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=120)
+    prog = np.genfromtxt(args.out / "progress.csv", delimiter=",", names=True, invalid_raise=False)
+    if prog.size and "rolloutep_rew_mean" in prog.dtype.names:
+        ax.plot(
+            prog["timetotal_timesteps"],
+            prog["rolloutep_rew_mean"],
+            color="0.6",
+            lw=1,
+            label="training episodes (mean of last 100)",
+        )
+    res = ev["results"]
+    ax.errorbar(
+        ev["timesteps"],
+        res.mean(1),
+        yerr=res.std(1),
+        fmt="o-",
+        ms=3,
+        lw=1.5,
+        capsize=2,
+        label=f"evaluation ({res.shape[1]} episodes, deterministic)",
+    )
+    ax.axhline(400, color="tab:red", ls="--", lw=1, label="400")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("episode return")
+    ax.set_ylim(0, 520)
+    ax.set_title(f"DreamerV3 debug size on CartPole-v1 (CPU, {args.threads} thread(s), {wall / 60:.0f} min)")
+    ax.legend(loc="upper left", fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(args.out / "curve.png")
+    if args.png:
+        args.png.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(args.png)
+
+
+if __name__ == "__main__":
+    main()
