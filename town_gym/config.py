@@ -12,18 +12,18 @@ from typing import Any
 
 from town_gym.camera.config import CameraConfig, make_camera_config
 from town_gym.dynamics import EgoParams
+from town_gym.towns import DOMAIN_LABELS, HELDOUT_TOWNS, TOWN_NAMES
+from town_gym.towns import SOURCE_TOWNS as SOURCE_TOWNS
 
-ALL_TOWNS: tuple[str, ...] = ("Town03", "Town04", "Town05", "Town06")
-SOURCE_TOWNS: tuple[str, ...] = ("Town05", "Town06")
-"""Training towns; their domain labels are 0 (Town05) and 1 (Town06)."""
-HELD_OUT_TOWNS: tuple[str, ...] = ("Town03", "Town04")
-"""Evaluation-only towns (domain label -1 in ``info["domain_label"]``)."""
+ALL_TOWNS: tuple[str, ...] = TOWN_NAMES
+"""All towns; the source / held-out split and the domain labels live in :mod:`town_gym.towns`."""
+HELD_OUT_TOWNS: tuple[str, ...] = HELDOUT_TOWNS
 ROUTE_NAMES: tuple[str, ...] = ("R0", "R1", "R2", "R3", "R4", "R5")
 
 
 def domain_label(town: str) -> int:
     """The town-adversarial domain label: 0 Town05, 1 Town06, -1 for a held-out town."""
-    return SOURCE_TOWNS.index(town) if town in SOURCE_TOWNS else -1
+    return DOMAIN_LABELS.get(town, -1)
 
 
 @dataclass(frozen=True)

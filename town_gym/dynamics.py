@@ -49,11 +49,11 @@ class EgoParams:
             wheelbase.
         rear_axle_to_center: distance from the rear axle forward to the bounding-box centre, m
             (Model 3: rear overhang about 0.98 m, so 4.72 / 2 - 0.98 = 1.38 m).
-        max_steer_angle: front-wheel angle at steer = 1, rad. 35 deg (0.6109 rad) gives a kerb
-            turning circle close to the real car's 11.7 m at steer = 1; the action table uses at
-            most steer = 0.5 (17.5 deg, a path radius of about 9.2 m). CARLA's blueprint lists a
-            larger physical limit but applies a speed-dependent steering curve; a fixed linear map
-            keeps the kinematic model simple and documented.
+        max_steer_angle: front-wheel angle at steer = 1, rad. 70 deg (1.2217 rad), the front-wheel
+            ``max_steer_angle`` of CARLA's Model 3 blueprint, mapped linearly (CARLA's
+            speed-dependent steering curve is not modelled). The action table uses at most
+            steer = 0.5, i.e. 35 deg, a path radius of about 4.1 m at the bounding-box centre;
+            steer 0.25 is 17.5 deg (9.2 m) and steer 0.1 is 7 deg (23.4 m).
         mass: vehicle mass with driver, kg (CARLA's Model 3: 1845 kg).
         max_drive_force: traction-limited drive force at full throttle and low speed, N
             (8500 N gives about 4.6 m/s^2 from rest, 0-100 km/h in about 6.5 s).
@@ -70,7 +70,7 @@ class EgoParams:
     width: float = 2.09
     wheelbase: float = 2.875
     rear_axle_to_center: float = 1.38
-    max_steer_angle: float = math.radians(35.0)
+    max_steer_angle: float = math.radians(70.0)
     mass: float = 1845.0
     max_drive_force: float = 8500.0
     max_power: float = 200_000.0

@@ -240,7 +240,8 @@ class TownDrivingEnv(gym.Env):
     ``[-0.5, -0.25, -0.1, 0.0, 0.1, 0.25, 0.5]`` and longitudinal command
     ``[-1.0, -0.9, ..., 1.0]`` (positive throttle, negative brake magnitude); see
     :mod:`town_gym.actions` (``ACTION_TABLE``, ``index_to_control``, ``control_to_index``). Steer 1
-    is a 35 deg front-wheel angle (:class:`town_gym.dynamics.EgoParams`). An index outside
+    is a 70 deg front-wheel angle (CARLA's Model 3), so the table's steer 0.5 is 35 deg
+    (:class:`town_gym.dynamics.EgoParams`). An index outside
     ``[0, 147)``, a float or an array of another shape raises ``ValueError``.
 
     ## Observation Space
@@ -437,7 +438,7 @@ class TownDrivingEnv(gym.Env):
         lane = self._lanes.state
         self.lane_state = lane
         touching = self._touching
-        if self._structure_index.grid or self.vehicles:
+        if self._structure_index or self.vehicles:
             now = frozenset(self._collisions(ego))
             n_col = len(now - touching)
             self._touching = now

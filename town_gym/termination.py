@@ -51,6 +51,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
+
 GOAL_RADIUS = 2.0  # m
 OFF_ROAD_SECONDS = 1.0  # s
 WRONG_LANE_SECONDS = 3.0  # s
@@ -229,65 +231,181 @@ def box_polygon_overlap(
     return False
 
 
-class StructureIndex:
-    """Uniform-grid index over the solid structures of a town, for box collision queries.
+# Reference point of a grid cell, as a fraction of the cell: off-centre on purpose, so that it does
+# not fall on the vertices and edges of geometry built on round coordinates.
+_REF = (0.5 + 0.0731, 0.5 + 0.0419)
 
-    Each solid structure's axis-aligned bounding box is inserted into every grid cell it covers;
-    a query visits the cells under the ego's bounding box only, so its cost depends on the local
-    density of structures, not on their number in the town.
+
+def _points_in_polygon(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Vectorised even-odd test of many points against one polygon (init-time helper)."""
+    x = pts[:, 0:1]
+    y = pts[:, 1:2]
+    x0 = poly[:, 0][None, :]
+    y0 = poly[:, 1][None, :]
+    x1 = np.roll(poly[:, 0], -1)[None, :]
+    y1 = np.roll(poly[:, 1], -1)[None, :]
+    straddle = (y0 > y) != (y1 > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xc = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
+    return (straddle & (x < xc)).sum(axis=1) % 2 == 1
+
+
+class StructureIndex:
+    """Grid index over the edges of the town's solid structures, for exact box collision queries.
+
+    Every polygon edge is stored in the grid cells its bounding box covers; each cell also knows,
+    for every structure with edges in it, whether the cell's reference point lies inside it, and
+    which structures contain the whole cell. A query for an oriented box then looks only at the
+    cells under the box:
+
+    1. an edge in those cells that crosses a side of the box, or has an end inside the box, is an
+       overlap (this covers polygons smaller than the box);
+    2. otherwise a structure overlaps the box only if it contains the box entirely; a box corner
+       is inside a structure when its cell lies inside it, or when the segment from the cell's
+       reference point to the corner crosses that structure's edges an odd number of times if
+       the reference point is outside (even if inside); all those edges are in the cell. (The cells' reference points
+       sit off-centre so that they never fall on the round-numbered vertices of built geometry.)
+
+    The cost depends on the number of edges near the car, never on the size or number of the
+    structures in the town. It agrees with :func:`box_polygon_overlap` (exact) on every polygon.
 
     Args:
         structures: the town's ``Structure`` objects (non-solid ones are skipped).
         cell: grid cell size, m.
     """
 
-    def __init__(self, structures: Sequence, cell: float = 20.0) -> None:
+    def __init__(self, structures: Sequence, cell: float = 4.0) -> None:
         self.cell = float(cell)
-        self.polygons: list[tuple[Point, ...]] = []
+        self.inv = 1.0 / self.cell
         self.kinds: list[str] = []
-        self.boxes: list[tuple[float, float, float, float]] = []
-        self.grid: dict[tuple[int, int], list[int]] = {}
+        self.polygons: list[np.ndarray] = []
+        edges: dict[tuple[int, int], list] = {}
+        centre_inside: dict[tuple[int, int], dict[int, bool]] = {}
+        interior: dict[tuple[int, int], list[int]] = {}
+        c = self.cell
         for st in structures:
             if not getattr(st, "solid", True):
                 continue
-            poly = tuple((float(px), float(py)) for px, py in st.polygon)
-            if len(poly) < 3:
+            poly = np.asarray(st.polygon, dtype=np.float64)
+            if poly.ndim != 2 or len(poly) < 3:
                 continue
             k = len(self.polygons)
             self.polygons.append(poly)
             self.kinds.append(st.kind)
-            xs = [p[0] for p in poly]
-            ys = [p[1] for p in poly]
-            box = (min(xs), min(ys), max(xs), max(ys))
-            self.boxes.append(box)
-            for ix in range(math.floor(box[0] / self.cell), math.floor(box[2] / self.cell) + 1):
-                for iy in range(math.floor(box[1] / self.cell), math.floor(box[3] / self.cell) + 1):
-                    self.grid.setdefault((ix, iy), []).append(k)
+            mine: set[tuple[int, int]] = set()
+            n = len(poly)
+            for i in range(n):
+                x0, y0 = float(poly[i, 0]), float(poly[i, 1])
+                x1, y1 = float(poly[(i + 1) % n, 0]), float(poly[(i + 1) % n, 1])
+                for ix in range(math.floor(min(x0, x1) / c), math.floor(max(x0, x1) / c) + 1):
+                    for iy in range(math.floor(min(y0, y1) / c), math.floor(max(y0, y1) / c) + 1):
+                        edges.setdefault((ix, iy), []).append((x0, y0, x1, y1, k))
+                        mine.add((ix, iy))
+            cells = sorted(mine)
+            centres = (np.array(cells, dtype=np.float64) + _REF) * c
+            for cell_key, inside in zip(cells, _points_in_polygon(centres, poly), strict=True):
+                centre_inside.setdefault(cell_key, {})[k] = bool(inside)
+            # cells without edges inside the polygon's bounding box: wholly inside or outside
+            gx0, gy0 = math.floor(poly[:, 0].min() / c), math.floor(poly[:, 1].min() / c)
+            gx1, gy1 = math.floor(poly[:, 0].max() / c), math.floor(poly[:, 1].max() / c)
+            rest = [(ix, iy) for ix in range(gx0, gx1 + 1) for iy in range(gy0, gy1 + 1) if (ix, iy) not in mine]
+            if rest:
+                centres = (np.array(rest, dtype=np.float64) + 0.5) * c
+                for cell_key, inside in zip(rest, _points_in_polygon(centres, poly), strict=True):
+                    if inside:
+                        interior.setdefault(cell_key, []).append(k)
+        self._edges = {key: tuple(v) for key, v in edges.items()}
+        self._centre_inside = centre_inside
+        self._interior = {key: tuple(v) for key, v in interior.items()}
 
     def __len__(self) -> int:
         return len(self.polygons)
 
+    def __bool__(self) -> bool:
+        return bool(self.polygons)
+
     def overlapping(self, cx: float, cy: float, yaw: float, length: float, width: float,
                     corners: Sequence[Point]) -> list[int]:
-        """Indices of the structures the box overlaps (sorted)."""
-        xs = [p[0] for p in corners]
-        ys = [p[1] for p in corners]
-        xmin, xmax, ymin, ymax = min(xs), max(xs), min(ys), max(ys)
-        inv = 1.0 / self.cell
-        found: set[int] = set()
-        candidates: set[int] = set()
-        for ix in range(math.floor(xmin * inv), math.floor(xmax * inv) + 1):
-            for iy in range(math.floor(ymin * inv), math.floor(ymax * inv) + 1):
-                cell = self.grid.get((ix, iy))
-                if cell:
-                    candidates.update(cell)
-        for k in candidates:
-            bx0, by0, bx1, by1 = self.boxes[k]
-            if bx0 > xmax or bx1 < xmin or by0 > ymax or by1 < ymin:
-                continue
-            if box_polygon_overlap(cx, cy, yaw, length, width, corners, self.polygons[k]):
-                found.add(k)
-        return sorted(found)
+        """Indices of the structures the oriented box overlaps, sorted.
+
+        Args:
+            cx: box centre x, m.
+            cy: box centre y, m.
+            yaw: box heading, rad.
+            length: box length, m.
+            width: box width, m.
+            corners: the box's four corners in order around the box (``EgoState.corners()``).
+        """
+        inv = self.inv
+        (ax, ay), (bx, by), (qx, qy), (dx, dy) = corners
+        xmin = min(ax, bx, qx, dx)
+        xmax = max(ax, bx, qx, dx)
+        ymin = min(ay, by, qy, dy)
+        ymax = max(ay, by, qy, dy)
+        ix0, ix1 = math.floor(xmin * inv), math.floor(xmax * inv)
+        iy0, iy1 = math.floor(ymin * inv), math.floor(ymax * inv)
+        edges_get = self._edges.get
+        found: set[int] | None = None
+        near = None
+        for ix in range(ix0, ix1 + 1):
+            for iy in range(iy0, iy1 + 1):
+                cell = edges_get((ix, iy))
+                if cell is None:
+                    continue
+                if near is None:
+                    near = []
+                near.append(cell)
+        if near is None and not self._interior:
+            return []
+        c = math.cos(yaw)
+        s = math.sin(yaw)
+        hl = 0.5 * length
+        hw = 0.5 * width
+        if near is not None:
+            sides = ((ax, ay, bx, by), (bx, by, qx, qy), (qx, qy, dx, dy), (dx, dy, ax, ay))
+            for cell in near:
+                for x0, y0, x1, y1, k in cell:
+                    if found is not None and k in found:
+                        continue
+                    if (max(x0, x1) < xmin or min(x0, x1) > xmax or max(y0, y1) < ymin
+                            or min(y0, y1) > ymax):
+                        continue
+                    hit = False
+                    for px, py in ((x0, y0), (x1, y1)):
+                        ex = px - cx
+                        ey = py - cy
+                        if abs(ex * c + ey * s) <= hl and abs(-ex * s + ey * c) <= hw:
+                            hit = True
+                            break
+                    if not hit:
+                        for sx0, sy0, sx1, sy1 in sides:
+                            if _segments_cross(sx0, sy0, sx1, sy1, x0, y0, x1, y1):
+                                hit = True
+                                break
+                    if hit:
+                        if found is None:
+                            found = set()
+                        found.add(k)
+        # containment of the whole box: test one corner (no edge crosses the box here)
+        cell_key = (math.floor(ax * inv), math.floor(ay * inv))
+        for k in self._interior.get(cell_key, ()):
+            if found is None:
+                found = set()
+            found.add(k)
+        inside = self._centre_inside.get(cell_key)
+        if inside:
+            mx = (cell_key[0] + _REF[0]) * self.cell
+            my = (cell_key[1] + _REF[1]) * self.cell
+            crossings: dict[int, int] = {}
+            for x0, y0, x1, y1, k in self._edges[cell_key]:
+                if _segments_cross(mx, my, ax, ay, x0, y0, x1, y1):
+                    crossings[k] = crossings.get(k, 0) + 1
+            for k, centre_in in inside.items():
+                if centre_in != (crossings.get(k, 0) % 2 == 1):
+                    if found is None:
+                        found = set()
+                    found.add(k)
+        return sorted(found) if found else []
 
 
 def boxes_overlap(a, b) -> bool:

@@ -10,8 +10,8 @@ from highway_env.road.road import RoadNetwork
 import town_gym  # noqa: F401  (registers the ids)
 from town_gym import env as env_module
 from town_gym.actions import control_to_index
-from town_gym.follower import RouteFollower
 from town_gym.dynamics import EgoState
+from town_gym.follower import RouteFollower
 from town_gym.termination import LaneMonitor
 from town_gym.town import Route, Structure, Town
 
@@ -34,19 +34,20 @@ def make_town(name):
     westbound (b,a,0) y=1.75 and (b,a,1) y=5.25; the lane (b,c,0) continues (a,b,1) east in sequence;
     a building blocks lane (a,b,1) at x in [200, 210]."""
     net = RoadNetwork()
-    for i, y in enumerate((-1.75, -5.25)):
+    for y in (-1.75, -5.25):
         net.add_lane("a", "b", StraightLane([0.0, y], [300.0, y], width=W))
-    for i, y in enumerate((1.75, 5.25)):
+    for y in (1.75, 5.25):
         net.add_lane("b", "a", StraightLane([300.0, y], [0.0, y], width=W))
     net.add_lane("b", "c", StraightLane([300.0, -5.25], [400.0, -5.25], width=W))
-    building = Structure("building", np.array([[200.0, -7.0], [210.0, -7.0], [210.0, -3.5], [200.0, -3.5]]), 10.0)
+    footprint = np.array([[200.0, -7.0], [210.0, -7.0], [210.0, -3.5], [200.0, -3.5]])
+    building = Structure("building", footprint, 10.0)
     town = Town(name, {"Town05": 0, "Town06": 1}.get(name), net, [], [], [building], [], [])
     y = -5.25
     town.routes.update({
         "R0": _route(name, "R0", y, 10.0, 150.0),                   # plain drive to a goal
         "R1": _route(name, "R1", y, 150.0, 260.0),                  # through the building
         "R2": _route(name, "R2", -1.75, 10.0, 100.0, start=(10.0, -5.25, 0.0)),  # goal 3.5 m to the side
-        "R3": _route(name, "R3", 1.75, 10.0, 150.0, start=(10.0, 1.75, 0.0)),    # eastbound on a westbound lane
+        "R3": _route(name, "R3", 1.75, 10.0, 150.0, start=(10.0, 1.75, 0.0)),  # eastbound on westbound
         "R4": _route(name, "R4", y, 250.0, 380.0),                  # across the lane sequence a-b -> b-c
         "R5": _route(name, "R5", y, 10.0, 150.0),
     })
@@ -171,9 +172,13 @@ def test_lane_change_counts_one_invasion_each_marking():
     assert sum(events) == 2
     # first event: the left-front corner passes the lane 1 / lane 0 marking at y = -3.5
     k1, k2 = (k for k, e in enumerate(events) if e)
-    assert max(c[1] for c in states[1 + k1 - 1].corners()) <= -3.5 < max(c[1] for c in states[1 + k1].corners())
+
+    def top(k):  # highest corner after update k
+        return max(c[1] for c in states[1 + k].corners())
+
+    assert top(k1 - 1) <= -3.5 < top(k1)
     # second event: it passes the double yellow line at y = 0 into the westbound lane
-    assert max(c[1] for c in states[1 + k2 - 1].corners()) <= 0.0 < max(c[1] for c in states[1 + k2].corners())
+    assert top(k2 - 1) <= 0.0 < top(k2)
     assert mon.state.lane == ("b", "a", 0) and mon.state.wrong_lane
 
 

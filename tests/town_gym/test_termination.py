@@ -1,5 +1,6 @@
 import math
 
+import numpy as np
 import pytest
 
 from town_gym.dynamics import EgoState
@@ -138,3 +139,29 @@ def test_structure_index_queries_local_cells():
     assert idx.overlapping(b.x, b.y, b.yaw, b.length, b.width, b.corners()) == [1]
     b = box(500, 500, 0.0)
     assert idx.overlapping(b.x, b.y, b.yaw, b.length, b.width, b.corners()) == []
+
+
+def test_structure_index_agrees_with_exact_overlap():
+    rng = np.random.default_rng(0)
+    # a long thin wavy barrier (many vertices), a big building, an L-shaped block and a small pole
+    xs = np.linspace(0.0, 120.0, 150)
+    top = np.c_[xs, 2.0 * np.sin(xs / 10.0) + 0.3]
+    bottom = np.c_[xs[::-1], 2.0 * np.sin(xs[::-1] / 10.0) - 0.3]
+    barrier = np.r_[top, bottom]
+    building = np.array([[20.0, 10.0], [60.0, 10.0], [60.0, 40.0], [20.0, 40.0]])
+    l_block = np.array(L_SHAPE) + np.array([70.0, 10.0])
+    pole = np.array([[90.0, 30.0], [90.3, 30.0], [90.3, 30.3], [90.0, 30.3]])
+    polys = [barrier, building, l_block, pole]
+    idx = StructureIndex([_S(p) for p in polys])
+    hits = 0
+    for _ in range(800):
+        b = box(rng.uniform(-5, 125), rng.uniform(-8, 45), rng.uniform(-np.pi, np.pi))
+        got = idx.overlapping(b.x, b.y, b.yaw, b.length, b.width, b.corners())
+        want = [k for k, p in enumerate(polys) if overlap(b, [tuple(v) for v in p])]
+        assert got == want, (b, got, want)
+        hits += bool(want)
+    assert hits > 80
+    inside = box(40.0, 25.0, 0.3)  # wholly inside the building
+    assert idx.overlapping(inside.x, inside.y, inside.yaw, 4.0, 2.0, inside.corners()) == [1]
+    around = box(90.15, 30.15, 0.0)  # the pole wholly inside the box
+    assert idx.overlapping(around.x, around.y, 0.0, 4.0, 2.0, around.corners()) == [3]
