@@ -2,9 +2,11 @@
 
 The defaults are the paper's front camera: mounted 1.5 m ahead of the car's centre and 1.6 m
 above the ground, pitched 5 degrees down, 110 degrees horizontal field of view, 128 x 128 pixels.
-The paper renders 512 x 512 and downsamples to 128 x 128; ``supersample`` renders
-``supersample x supersample`` rays per output pixel and averages them, which plays the same role
-(and removes aliasing).
+The paper renders 512 x 512 and downsamples to 128 x 128. Here the ground is sampled from a
+mip-mapped raster at the level that matches each pixel's ground footprint, which is the filtering
+a downsample does, so one ray per pixel (``supersample=1``, the default, about 3x faster) gives a
+stable image; ``supersample=n`` renders ``n x n`` rays per pixel and averages them, which also
+smooths the edges of walls and vehicles (``supersample=4`` is the paper's 512 -> 128).
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ class CameraConfig:
         height: image height, pixels. The vertical field of view follows from the aspect ratio
             (square pixels): ``vfov = 2 * atan((height / 2) / f)`` with ``f = (width / 2) / tan(hfov / 2)``.
         supersample: rays per output pixel along each axis (1: one ray at the pixel centre;
-            2: a 2 x 2 grid, averaged). Higher is smoother and slower.
+            2: a 2 x 2 grid, averaged). Higher gives smoother edges and costs about n^2 times
+            the render time.
         mip_bias: added to the mip level chosen from the ground footprint of a ray, in octaves
             (positive: blurrier, negative: sharper and more aliasing).
         max_distance: farthest distance at which vertical structures are drawn, m (horizontal).
@@ -53,7 +56,7 @@ class CameraConfig:
     hfov_deg: float = 110.0
     width: int = 128
     height: int = 128
-    supersample: int = 2
+    supersample: int = 1
     mip_bias: float = 0.0
     max_distance: float = 250.0
     haze_distance: float = 1500.0

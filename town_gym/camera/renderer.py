@@ -1,0 +1,682 @@
+"""Front-camera and bird's-eye-view renderers: compiled kernels over the cached town raster.
+
+Nothing is redrawn from the town's polygons per frame:
+
+* **Ground.** Every (sub)pixel ray's ground intersection is fixed in the camera frame (the ground
+  is flat), so it is computed once (:func:`town_gym.camera.projection.ground_lookup`), moved by the
+  ego pose and gathered from the raster. The mip level comes from the ray's ground footprint
+  (the side of the square of equal area), so distant markings fade instead of shimmering.
+* **Vertical structures** (facades, barriers, tunnel walls, poles; other vehicles as boxes) are
+  ray cast exactly per (sub)pixel: the front-facing edges near the camera are found through a
+  uniform grid, binned to the image columns whose rays can cross them and sorted by distance; a
+  ray tests its column's edges front to back and stops at the first edge farther than its best hit
+  (ground, wall, the top of a low structure or a ceiling). A hit at height ``z`` between 0 and the
+  structure's height is a wall, so heights are in perspective and walls hide the ground behind.
+* **Ceilings** (tunnel roofs, overpass decks) are hit by rays going up; the ground under them is
+  darkened through the raster's shade bit.
+* **Sky**: a gradient from the horizon colour to the zenith colour with the ray's elevation.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numba
+import numpy as np
+
+from town_gym.camera.config import CameraConfig
+from town_gym.camera.projection import ground_lookup, pixel_rays
+from town_gym.camera.raster import TownRaster
+from town_gym.camera.style import Style
+
+_GROUND, _SKY, _WALL, _TOP, _CEIL = 0, 1, 2, 3, 4
+_GRID_CELL = 16.0  # m
+VEHICLE_HEIGHT = 1.5  # m, box height of other vehicles
+
+
+def _ccw(poly: np.ndarray) -> np.ndarray:
+    p = np.asarray(poly, dtype=np.float64)
+    x, y = p[:, 0], p[:, 1]
+    area = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    return p if area >= 0.0 else p[::-1].copy()
+
+
+@numba.njit(cache=True, inline="always")
+def _pip(px, py, verts, v0, nv):  # pragma: no cover - compiled
+    inside = False
+    j = v0 + nv - 1
+    for i in range(v0, v0 + nv):
+        xi, yi = verts[i, 0], verts[i, 1]
+        xj, yj = verts[j, 0], verts[j, 1]
+        if (yi > py) != (yj > py):
+            if px < (xj - xi) * (py - yi) / (yj - yi) + xi:
+                inside = not inside
+        j = i
+    return inside
+
+
+@numba.njit(cache=True, fastmath=True, error_model="numpy")
+def _render_camera(out, ss, rays, sky, col_lo, col_hi,
+                   cam_x, cam_y, cam_z, yaw, max_dist, haze_d, haze_col,
+                   rdata, rx0, ry0, rinv, rw, rh, roff, pal,
+                   edges, e_struct, e_along, e_light, s_height, s_color, s_windows, s_vstart, s_vcount, verts,
+                   top_light, win_col, floor_h, win_pitch,
+                   grid_x0, grid_y0, grid_cell, grid_nx, grid_ny, grid_start, grid_edges,
+                   c_vstart, c_vcount, c_verts, c_h, c_bbox, ceil_col,
+                   veh, veh_cols, veh_h):  # pragma: no cover - compiled
+    hs, ws = rays.shape[0], rays.shape[1]
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    n_edges = edges.shape[0]
+    nveh = veh.shape[0]
+    # ---------------- 1. visible front-facing edges near the camera ----------------
+    seen = np.zeros(n_edges, dtype=np.uint8)
+    cap = 256
+    v_a0 = np.empty(cap)
+    v_b0 = np.empty(cap)
+    v_a1 = np.empty(cap)
+    v_b1 = np.empty(cap)
+    v_amin = np.empty(cap)
+    v_id = np.empty(cap, dtype=np.int64)  # >= 0 static edge, < 0: -(4 * vehicle + side + 1)
+    v_j0 = np.empty(cap, dtype=np.int64)
+    v_j1 = np.empty(cap, dtype=np.int64)
+    nv = 0
+    gi0 = max(int(math.floor((cam_x - max_dist - grid_x0) / grid_cell)), 0)
+    gi1 = min(int(math.floor((cam_x + max_dist - grid_x0) / grid_cell)), grid_nx - 1)
+    gj0 = max(int(math.floor((cam_y - max_dist - grid_y0) / grid_cell)), 0)
+    gj1 = min(int(math.floor((cam_y + max_dist - grid_y0) / grid_cell)), grid_ny - 1)
+    reach = (max_dist + grid_cell) * (max_dist + grid_cell)
+    n_total = n_edges + 4 * nveh
+    k_static = 0
+    for gj in range(gj0, gj1 + 1):
+        for gi in range(gi0, gi1 + 1):
+            ccx = grid_x0 + (gi + 0.5) * grid_cell - cam_x
+            ccy = grid_y0 + (gj + 0.5) * grid_cell - cam_y
+            if ccx * cy + ccy * sy < -grid_cell or ccx * ccx + ccy * ccy > reach:
+                continue
+            c = gj * grid_nx + gi
+            for k in range(grid_start[c], grid_start[c + 1]):
+                e = grid_edges[k]
+                if seen[e]:
+                    continue
+                seen[e] = 1
+                k_static += 1
+                x0, y0, x1, y1 = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+                # front-facing: camera on the outward (right-hand) side of the CCW edge
+                if (x1 - x0) * (cam_y - y0) - (y1 - y0) * (cam_x - x0) >= 0.0:
+                    continue
+                dx0, dy0, dx1, dy1 = x0 - cam_x, y0 - cam_y, x1 - cam_x, y1 - cam_y
+                a0 = dx0 * cy + dy0 * sy
+                b0 = -dx0 * sy + dy0 * cy
+                a1 = dx1 * cy + dy1 * sy
+                b1 = -dx1 * sy + dy1 * cy
+                if nv == cap:
+                    cap *= 2
+                    v_a0 = np.concatenate((v_a0, np.empty(cap - nv)))
+                    v_b0 = np.concatenate((v_b0, np.empty(cap - nv)))
+                    v_a1 = np.concatenate((v_a1, np.empty(cap - nv)))
+                    v_b1 = np.concatenate((v_b1, np.empty(cap - nv)))
+                    v_amin = np.concatenate((v_amin, np.empty(cap - nv)))
+                    v_id = np.concatenate((v_id, np.empty(cap - nv, dtype=np.int64)))
+                    v_j0 = np.concatenate((v_j0, np.empty(cap - nv, dtype=np.int64)))
+                    v_j1 = np.concatenate((v_j1, np.empty(cap - nv, dtype=np.int64)))
+                v_a0[nv], v_b0[nv], v_a1[nv], v_b1[nv] = a0, b0, a1, b1
+                v_id[nv] = e
+                nv += 1
+    for q in range(4 * nveh):
+        k = q // 4
+        side = q % 4
+        vx, vy, vyaw, vl, vw = veh[k, 0], veh[k, 1], veh[k, 2], veh[k, 3], veh[k, 4]
+        cv, sv = math.cos(vyaw), math.sin(vyaw)
+        # corners CCW: rear-right, front-right, front-left, rear-left
+        fx0 = (-0.5 * vl, 0.5 * vl, 0.5 * vl, -0.5 * vl)
+        fy0 = (-0.5 * vw, -0.5 * vw, 0.5 * vw, 0.5 * vw)
+        lx0, ly0 = fx0[side], fy0[side]
+        lx1, ly1 = fx0[(side + 1) % 4], fy0[(side + 1) % 4]
+        x0 = vx + cv * lx0 - sv * ly0
+        y0 = vy + sv * lx0 + cv * ly0
+        x1 = vx + cv * lx1 - sv * ly1
+        y1 = vy + sv * lx1 + cv * ly1
+        if (x1 - x0) * (cam_y - y0) - (y1 - y0) * (cam_x - x0) >= 0.0:
+            continue
+        dx0, dy0, dx1, dy1 = x0 - cam_x, y0 - cam_y, x1 - cam_x, y1 - cam_y
+        if nv == cap:
+            cap *= 2
+            v_a0 = np.concatenate((v_a0, np.empty(cap - nv)))
+            v_b0 = np.concatenate((v_b0, np.empty(cap - nv)))
+            v_a1 = np.concatenate((v_a1, np.empty(cap - nv)))
+            v_b1 = np.concatenate((v_b1, np.empty(cap - nv)))
+            v_amin = np.concatenate((v_amin, np.empty(cap - nv)))
+            v_id = np.concatenate((v_id, np.empty(cap - nv, dtype=np.int64)))
+            v_j0 = np.concatenate((v_j0, np.empty(cap - nv, dtype=np.int64)))
+            v_j1 = np.concatenate((v_j1, np.empty(cap - nv, dtype=np.int64)))
+        v_a0[nv] = dx0 * cy + dy0 * sy
+        v_b0[nv] = -dx0 * sy + dy0 * cy
+        v_a1[nv] = dx1 * cy + dy1 * sy
+        v_b1[nv] = -dx1 * sy + dy1 * cy
+        v_id[nv] = -(q + 1)
+        nv += 1
+    # clip to the near plane, find the column range, drop what is out of view
+    near = 0.05
+    m = 0
+    for q in range(nv):
+        a0, b0, a1, b1 = v_a0[q], v_b0[q], v_a1[q], v_b1[q]
+        if a0 < near and a1 < near:
+            continue
+        ca0, cb0, ca1, cb1 = a0, b0, a1, b1
+        if ca0 < near:
+            t = (near - ca0) / (ca1 - ca0)
+            cb0 = cb0 + t * (cb1 - cb0)
+            ca0 = near
+        elif ca1 < near:
+            t = (near - ca1) / (ca0 - ca1)
+            cb1 = cb1 + t * (cb0 - cb1)
+            ca1 = near
+        amin = min(ca0, ca1)
+        if amin > max_dist:
+            continue
+        m0 = cb0 / ca0
+        m1 = cb1 / ca1
+        mlo = min(m0, m1)
+        mhi = max(m0, m1)
+        # col_lo, col_hi decrease with the column; first column with col_lo <= mhi
+        lo, hi = 0, ws
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if col_lo[mid] <= mhi:
+                hi = mid
+            else:
+                lo = mid + 1
+        j0 = lo
+        lo, hi = 0, ws
+        while lo < hi:  # first column with col_hi < mlo
+            mid = (lo + hi) // 2
+            if col_hi[mid] < mlo:
+                hi = mid
+            else:
+                lo = mid + 1
+        j1 = lo - 1
+        if j0 > j1:
+            continue
+        v_a0[m], v_b0[m], v_a1[m], v_b1[m] = a0, b0, a1, b1
+        v_amin[m] = amin
+        v_id[m] = v_id[q]
+        v_j0[m] = j0
+        v_j1[m] = j1
+        m += 1
+    nv = m
+    order = np.argsort(v_amin[:nv])
+    col_start = np.zeros(ws + 1, dtype=np.int64)
+    for q in range(nv):
+        for j in range(v_j0[q], v_j1[q] + 1):
+            col_start[j + 1] += 1
+    for j in range(ws):
+        col_start[j + 1] += col_start[j]
+    fill = col_start[:-1].copy()
+    items = np.empty(col_start[ws], dtype=np.int64)
+    for r in range(nv):
+        q = order[r]
+        for j in range(v_j0[q], v_j1[q] + 1):
+            items[fill[j]] = q
+            fill[j] += 1
+    # ---------------- 2. per-(sub)pixel shading ----------------
+    h_out, w_out = out.shape[0], out.shape[1]
+    acc = np.zeros((h_out, w_out, 3), dtype=np.float32)
+    n_ceil = c_h.shape[0]
+    for ii in range(hs):
+        oi = ii // ss
+        oj = 0
+        sub = 0
+        for jj in range(ws):
+
+            f = rays[ii, jj, 0]
+            l = rays[ii, jj, 1]
+            s = rays[ii, jj, 2]
+            wx = f * cy - l * sy
+            wy = f * sy + l * cy
+            kind = _SKY
+            best = 1e30
+            if s < 0.0:
+                best = rays[ii, jj, 3]
+                kind = _GROUND
+            hit = -1
+            hz = 0.0
+            hu = 0.0
+            if s > 0.0:
+                for c in range(n_ceil):
+                    tc = (c_h[c] - cam_z) / s
+                    if tc <= 0.0 or tc >= best:
+                        continue
+                    px = cam_x + tc * wx
+                    py = cam_y + tc * wy
+                    if px < c_bbox[c, 0] or px > c_bbox[c, 2] or py < c_bbox[c, 1] or py > c_bbox[c, 3]:
+                        continue
+                    if _pip(px, py, c_verts, c_vstart[c], c_vcount[c]):
+                        best = tc
+                        kind = _CEIL
+            for k in range(col_start[jj], col_start[jj + 1]):
+                q = items[k]
+                if v_amin[q] >= best:
+                    break
+                a0 = v_a0[q]
+                b0 = v_b0[q]
+                ex = v_a1[q] - a0
+                ey = v_b1[q] - b0
+                den = f * ey - l * ex
+                if den > -1e-12 and den < 1e-12:
+                    continue
+                t = (a0 * ey - b0 * ex) / den
+                u = (a0 * l - b0 * f) / den
+                if u < 0.0 or u > 1.0 or t <= 0.0 or t >= best:
+                    continue
+                eid = v_id[q]
+                if eid >= 0:
+                    height = s_height[e_struct[eid]]
+                else:
+                    height = veh_h
+                z = cam_z + s * t
+                if z >= 0.0 and z <= height:
+                    best = t
+                    kind = _WALL
+                    hit = eid
+                    hz = z
+                    hu = u
+                elif z > height and s < 0.0:
+                    ttop = (height - cam_z) / s
+                    if ttop > 0.0 and ttop < best:
+                        px = cam_x + ttop * wx
+                        py = cam_y + ttop * wy
+                        inside = False
+                        if eid >= 0:
+                            st = e_struct[eid]
+                            inside = _pip(px, py, verts, s_vstart[st], s_vcount[st])
+                        else:
+                            vk = (-eid - 1) // 4
+                            ddx = px - veh[vk, 0]
+                            ddy = py - veh[vk, 1]
+                            cvv, svv = math.cos(veh[vk, 2]), math.sin(veh[vk, 2])
+                            lx = ddx * cvv + ddy * svv
+                            ly = -ddx * svv + ddy * cvv
+                            inside = abs(lx) <= 0.5 * veh[vk, 3] and abs(ly) <= 0.5 * veh[vk, 4]
+                        if inside:
+                            best = ttop
+                            kind = _TOP
+                            hit = eid
+            if kind == _SKY:
+                r, g, b = sky[ii, jj, 0], sky[ii, jj, 1], sky[ii, jj, 2]
+            elif kind == _GROUND:
+                lv = int(rays[ii, jj, 7])
+                fx = (cam_x + rays[ii, jj, 4] * cy - rays[ii, jj, 5] * sy - rx0) * rinv[lv]
+                fy = (cam_y + rays[ii, jj, 4] * sy + rays[ii, jj, 5] * cy - ry0) * rinv[lv]
+                c1, c2, w = 0, 0, 1.0
+                if fx >= 0.0 and fy >= 0.0:
+                    jx = int(fx)
+                    iy = int(fy)
+                    if jx < rw[lv] and iy < rh[lv]:
+                        if lv == 0:
+                            c1 = rdata[iy * rw[0] + jx]
+                            c2 = c1
+                        else:
+                            q3 = roff[lv] + (iy * rw[lv] + jx) * 3
+                            c1 = rdata[q3]
+                            c2 = rdata[q3 + 1]
+                            w = rdata[q3 + 2] * (1.0 / 255.0)
+                w2 = 1.0 - w
+                r = w * pal[c1, 0] + w2 * pal[c2, 0]
+                g = w * pal[c1, 1] + w2 * pal[c2, 1]
+                b = w * pal[c1, 2] + w2 * pal[c2, 2]
+                hzf = rays[ii, jj, 6]
+                r += (haze_col[0] - r) * hzf
+                g += (haze_col[1] - g) * hzf
+                b += (haze_col[2] - b) * hzf
+            else:
+                if kind == _CEIL:
+                    r, g, b = ceil_col[0], ceil_col[1], ceil_col[2]
+                elif hit >= 0:
+                    st = e_struct[hit]
+                    light = e_light[hit] if kind == _WALL else top_light
+                    r, g, b = s_color[st, 0] * light, s_color[st, 1] * light, s_color[st, 2] * light
+                    if kind == _WALL and s_windows[st] and hz > 0.8 * floor_h:
+                        along = e_along[hit, 0] + hu * e_along[hit, 1]
+                        fa = along / win_pitch - math.floor(along / win_pitch)
+                        fz = hz / floor_h - math.floor(hz / floor_h)
+                        if fa > 0.22 and fa < 0.78 and fz > 0.3 and fz < 0.78:
+                            r, g, b = win_col[0] * light, win_col[1] * light, win_col[2] * light
+                else:
+                    vk = (-hit - 1) // 4
+                    side = (-hit - 1) % 4
+                    light = 0.9 if kind == _TOP else (0.75 if side % 2 == 0 else 0.6)
+                    if kind == _WALL and hz > 0.9 and hz < 1.35 and side % 2 == 1:
+                        light *= 0.45  # side windows
+                    ci = vk % veh_cols.shape[0]
+                    r, g, b = veh_cols[ci, 0] * light, veh_cols[ci, 1] * light, veh_cols[ci, 2] * light
+                if haze_d > 0.0:
+                    r3 = best * math.sqrt(1.0 + s * s)
+                    hzf = r3 / (r3 + haze_d)
+                    r += (haze_col[0] - r) * hzf
+                    g += (haze_col[1] - g) * hzf
+                    b += (haze_col[2] - b) * hzf
+            acc[oi, oj, 0] += r
+            acc[oi, oj, 1] += g
+            acc[oi, oj, 2] += b
+            sub += 1
+            if sub == ss:
+                sub = 0
+                oj += 1
+    norm = 1.0 / (ss * ss)
+    for i in range(h_out):
+        for j in range(w_out):
+            for ch in range(3):
+                v = acc[i, j, ch] * norm + 0.5
+                out[i, j, ch] = 255 if v >= 255.0 else (0 if v <= 0.0 else np.uint8(v))
+    return k_static
+
+
+@numba.njit(cache=True)
+def _render_birdview(out, ego_x, ego_y, ego_yaw, mpp, ego_row, lvl, rdata, rx0, ry0, rinv, rw, rh, roff, pal,
+                     boxes, box_cols):  # pragma: no cover - compiled
+    h, w = out.shape[0], out.shape[1]
+    c, s = math.cos(ego_yaw), math.sin(ego_yaw)
+    for i in range(h):
+        fwd = (ego_row - (i + 0.5)) * mpp
+        for j in range(w):
+            left = ((w / 2.0) - (j + 0.5)) * mpp
+            gx = ego_x + c * fwd - s * left
+            gy = ego_y + s * fwd + c * left
+            fx = (gx - rx0) * rinv[lvl]
+            fy = (gy - ry0) * rinv[lvl]
+            c1, c2, wgt = 0, 0, 1.0
+            if fx >= 0.0 and fy >= 0.0:
+                jx = int(fx)
+                iy = int(fy)
+                if jx < rw[lvl] and iy < rh[lvl]:
+                    if lvl == 0:
+                        c1 = rdata[iy * rw[0] + jx]
+                        c2 = c1
+                    else:
+                        q3 = roff[lvl] + (iy * rw[lvl] + jx) * 3
+                        c1 = rdata[q3]
+                        c2 = rdata[q3 + 1]
+                        wgt = rdata[q3 + 2] * (1.0 / 255.0)
+            r = wgt * pal[c1, 0] + (1.0 - wgt) * pal[c2, 0]
+            g = wgt * pal[c1, 1] + (1.0 - wgt) * pal[c2, 1]
+            b = wgt * pal[c1, 2] + (1.0 - wgt) * pal[c2, 2]
+            out[i, j, 0] = np.uint8(min(r + 0.5, 255.0))
+            out[i, j, 1] = np.uint8(min(g + 0.5, 255.0))
+            out[i, j, 2] = np.uint8(min(b + 0.5, 255.0))
+    for k in range(boxes.shape[0]):
+        bx, by, byaw, bl, bw = boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3], boxes[k, 4]
+        dx, dy = bx - ego_x, by - ego_y
+        fwd = c * dx + s * dy
+        left = -s * dx + c * dy
+        ci = ego_row - fwd / mpp
+        cj = w / 2.0 - left / mpp
+        rad = 0.5 * math.hypot(bl, bw) / mpp + 1.0
+        cb, sb = math.cos(byaw - ego_yaw), math.sin(byaw - ego_yaw)
+        for i in range(max(int(ci - rad), 0), min(int(ci + rad) + 1, h)):
+            for j in range(max(int(cj - rad), 0), min(int(cj + rad) + 1, w)):
+                pf = (ci - (i + 0.5)) * mpp
+                pl = (cj - (j + 0.5)) * mpp
+                lx = pf * cb + pl * sb
+                ly = -pf * sb + pl * cb
+                if abs(lx) <= 0.5 * bl and abs(ly) <= 0.5 * bw:
+                    col = box_cols[k % box_cols.shape[0]]
+                    if lx > 0.3 * bl:  # a lighter nose shows the heading
+                        out[i, j, 0] = np.uint8(min(col[0] * 0.5 + 127.0, 255.0))
+                        out[i, j, 1] = np.uint8(min(col[1] * 0.5 + 127.0, 255.0))
+                        out[i, j, 2] = np.uint8(min(col[2] * 0.5 + 127.0, 255.0))
+                    else:
+                        out[i, j, 0] = np.uint8(col[0])
+                        out[i, j, 1] = np.uint8(col[1])
+                        out[i, j, 2] = np.uint8(col[2])
+
+
+class SceneGeometry:
+    """Structures and ceilings of a town packed into flat arrays for the kernels, with an edge grid.
+
+    Args:
+        town: the town (reads ``structures``, ``ceilings``, ``bounds``).
+        style: colours and lighting.
+    """
+
+    def __init__(self, town: Any, style: Style) -> None:
+        edges, e_struct, e_along, e_light = [], [], [], []
+        heights, colors, windows, vstart, vcount, verts = [], [], [], [], [], []
+        n_by_kind: dict[str, int] = {}
+        nv = 0
+        for si, st in enumerate(town.structures):
+            poly = _ccw(st.polygon)
+            if len(poly) > 2 and np.allclose(poly[0], poly[-1]):
+                poly = poly[:-1]
+            n = len(poly)
+            idx = n_by_kind.get(st.kind, 0)
+            n_by_kind[st.kind] = idx + 1
+            heights.append(float(st.height))
+            colors.append(style.structure_color(st.kind, idx))
+            windows.append(1 if st.kind == "building" and st.height > 4.0 else 0)
+            vstart.append(nv)
+            vcount.append(n)
+            verts.append(poly)
+            nv += n
+            along = 0.0
+            for k in range(n):
+                a, b = poly[k], poly[(k + 1) % n]
+                d = b - a
+                ln = float(np.hypot(d[0], d[1]))
+                if ln < 1e-9:
+                    continue
+                edges.append((a[0], a[1], b[0], b[1]))
+                e_struct.append(si)
+                e_along.append((along, ln))
+                e_light.append(style.face_light(d[1] / ln, -d[0] / ln))
+                along += ln
+        self.edges = np.asarray(edges, dtype=np.float64).reshape(-1, 4)
+        self.e_struct = np.asarray(e_struct, dtype=np.int64)
+        self.e_along = np.asarray(e_along, dtype=np.float64).reshape(-1, 2)
+        self.e_light = np.asarray(e_light, dtype=np.float32)
+        self.s_height = np.asarray(heights, dtype=np.float64)
+        self.s_color = np.asarray(colors, dtype=np.float32).reshape(-1, 3)
+        self.s_windows = np.asarray(windows, dtype=np.uint8)
+        self.s_vstart = np.asarray(vstart, dtype=np.int64)
+        self.s_vcount = np.asarray(vcount, dtype=np.int64)
+        self.verts = np.concatenate(verts).astype(np.float64) if verts else np.zeros((0, 2))
+        # edge grid
+        xmin, ymin, xmax, ymax = (float(b) for b in town.bounds)
+        self.grid_x0, self.grid_y0 = xmin - 50.0, ymin - 50.0
+        self.grid_nx = int(math.ceil((xmax - xmin + 100.0) / _GRID_CELL))
+        self.grid_ny = int(math.ceil((ymax - ymin + 100.0) / _GRID_CELL))
+        cells: list[list[int]] = [[] for _ in range(self.grid_nx * self.grid_ny)]
+        for e, (x0, y0, x1, y1) in enumerate(self.edges):
+            i0 = max(int((min(x0, x1) - self.grid_x0) // _GRID_CELL), 0)
+            i1 = min(int((max(x0, x1) - self.grid_x0) // _GRID_CELL), self.grid_nx - 1)
+            j0 = max(int((min(y0, y1) - self.grid_y0) // _GRID_CELL), 0)
+            j1 = min(int((max(y0, y1) - self.grid_y0) // _GRID_CELL), self.grid_ny - 1)
+            for j in range(j0, j1 + 1):
+                for i in range(i0, i1 + 1):
+                    cells[j * self.grid_nx + i].append(e)
+        self.grid_start = np.cumsum([0] + [len(c) for c in cells]).astype(np.int64)
+        self.grid_edges = np.asarray([e for c in cells for e in c], dtype=np.int64)
+        # ceilings
+        cv, cs, cn, ch, cb = [], [], [], [], []
+        n = 0
+        for c in town.ceilings:
+            p = np.asarray(c.polygon, dtype=np.float64)
+            cv.append(p)
+            cs.append(n)
+            cn.append(len(p))
+            ch.append(float(c.height))
+            cb.append((p[:, 0].min(), p[:, 1].min(), p[:, 0].max(), p[:, 1].max()))
+            n += len(p)
+        self.c_verts = np.concatenate(cv) if cv else np.zeros((0, 2))
+        self.c_vstart = np.asarray(cs, dtype=np.int64)
+        self.c_vcount = np.asarray(cn, dtype=np.int64)
+        self.c_h = np.asarray(ch, dtype=np.float64)
+        self.c_bbox = np.asarray(cb, dtype=np.float64).reshape(-1, 4)
+
+
+class CameraRenderer:
+    """Renders the front camera of a car in a town.
+
+    A pure function of (town raster, style, pose, other vehicles): the same inputs give the same
+    image, bit for bit.
+
+    Args:
+        town: the town (structures and ceilings are read here).
+        raster: the town's raster (:func:`town_gym.camera.raster.load_or_build_raster`).
+        cfg: camera config.
+        style: visual style.
+    """
+
+    def __init__(self, town: Any, raster: TownRaster, cfg: CameraConfig, style: Style,
+                 scene: SceneGeometry | None = None) -> None:
+        self.cfg = cfg
+        self.raster = raster
+        self.style = style
+        self.scene = scene if scene is not None else SceneGeometry(town, style)
+        n = cfg.supersample
+        rays = pixel_rays(cfg, n)
+        if np.any(rays[..., 0] <= 0.0):
+            raise ValueError("camera rays point backwards: reduce |pitch_deg| or the field of view")
+        horiz = np.hypot(rays[..., 0], rays[..., 1])
+        self.hf = np.ascontiguousarray(rays[..., 0] / horiz)
+        self.hl = np.ascontiguousarray(rays[..., 1] / horiz)
+        self.slope = np.ascontiguousarray(rays[..., 2] / horiz)
+        with np.errstate(divide="ignore"):
+            self.tg = np.where(self.slope < 0.0, cfg.z / -self.slope, np.inf)
+        finite = np.isfinite(self.tg)
+        self.gxv = np.ascontiguousarray(np.where(finite, self.tg * self.hf, 0.0))
+        self.gyv = np.ascontiguousarray(np.where(finite, self.tg * self.hl, 0.0))
+        self.rinv = 1.0 / (raster.resolution * 2.0 ** np.arange(raster.levels))
+        _, foot = ground_lookup(cfg, n)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            lv = np.floor(np.log2(np.maximum(foot, 1e-9) / raster.resolution) + cfg.mip_bias + 0.5)
+        lv = np.where(np.isfinite(lv), lv, raster.levels - 1)
+        self.lvl = np.clip(lv, 0, raster.levels - 1).astype(np.int64)
+        r3 = np.where(finite, self.tg, 0.0) * np.sqrt(1.0 + self.slope**2)
+        hz = r3 / (r3 + cfg.haze_distance) if cfg.haze_distance > 0 else np.zeros_like(r3)
+        self.hazeg = hz.astype(np.float32)
+        elev = np.arctan(self.slope)
+        tsky = np.sqrt(np.clip(elev / math.radians(50.0), 0.0, 1.0))[..., None]
+        zen = np.asarray(style.sky_zenith, dtype=np.float32)
+        hor = np.asarray(style.sky_horizon, dtype=np.float32)
+        self.sky = np.ascontiguousarray(np.round(hor + (zen - hor) * tsky).astype(np.uint8))
+        # one packed float32 record per (sub)pixel keeps the per-frame memory traffic low
+        self.rays = np.ascontiguousarray(np.stack(
+            [self.hf, self.hl, self.slope, np.where(finite, self.tg, 1e30), self.gxv, self.gyv, self.hazeg,
+             self.lvl], axis=-1).astype(np.float32))
+        m = self.hl / self.hf
+        self.col_lo = np.ascontiguousarray(m.min(axis=0))
+        self.col_hi = np.ascontiguousarray(m.max(axis=0))
+        self.pal = style.palette()
+        self.haze_col = np.asarray(style.haze_color, dtype=np.float32)
+        self.win_col = np.asarray(style.window_color, dtype=np.float32)
+        self.ceil_col = np.asarray(style.ceiling_color, dtype=np.float32)
+        self.veh_cols = np.asarray(style.vehicle_colors, dtype=np.float32).reshape(-1, 3)
+        self.top_light = float(style.top_light())
+        self._no_vehicles = np.zeros((0, 5), dtype=np.float64)
+
+    def camera_pose(self, x: float, y: float, yaw: float) -> tuple[float, float]:
+        """World position of the camera of a car whose centre is at ``(x, y)`` with heading ``yaw``."""
+        c, s = math.cos(yaw), math.sin(yaw)
+        return x + c * self.cfg.x - s * self.cfg.y, y + s * self.cfg.x + c * self.cfg.y
+
+    def render(self, x: float, y: float, yaw: float, vehicles: np.ndarray | None = None,
+               out: np.ndarray | None = None) -> np.ndarray:
+        """Render one frame.
+
+        Args:
+            x: car centre x (world), m.
+            y: car centre y (world), m.
+            yaw: car heading, rad (CCW from +x).
+            vehicles: other vehicles, ``(N, 5)`` rows ``x, y, yaw, length, width`` (m, rad).
+            out: optional ``(H, W, 3)`` uint8 array to write into.
+
+        Returns:
+            ``(H, W, 3)`` uint8 RGB image.
+        """
+        cfg = self.cfg
+        if out is None:
+            out = np.empty((cfg.height, cfg.width, 3), dtype=np.uint8)
+        veh = self._no_vehicles if vehicles is None or len(vehicles) == 0 else np.ascontiguousarray(
+            vehicles, dtype=np.float64).reshape(-1, 5)
+        cx, cy = self.camera_pose(x, y, yaw)
+        r, sc = self.raster, self.scene
+        _render_camera(out, cfg.supersample, self.rays, self.sky, self.col_lo, self.col_hi, cx, cy, cfg.z, float(yaw), cfg.max_distance,
+                       cfg.haze_distance, self.haze_col, r.data, r.x0, r.y0, self.rinv, r.widths,
+                       r.heights, r.offsets, self.pal, sc.edges, sc.e_struct, sc.e_along, sc.e_light,
+                       sc.s_height, sc.s_color, sc.s_windows, sc.s_vstart, sc.s_vcount, sc.verts,
+                       self.top_light, self.win_col, self.style.floor_height, self.style.window_spacing,
+                       sc.grid_x0, sc.grid_y0, _GRID_CELL, sc.grid_nx, sc.grid_ny, sc.grid_start,
+                       sc.grid_edges, sc.c_vstart, sc.c_vcount, sc.c_verts, sc.c_h, sc.c_bbox, self.ceil_col,
+                       veh, self.veh_cols, VEHICLE_HEIGHT)
+        return out
+
+
+class BirdviewRenderer:
+    """Ego-centred, ego-rotated top-down view: ground, markings, structure footprints, vehicles.
+
+    Forward is up and the car's left is the image's left. The ego centre sits at column
+    ``W / 2`` and row ``cfg.birdview_ego_row * H``.
+
+    Args:
+        raster: the town's raster.
+        cfg: camera config (its ``birdview_*`` fields).
+        style: visual style.
+        width: image width, px (default ``cfg.birdview_width``).
+        height: image height, px (default ``cfg.birdview_height``).
+        resolution: m per pixel (default ``cfg.birdview_resolution``).
+    """
+
+    def __init__(self, raster: TownRaster, cfg: CameraConfig, style: Style, width: int | None = None,
+                 height: int | None = None, resolution: float | None = None) -> None:
+        self.raster = raster
+        self.width = int(width or cfg.birdview_width)
+        self.height = int(height or cfg.birdview_height)
+        self.mpp = float(resolution or cfg.birdview_resolution)
+        self.ego_row = cfg.birdview_ego_row * self.height
+        self.lvl = int(np.clip(math.floor(math.log2(self.mpp / raster.resolution) + 0.5), 0, raster.levels - 1))
+        self.pal = style.palette()
+        self.rinv = 1.0 / (raster.resolution * 2.0 ** np.arange(raster.levels))
+        self.ego_color = np.array([[40, 200, 60]], dtype=np.float32)
+        self.veh_cols = np.asarray(style.vehicle_colors, dtype=np.float32).reshape(-1, 3)
+
+    def render(self, x: float, y: float, yaw: float, length: float, width: float,
+               vehicles: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
+        """Render the view around a car at ``(x, y, yaw)`` of the given size (m); other vehicles as in
+        :meth:`CameraRenderer.render`. Returns ``(H, W, 3)`` uint8."""
+        if out is None:
+            out = np.empty((self.height, self.width, 3), dtype=np.uint8)
+        r = self.raster
+        ego = np.array([[x, y, yaw, length, width]], dtype=np.float64)
+        _render_birdview(out, float(x), float(y), float(yaw), self.mpp, self.ego_row, self.lvl, r.data, r.x0,
+                         r.y0, self.rinv, r.widths, r.heights, r.offsets, self.pal, ego, self.ego_color)
+        if vehicles is not None and len(vehicles):
+            _render_birdview_boxes(out, float(x), float(y), float(yaw), self.mpp, self.ego_row,
+                                   np.ascontiguousarray(vehicles, dtype=np.float64).reshape(-1, 5), self.veh_cols)
+        return out
+
+
+@numba.njit(cache=True)
+def _render_birdview_boxes(out, ego_x, ego_y, ego_yaw, mpp, ego_row, boxes, box_cols):  # pragma: no cover
+    h, w = out.shape[0], out.shape[1]
+    c, s = math.cos(ego_yaw), math.sin(ego_yaw)
+    for k in range(boxes.shape[0]):
+        bx, by, byaw, bl, bw = boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3], boxes[k, 4]
+        dx, dy = bx - ego_x, by - ego_y
+        fwd = c * dx + s * dy
+        left = -s * dx + c * dy
+        ci = ego_row - fwd / mpp
+        cj = w / 2.0 - left / mpp
+        rad = 0.5 * math.hypot(bl, bw) / mpp + 1.0
+        cb, sb = math.cos(byaw - ego_yaw), math.sin(byaw - ego_yaw)
+        for i in range(max(int(ci - rad), 0), min(int(ci + rad) + 1, h)):
+            for j in range(max(int(cj - rad), 0), min(int(cj + rad) + 1, w)):
+                pf = (ci - (i + 0.5)) * mpp
+                pl = (cj - (j + 0.5)) * mpp
+                lx = pf * cb + pl * sb
+                ly = -pf * sb + pl * cb
+                if abs(lx) <= 0.5 * bl and abs(ly) <= 0.5 * bw:
+                    col = box_cols[k % box_cols.shape[0]]
+                    out[i, j, 0] = np.uint8(col[0])
+                    out[i, j, 1] = np.uint8(col[1])
+                    out[i, j, 2] = np.uint8(col[2])
