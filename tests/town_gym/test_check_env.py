@@ -1,0 +1,87 @@
+"""Gymnasium's and SB3's env checkers on every registered id whose towns are built; vector envs; seeding."""
+import importlib.util
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+from town_gym import ENV_TOWNS
+from town_gym.towns import TOWN_NAMES
+
+BUILT = {n for n in TOWN_NAMES if importlib.util.find_spec(f"town_gym.towns.{n.lower()}") is not None}
+IDS = [env_id for env_id, towns in ENV_TOWNS.items() if set(towns) <= BUILT]
+
+
+def test_every_id_is_registered():
+    for env_id in ENV_TOWNS:
+        assert env_id in gym.registry
+        assert gym.spec(env_id).max_episode_steps == 2000
+    assert set(ENV_TOWNS) == {f"TownGym/Town0{k}-v0" for k in (3, 4, 5, 6)} | {
+        "TownGym/SourceTowns-v0", "TownGym/HeldOutTowns-v0"}
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_check_env(env_id):
+    env = gym.make(env_id)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any checker warning fails the test
+        gym_check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_sb3_check_env(env_id):
+    env = gym.make(env_id)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_check_env(env, warn=True)
+    env.close()
+
+
+@pytest.mark.skipif("Town05" not in BUILT, reason="Town05 is not built yet")
+def test_subproc_vec_env_with_module_prefix():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = make_vec_env("town_gym:TownGym/Town05-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
+    try:
+        obs = venv.reset()
+        assert obs.shape == (2, 28)
+        for _ in range(5):
+            obs, rewards, dones, infos = venv.step(np.array([3 * 21 + 20, 3 * 21 + 15]))
+        assert all(i["town"] == "Town05" for i in infos)
+    finally:
+        venv.close()
+
+
+@pytest.mark.skipif("Town05" not in BUILT, reason="Town05 is not built yet")
+def test_same_seed_bit_identical_episodes():
+    def rollout(seed):
+        env = gym.make("TownGym/Town05-v0")
+        obs, info = env.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        trace = [info["route"], obs.tobytes()]
+        for _ in range(400):
+            obs, r, term, trunc, info = env.step(int(rng.integers(147)))
+            trace.append((obs.tobytes(), r, term, trunc, info["termination"]))
+            if term or trunc:
+                obs, info = env.reset()
+                trace.append((info["route"], obs.tobytes()))
+        return trace
+
+    assert rollout(7) == rollout(7)
+    assert rollout(7) != rollout(8)
+
+
+@pytest.mark.skipif(not {"Town05", "Town06"} <= BUILT, reason="Town05/Town06 not built yet")
+def test_source_env_never_runs_a_held_out_town():
+    env = gym.make("TownGym/SourceTowns-v0")
+    env.reset(seed=0)
+    for town in ("Town03", "Town04"):
+        with pytest.raises(ValueError, match="not in this env's town pool"):
+            env.reset(options={"town": town})
+    seen = {env.reset()[1]["town"] for _ in range(30)}
+    assert seen == {"Town05", "Town06"}
