@@ -1,0 +1,603 @@
+"""The 11 Dreamer-family variants of the paper as presets of one agent.
+
+Each variant is a set of switches on :class:`~dreamer_plugin.auxiliary.config.AuxConfig` (the
+paper's ``tab:variant_summary`` and the loss weights and GRL strengths of ``tab:protocol``), never
+a copy of the learner. Each has an SB3-shaped class, a subclass of the learner's ``DreamerV3``
+that only fixes the preset::
+
+    from dreamer_plugin.variants import SemAdvAux
+    model = SemAdvAux("CnnPolicy", env, seed=2)        # the paper's method, Sem+Adv-Aux
+    model.learn(500_000)
+
+Columns: A/C input, sem. proj., ctx., sem. roll., base adv., sem. adv., ctx town, RGB aug.,
+lambda_sem, lambda_adv, gamma_max, context-town weight (Y = on, - = off).
+
+| name | paper | A/C | proj | ctx | roll | b.adv | s.adv | ctown | aug | l_sem | l_adv | g_max | l_ctx |
+| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |
+| dreamer_std | Dreamer-Std | f_t | - | - | - | - | - | - | - | 0 | 0 | 0 | 0 |
+| dreamer_aug | Dreamer-Aug | f_t | - | - | - | - | - | - | Y | 0 | 0 | 0 | 0 |
+| dreamer_dann | Dreamer-DANN | f_t | - | - | - | Y | - | - | - | 0 | 1 | 1 | 0 |
+| sem_adv_aux | Sem+Adv-Aux (Ours) | f_t | Y | Y | Y | - | Y | - | - | 0.3 | 1 | 1 | 0 |
+| semsty_noloss | SemSty-NoLoss | f_t | Y | Y | - | - | - | - | - | 0 | 0 | 0 | 0 |
+| sem_rollout_aux | Sem-Rollout-Aux | f_t | Y | Y | Y | - | - | - | - | 0.3 | 0 | 0 | 0 |
+| full_aux | Full-Aux | f_t | Y | Y | Y | - | Y | Y | - | 0.3 | 1 | 1 | 1 |
+| sem_adv_only | Sem-Adv-Aux | f_t | Y | Y | - | - | Y | - | - | 0 | 1 | 1 | 0 |
+| policy_sem_noloss | Policy-Sem-NoLoss | s_t | Y | Y | - | - | - | - | - | 0 | 0 | 0 | 0 |
+| small_grl_sem_policy | Small-GRL Sem. Policy | s_t | Y | Y | Y | - | Y | Y | - | 1.0 | 1 | 0.1 | 1 |
+| large_grl_sem_policy | Large-GRL Sem. Policy | s_t | Y | Y | Y | - | Y | Y | - | 1.0 | 1 | 1 | 1 |
+
+The actor and critic consume their feature detached from the world model (DreamerV3's rule), so
+in ``policy_sem_noloss`` ``s_t`` is the randomly initialised, untrained ``P_sem(d_t)``: nothing
+anchors it, which is what that ablation tests.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .agent import DreamerV3
+from .auxiliary.config import AuxConfig
+from .auxiliary.module import PaperAuxiliaries, encoder_embed_dim
+from .config import PRESETS
+from .world_model import LossTerm
+
+__all__ = [
+    "VariantSpec",
+    "VARIANTS",
+    "variant_overrides",
+    "variant_class",
+    "VARIANT_CLASSES",
+    "AuxDreamer",
+    "DreamerStd",
+    "DreamerAug",
+    "DreamerDANN",
+    "SemAdvAux",
+    "SemStyNoLoss",
+    "SemRolloutAux",
+    "FullAux",
+    "SemAdvOnly",
+    "PolicySemNoLoss",
+    "SmallGRLSemPolicy",
+    "LargeGRLSemPolicy",
+]
+
+
+@dataclass(frozen=True)
+class VariantSpec:
+    """The switches of one paper variant.
+
+    Attributes:
+        name: Preset name (as the CLI uses it).
+        paper_name: The paper's name of the variant.
+        class_name: Name of its SB3-shaped class in this module.
+        ac_input: Actor-critic input, ``"f"`` (f_t) or ``"s"`` (s_t).
+        sem_proj: Semantic projection.
+        context: Causal context branch.
+        sem_rollout: Semantic rollout supervision.
+        base_adv: Town adversary on f_t.
+        sem_adv: Town adversary on s_t.
+        ctx_town: Context-side town classification.
+        rgb_aug: RGB augmentation.
+        lambda_sem: Weight of L_sem.
+        lambda_adv: Weight of L_adv.
+        gamma_max: Maximum GRL strength.
+        lambda_ctx_town: Weight of the context town loss.
+    """
+
+    name: str
+    paper_name: str
+    class_name: str
+    ac_input: str
+    sem_proj: bool
+    context: bool
+    sem_rollout: bool
+    base_adv: bool
+    sem_adv: bool
+    ctx_town: bool
+    rgb_aug: bool
+    lambda_sem: float
+    lambda_adv: float
+    gamma_max: float
+    lambda_ctx_town: float
+
+    def overrides(self) -> dict[str, Any]:
+        """The :class:`~dreamer_plugin.auxiliary.config.AuxConfig` fields this variant sets."""
+        return dict(
+            ac_input=self.ac_input,
+            sem_proj=self.sem_proj,
+            context=self.context,
+            sem_rollout=self.sem_rollout,
+            adv_input="f" if self.base_adv else "s" if self.sem_adv else "none",
+            ctx_town=self.ctx_town,
+            augment=self.rgb_aug,
+            lambda_sem=self.lambda_sem,
+            lambda_adv=self.lambda_adv,
+            gamma_max=self.gamma_max,
+            lambda_ctx_town=self.lambda_ctx_town,
+        )
+
+
+def _v(name, paper_name, class_name, ac, proj, ctx, roll, base, sem, ctown, aug, l_sem, l_adv, g_max, l_ctx):
+    return VariantSpec(
+        name, paper_name, class_name, ac, proj, ctx, roll, base, sem, ctown, aug, l_sem, l_adv, g_max, l_ctx
+    )
+
+
+#: The paper's variants, in the order of its table.
+VARIANTS: dict[str, VariantSpec] = {
+    v.name: v
+    for v in (
+        # name, paper name, class, A/C, proj, ctx, roll, base adv, sem adv, ctx town, aug,
+    # lambda_sem, lambda_adv, gamma_max, lambda_ctx_town
+        _v(
+            "dreamer_std",
+            "Dreamer-Std",
+            "DreamerStd",
+            "f",
+            False,
+            False,
+            False,
+            False,
+            False,
+            False,
+            False,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ),
+        _v(
+            "dreamer_aug",
+            "Dreamer-Aug",
+            "DreamerAug",
+            "f",
+            False,
+            False,
+            False,
+            False,
+            False,
+            False,
+            True,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ),
+        _v(
+            "dreamer_dann",
+            "Dreamer-DANN",
+            "DreamerDANN",
+            "f",
+            False,
+            False,
+            False,
+            True,
+            False,
+            False,
+            False,
+            0.0,
+            1.0,
+            1.0,
+            0.0,
+        ),
+        _v(
+            "sem_adv_aux",
+            "Sem+Adv-Aux (Ours)",
+            "SemAdvAux",
+            "f",
+            True,
+            True,
+            True,
+            False,
+            True,
+            False,
+            False,
+            0.3,
+            1.0,
+            1.0,
+            0.0,
+        ),
+        _v(
+            "semsty_noloss",
+            "SemSty-NoLoss",
+            "SemStyNoLoss",
+            "f",
+            True,
+            True,
+            False,
+            False,
+            False,
+            False,
+            False,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ),
+        _v(
+            "sem_rollout_aux",
+            "Sem-Rollout-Aux",
+            "SemRolloutAux",
+            "f",
+            True,
+            True,
+            True,
+            False,
+            False,
+            False,
+            False,
+            0.3,
+            0.0,
+            0.0,
+            0.0,
+        ),
+        _v(
+            "full_aux",
+            "Full-Aux",
+            "FullAux",
+            "f",
+            True,
+            True,
+            True,
+            False,
+            True,
+            True,
+            False,
+            0.3,
+            1.0,
+            1.0,
+            1.0,
+        ),
+        _v(
+            "sem_adv_only",
+            "Sem-Adv-Aux",
+            "SemAdvOnly",
+            "f",
+            True,
+            True,
+            False,
+            False,
+            True,
+            False,
+            False,
+            0.0,
+            1.0,
+            1.0,
+            0.0,
+        ),
+        _v(
+            "policy_sem_noloss",
+            "Policy-Sem-NoLoss",
+            "PolicySemNoLoss",
+            "s",
+            True,
+            True,
+            False,
+            False,
+            False,
+            False,
+            False,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ),
+        _v(
+            "small_grl_sem_policy",
+            "Small-GRL Semantic Policy",
+            "SmallGRLSemPolicy",
+            "s",
+            True,
+            True,
+            True,
+            False,
+            True,
+            True,
+            False,
+            1.0,
+            1.0,
+            0.1,
+            1.0,
+        ),
+        _v(
+            "large_grl_sem_policy",
+            "Large-GRL Semantic Policy",
+            "LargeGRLSemPolicy",
+            "s",
+            True,
+            True,
+            True,
+            False,
+            True,
+            True,
+            False,
+            1.0,
+            1.0,
+            1.0,
+            1.0,
+        ),
+    )
+}
+
+
+def variant_overrides(name: str) -> dict[str, Any]:
+    """The config fields of variant ``name``.
+
+    Raises:
+        ValueError: If ``name`` is not a variant (the message lists them).
+    """
+    if name not in VARIANTS:
+        raise ValueError(f"Unknown variant {name!r}; choose one of: {', '.join(VARIANTS)}")
+    return VARIANTS[name].overrides()
+
+
+def _variant_presets(name: str | None) -> dict[str, dict[str, Any]]:
+    """The learner's size presets with the variant's switches folded into each."""
+    switches = {} if name is None else variant_overrides(name)
+    return {size: {**values, **switches} for size, values in PRESETS.items()}
+
+
+class AuxDreamer(DreamerV3):
+    """DreamerV3 with the paper's auxiliary branches, configured by :class:`AuxConfig` fields.
+
+    Takes every argument of :class:`~dreamer_plugin.agent.DreamerV3`; ``**overrides`` may set any
+    :class:`~dreamer_plugin.auxiliary.config.AuxConfig` field too (``sem_proj=True``,
+    ``lambda_sem=0.3``, ``clip_pretrained=None``, ...). The variant classes below fix the
+    paper's switches as their presets; overrides still apply on top.
+    """
+
+    config_class: ClassVar[type[AuxConfig]] = AuxConfig
+    presets: ClassVar[dict[str, dict[str, Any]]] = _variant_presets(None)
+    variant: ClassVar[str | None] = None
+    display_name: ClassVar[str] = "Dreamer (auxiliaries by config)"
+
+    def build_terms(self) -> list[LossTerm]:
+        """One :class:`PaperAuxiliaries` term when any auxiliary branch is on, else none."""
+        if not self.cfg.has_aux:
+            return []
+        self._clip_pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        return [
+            PaperAuxiliaries(
+                self.cfg,
+                encoder_embed_dim(self.observation_space, self.cfg),
+                self.observation_space,
+                defer_clip=True,
+            )
+        ]
+
+    @property
+    def auxiliaries(self) -> PaperAuxiliaries | None:
+        """The auxiliary term attached to the world model (``None`` for the plain variants)."""
+        term = self.policy.wm.terms["aux"] if "aux" in self.policy.wm.terms else None
+        return term if isinstance(term, PaperAuxiliaries) else None
+
+    def _record_infos(self, obs: Any, infos: Sequence[dict[str, Any]]) -> dict[str, np.ndarray]:
+        """Give the loss term the real reset infos of first steps.
+
+        SB3's VecEnv wrappers (``VecTransposeImage``, which every channel-last image env gets)
+        keep an empty ``reset_infos`` of their own; the learner reads that one, so first steps
+        would reach the term with ``{}`` instead of the reset info that names the town. Until the
+        learner reads ``env.unwrapped.reset_infos``, swap those placeholders for the inner ones.
+        """
+        env = self.env
+        if env is not None and len(infos) == env.num_envs:
+            outer, inner = env.reset_infos, env.unwrapped.reset_infos
+            if outer is not inner:
+                infos = [inner[i] if info is outer[i] else info for i, info in enumerate(infos)]
+        return super()._record_infos(obs, infos)
+
+    # ----- batched OpenCLIP targets -----
+    def _store(
+        self,
+        obs: Any,
+        action: np.ndarray,
+        reward: np.ndarray,
+        is_first: np.ndarray,
+        is_terminal: np.ndarray,
+        infos: Sequence[dict[str, Any]],
+        envs: np.ndarray | None = None,
+    ) -> None:
+        """Store a step as the learner does, and queue its camera frame for batched embedding."""
+        aux = self.auxiliaries
+        if aux is None or aux.clip_key is None:
+            return super()._store(obs, action, reward, is_first, is_terminal, infos, envs)
+        rows = np.arange(self.replay_buffer.n_envs) if envs is None else np.asarray(envs)
+        positions = self.replay_buffer.pos[rows].copy()
+        super()._store(obs, action, reward, is_first, is_terminal, infos, envs)
+        frames = obs[aux.clip_key] if isinstance(obs, dict) else obs
+        self._clip_pending.append((rows, positions, np.array(frames, copy=True)))
+        queued = sum(len(r) for r, _, _ in self._clip_pending)
+        if queued >= min(self.cfg.clip_batch_size, self.replay_buffer.cap):
+            self.flush_clip_targets()
+
+    def flush_clip_targets(self) -> int:
+        """Embed every queued frame in one batched OpenCLIP pass and write it into replay.
+
+        Called automatically whenever ``clip_batch_size`` frames are queued, at the end of
+        :meth:`learn` and before :meth:`save_replay`. Until then the newest steps carry no
+        target (an all-zero row), and the semantic loss skips them.
+
+        Returns:
+            The number of frames embedded.
+        """
+        pending = getattr(self, "_clip_pending", [])
+        aux = self.auxiliaries
+        if not pending or aux is None:
+            return 0
+        rows = np.concatenate([r for r, _, _ in pending])
+        positions = np.concatenate([p for _, p, _ in pending])
+        frames = np.concatenate([f for _, _, f in pending])
+        self.replay_buffer.data["clip_embed"][rows, positions] = aux.embedder.embed(frames)
+        self._clip_pending = []
+        return len(frames)
+
+    def save_replay(self, path: str | os.PathLike) -> Path:
+        """As :meth:`DreamerV3.save_replay`, after embedding any queued frames."""
+        self.flush_clip_targets()
+        return super().save_replay(path)
+
+    save_replay_buffer = save_replay
+
+    def learn(self, total_timesteps: int, *args: Any, **kwargs: Any) -> AuxDreamer:
+        """As :meth:`DreamerV3.learn`; loads OpenCLIP first so missing weights fail before any step."""
+        aux = self.auxiliaries
+        if aux is not None and aux.clip_key is not None:
+            aux.embedder  # noqa: B018 - builds the frozen encoder or raises OpenClipWeightsNotFound
+        try:
+            return super().learn(total_timesteps, *args, **kwargs)
+        finally:
+            self.flush_clip_targets()
+
+
+class DreamerStd(AuxDreamer):
+    """The paper's Dreamer-Std (preset ``dreamer_std``).
+
+    Example: ``DreamerStd("CnnPolicy", env, seed=2)``; takes every argument of :class:`AuxDreamer`.
+    """
+
+    display_name = "Dreamer-Std"
+    variant = "dreamer_std"
+    presets = _variant_presets("dreamer_std")
+
+
+class DreamerAug(AuxDreamer):
+    """The paper's Dreamer-Aug (preset ``dreamer_aug``).
+
+    Example: ``DreamerAug("CnnPolicy", env, seed=2)``; takes every argument of :class:`AuxDreamer`.
+    """
+
+    display_name = "Dreamer-Aug"
+    variant = "dreamer_aug"
+    presets = _variant_presets("dreamer_aug")
+
+
+class DreamerDANN(AuxDreamer):
+    """The paper's Dreamer-DANN (preset ``dreamer_dann``).
+
+    Example: ``DreamerDANN("CnnPolicy", env, seed=2)``; takes every argument of :class:`AuxDreamer`.
+    """
+
+    display_name = "Dreamer-DANN"
+    variant = "dreamer_dann"
+    presets = _variant_presets("dreamer_dann")
+
+
+class SemAdvAux(AuxDreamer):
+    """The paper's Sem+Adv-Aux (Ours) (preset ``sem_adv_aux``).
+
+    Example: ``SemAdvAux("CnnPolicy", env, seed=2)``; takes every argument of :class:`AuxDreamer`.
+    """
+
+    display_name = "Sem+Adv-Aux (Ours)"
+    variant = "sem_adv_aux"
+    presets = _variant_presets("sem_adv_aux")
+
+
+class SemStyNoLoss(AuxDreamer):
+    """The paper's SemSty-NoLoss (preset ``semsty_noloss``).
+
+    Example: ``SemStyNoLoss("CnnPolicy", env, seed=2)``; takes every argument of :class:`AuxDreamer`.
+    """
+
+    display_name = "SemSty-NoLoss"
+    variant = "semsty_noloss"
+    presets = _variant_presets("semsty_noloss")
+
+
+class SemRolloutAux(AuxDreamer):
+    """The paper's Sem-Rollout-Aux (preset ``sem_rollout_aux``).
+
+    Example: ``SemRolloutAux("CnnPolicy", env, seed=2)``; takes every argument of :class:`AuxDreamer`.
+    """
+
+    display_name = "Sem-Rollout-Aux"
+    variant = "sem_rollout_aux"
+    presets = _variant_presets("sem_rollout_aux")
+
+
+class FullAux(AuxDreamer):
+    """The paper's Full-Aux (preset ``full_aux``).
+
+    Example: ``FullAux("CnnPolicy", env, seed=2)``; takes every argument of :class:`AuxDreamer`.
+    """
+
+    display_name = "Full-Aux"
+    variant = "full_aux"
+    presets = _variant_presets("full_aux")
+
+
+class SemAdvOnly(AuxDreamer):
+    """The paper's Sem-Adv-Aux (preset ``sem_adv_only``).
+
+    Example: ``SemAdvOnly("CnnPolicy", env, seed=2)``; takes every argument of :class:`AuxDreamer`.
+    """
+
+    display_name = "Sem-Adv-Aux"
+    variant = "sem_adv_only"
+    presets = _variant_presets("sem_adv_only")
+
+
+class PolicySemNoLoss(AuxDreamer):
+    """The paper's Policy-Sem-NoLoss (preset ``policy_sem_noloss``).
+
+    Example: ``PolicySemNoLoss("CnnPolicy", env, seed=2)``; takes every argument of :class:`AuxDreamer`.
+    """
+
+    display_name = "Policy-Sem-NoLoss"
+    variant = "policy_sem_noloss"
+    presets = _variant_presets("policy_sem_noloss")
+
+
+class SmallGRLSemPolicy(AuxDreamer):
+    """The paper's Small-GRL Semantic Policy (preset ``small_grl_sem_policy``).
+
+    Example: ``SmallGRLSemPolicy("CnnPolicy", env, seed=2)``; takes every argument of :class:`AuxDreamer`.
+    """
+
+    display_name = "Small-GRL Semantic Policy"
+    variant = "small_grl_sem_policy"
+    presets = _variant_presets("small_grl_sem_policy")
+
+
+class LargeGRLSemPolicy(AuxDreamer):
+    """The paper's Large-GRL Semantic Policy (preset ``large_grl_sem_policy``).
+
+    Example: ``LargeGRLSemPolicy("CnnPolicy", env, seed=2)``; takes every argument of :class:`AuxDreamer`.
+    """
+
+    display_name = "Large-GRL Semantic Policy"
+    variant = "large_grl_sem_policy"
+    presets = _variant_presets("large_grl_sem_policy")
+
+
+#: Variant name -> its SB3-shaped class.
+VARIANT_CLASSES: dict[str, type[AuxDreamer]] = {
+    "dreamer_std": DreamerStd,
+    "dreamer_aug": DreamerAug,
+    "dreamer_dann": DreamerDANN,
+    "sem_adv_aux": SemAdvAux,
+    "semsty_noloss": SemStyNoLoss,
+    "sem_rollout_aux": SemRolloutAux,
+    "full_aux": FullAux,
+    "sem_adv_only": SemAdvOnly,
+    "policy_sem_noloss": PolicySemNoLoss,
+    "small_grl_sem_policy": SmallGRLSemPolicy,
+    "large_grl_sem_policy": LargeGRLSemPolicy,
+}
+
+
+def variant_class(name: str) -> type[AuxDreamer]:
+    """The SB3-shaped class of variant ``name``.
+
+    Raises:
+        ValueError: If ``name`` is not a variant (the message lists them).
+    """
+    if name not in VARIANT_CLASSES:
+        raise ValueError(f"Unknown variant {name!r}; choose one of: {', '.join(VARIANT_CLASSES)}")
+    return VARIANT_CLASSES[name]
