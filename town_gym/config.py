@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -114,3 +115,12 @@ def make_config(**kwargs: Any) -> EnvConfig:
     if isinstance(kwargs.get("camera"), Mapping):
         kwargs["camera"] = make_camera_config(**kwargs["camera"])
     return EnvConfig(**kwargs)
+
+
+def available_towns() -> tuple[str, ...]:
+    """The towns of ``ALL_TOWNS`` whose builder and route table are installed (all four when complete)."""
+    return tuple(
+        t for t in ALL_TOWNS
+        if all(importlib.util.find_spec(f"town_gym.{pkg}.{t.lower()}") is not None
+               for pkg in ("towns", "routes"))
+    )

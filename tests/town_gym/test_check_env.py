@@ -1,5 +1,4 @@
 """Gymnasium's and SB3's env checkers on every registered id whose towns are built; vector envs; seeding."""
-import importlib.util
 import warnings
 
 import gymnasium as gym
@@ -9,9 +8,9 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from town_gym import ENV_TOWNS
-from town_gym.towns import TOWN_NAMES
+from town_gym.config import available_towns
 
-BUILT = {n for n in TOWN_NAMES if importlib.util.find_spec(f"town_gym.towns.{n.lower()}") is not None}
+BUILT = set(available_towns())
 IDS = [env_id for env_id, towns in ENV_TOWNS.items() if set(towns) <= BUILT]
 
 

@@ -1,14 +1,13 @@
 """The privileged route follower completes every route of every built town."""
-import importlib.util
 
 import gymnasium as gym
 import pytest
 
 import town_gym  # noqa: F401
+from town_gym.config import available_towns
 from town_gym.follower import RouteFollower
-from town_gym.towns import TOWN_NAMES
 
-BUILT = [n for n in TOWN_NAMES if importlib.util.find_spec(f"town_gym.towns.{n.lower()}") is not None]
+BUILT = list(available_towns())
 CASES = [(t, f"R{k}") for t in BUILT for k in range(6)]
 
 
