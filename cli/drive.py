@@ -41,8 +41,9 @@ def key_action(up: bool, down: bool, left: bool, right: bool, hold_steps: int) -
     return control_to_index(steer, throttle, brake)
 
 
-def keyboard_drive(town: str, route: str, seed: int, max_steps: int | None, fps: int,
-                   echo: Callable[[str], None]) -> dict:
+def keyboard_drive(
+    town: str, route: str, seed: int, max_steps: int | None, fps: int, echo: Callable[[str], None]
+) -> dict:
     """Drive ``town``/``route`` with the keyboard in a pygame window; returns the last episode summary."""
     try:
         import pygame
@@ -86,8 +87,10 @@ def keyboard_drive(town: str, route: str, seed: int, max_steps: int | None, fps:
         pygame.display.flip()
         if term or trunc:
             summary = townsmod.episode_metrics(info)
-            echo(f"episode end: {summary['termination']}, success {summary['success']}, "
-                 f"distance {summary['distance_m']:.1f} m, return {ret:.1f}")
+            echo(
+                f"episode end: {summary['termination']}, success {summary['success']}, "
+                f"distance {summary['distance_m']:.1f} m, return {ret:.1f}"
+            )
             obs, info = env.reset(seed=seed, options={"town": town, "route": route})
             ret, hold = 0.0, 0
         if max_steps is not None and steps >= max_steps:
@@ -105,8 +108,10 @@ def _metrics_line(info: dict, ret: float) -> str:
                 return float(info[n])
         return float("nan")
 
-    return (f"v {g('speed_kmh'):5.1f} km/h  lat {g('lateral_distance', 'd_lat'):5.2f} m  "
-            f"head {g('heading_error', 'e_head'):5.3f}  progress {g('progress'):6.1f} m  return {ret:8.1f}")
+    return (
+        f"v {g('speed_kmh'):5.1f} km/h  lat {g('lateral_distance', 'd_lat'):5.2f} m  "
+        f"head {g('heading_error', 'e_head'):5.3f}  progress {g('progress'):6.1f} m  return {ret:8.1f}"
+    )
 
 
 def render_maps(towns: list[str], out: Path) -> list[Path]:

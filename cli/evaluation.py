@@ -33,9 +33,23 @@ EVAL_SEED = 20260
 EVAL_EPISODES = 60
 
 EPISODE_FIELDS = [
-    "algo", "seed", "checkpoint_step", "town", "episode", "route", "env_seed", "success", "termination",
-    "distance_m", "collisions", "lane_invasions", "off_center_m", "heading_error_rad", "mean_speed_kmh",
-    "steps", "return",
+    "algo",
+    "seed",
+    "checkpoint_step",
+    "town",
+    "episode",
+    "route",
+    "env_seed",
+    "success",
+    "termination",
+    "distance_m",
+    "collisions",
+    "lane_invasions",
+    "off_center_m",
+    "heading_error_rad",
+    "mean_speed_kmh",
+    "steps",
+    "return",
 ]
 
 
@@ -73,12 +87,16 @@ class ModelActor:
         self._start = np.ones((1,), dtype=bool)
 
     def act(self, obs: Any, env: gym.Env) -> int:  # noqa: D102
-        action, self._state = self.model.predict(obs, state=self._state, episode_start=self._start, deterministic=True)
+        action, self._state = self.model.predict(
+            obs, state=self._state, episode_start=self._start, deterministic=True
+        )
         self._start = np.zeros((1,), dtype=bool)
         return int(np.asarray(action).reshape(-1)[0])
 
 
-def held_out_episodes(town: str, episodes: int = EVAL_EPISODES, eval_seed: int = EVAL_SEED) -> list[EpisodeSpec]:
+def held_out_episodes(
+    town: str, episodes: int = EVAL_EPISODES, eval_seed: int = EVAL_SEED
+) -> list[EpisodeSpec]:
     """The fixed held-out evaluation episode list of ``town``: routes drawn uniformly.
 
     Raises:
@@ -86,7 +104,9 @@ def held_out_episodes(town: str, episodes: int = EVAL_EPISODES, eval_seed: int =
     """
     townsmod.check_town(town)
     if town not in townsmod.held_out_towns():
-        raise ValueError(f"{town} is a source town; held-out evaluation uses {', '.join(townsmod.held_out_towns())}")
+        raise ValueError(
+            f"{town} is a source town; held-out evaluation uses {', '.join(townsmod.held_out_towns())}"
+        )
     rng = np.random.default_rng([eval_seed, int(town.removeprefix("Town"))])
     routes = townsmod.routes(town)
     idx = rng.integers(0, len(routes), size=episodes)
@@ -105,8 +125,14 @@ def run_episode(env: gym.Env, actor: Actor, spec: EpisodeSpec) -> dict[str, Any]
         steps += 1
         if terminated or truncated:
             break
-    return {**townsmod.episode_metrics(info), "route": spec.route, "town": spec.town, "env_seed": spec.env_seed,
-            "steps": steps, "return": ret}
+    return {
+        **townsmod.episode_metrics(info),
+        "route": spec.route,
+        "town": spec.town,
+        "env_seed": spec.env_seed,
+        "steps": steps,
+        "return": ret,
+    }
 
 
 def run_episodes(
@@ -183,7 +209,8 @@ def evaluate_run(
         townsmod.check_town(t)
         if t not in townsmod.held_out_towns():
             raise ValueError(
-                f"{t} is a source town; `eval` reports held-out towns only ({', '.join(townsmod.held_out_towns())})"
+                f"{t} is a source town; `eval` reports held-out towns only "
+                f"({', '.join(townsmod.held_out_towns())})"
             )
     actor, step = protocol.load_selected_actor(rd, cfg, device=device)
     env = protocol.make_eval_env(cfg, held_out=True)
@@ -193,14 +220,26 @@ def evaluate_run(
     try:
         for town in towns:
             specs = held_out_episodes(town, episodes, eval_seed)
-            recs = run_episodes(env, actor, specs, None if progress is None else (lambda i, t=town: progress(t, i + 1, episodes)))
+            recs = run_episodes(
+                env,
+                actor,
+                specs,
+                None if progress is None else (lambda i, t=town: progress(t, i + 1, episodes)),
+            )
             for i, r in enumerate(recs):
-                rows.append({**r, "algo": cfg["algo"], "seed": cfg["seed"], "checkpoint_step": step, "episode": i})
+                rows.append(
+                    {**r, "algo": cfg["algo"], "seed": cfg["seed"], "checkpoint_step": step, "episode": i}
+                )
             aggregates[town] = aggregate(recs)
     finally:
         env.close()
     atomic_write_csv(rd.episodes_csv, rows, EPISODE_FIELDS)
-    meta = {"eval_seed": eval_seed, "episodes_per_town": episodes, "checkpoint_step": step, "wall_s": time.time() - t0}
+    meta = {
+        "eval_seed": eval_seed,
+        "episodes_per_town": episodes,
+        "checkpoint_step": step,
+        "wall_s": time.time() - t0,
+    }
     atomic_write_json(rd.eval_dir / "meta.json", meta)
     atomic_write_json(rd.aggregates_json, aggregates)
     rd.set_status("evaluated", **meta)

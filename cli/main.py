@@ -32,7 +32,7 @@ def _csv_list(value: str | None) -> list[str]:
 @click.group(context_settings=CONTEXT)
 @click.version_option(package_name="town-gym")
 def cli() -> None:
-    """Zero-shot cross-town driving: train on Town05/Town06, evaluate on held-out Town03/Town04.
+    r"""Zero-shot cross-town driving: train on Town05/Town06, evaluate on held-out Town03/Town04.
 
     \b
     Examples:
@@ -52,8 +52,21 @@ def _default_out(algo: str, seed: int) -> Path:
     return Path("runs") / algo / f"seed_{seed}"
 
 
-def run_train(algo, seed, steps, preset, sets, out, device, eval_every, val_episodes, resume, progress,
-              overwrite=False, echo=click.echo) -> RunDir:
+def run_train(
+    algo,
+    seed,
+    steps,
+    preset,
+    sets,
+    out,
+    device,
+    eval_every,
+    val_episodes,
+    resume,
+    progress,
+    overwrite=False,
+    echo=click.echo,
+) -> RunDir:
     """Resolve, create and train one run (the body of ``town-gym train``)."""
     from cli import protocol
 
@@ -74,7 +87,9 @@ def run_train(algo, seed, steps, preset, sets, out, device, eval_every, val_epis
             if algo == registry.FOLLOWER:
                 cfg = protocol.follower_config(seed)
             else:
-                cfg = protocol.make_run_config(algo, seed, preset, steps, eval_every, val_episodes, device, sets)
+                cfg = protocol.make_run_config(
+                    algo, seed, preset, steps, eval_every, val_episodes, device, sets
+                )
         except (registry.RegistryError, protocol.ConfigError, ValueError, TypeError) as e:
             raise click.UsageError(str(e).splitlines()[0]) from e
         existed = out.exists()
@@ -84,8 +99,10 @@ def run_train(algo, seed, steps, preset, sets, out, device, eval_every, val_epis
             rd.set_status("trained", steps=0)
             echo(f"{out}: privileged route follower (no training); evaluate with `town-gym eval {out}`")
             return rd
-        echo(f"{out}: {algo} seed {seed}, preset {preset}, {cfg.steps} steps, policy {cfg.policy}, "
-             f"validation every {cfg.eval_every} steps on {cfg.val_episodes} source-town episodes")
+        echo(
+            f"{out}: {algo} seed {seed}, preset {preset}, {cfg.steps} steps, policy {cfg.policy}, "
+            f"validation every {cfg.eval_every} steps on {cfg.val_episodes} source-town episodes"
+        )
     t0 = time.time()
     try:
         sel = protocol.train(rd, progress_bar=progress, echo=echo)
@@ -93,8 +110,10 @@ def run_train(algo, seed, steps, preset, sets, out, device, eval_every, val_epis
         if created and not rd.checkpoint_steps():
             shutil.rmtree(out, ignore_errors=True)
         raise _fail(e) from e
-    echo(f"trained in {time.time() - t0:.0f} s; selected step {sel['selected_step']} "
-         f"(source success {sel['success_pct']:.1f}%), checkpoint {out / sel['checkpoint']}")
+    echo(
+        f"trained in {time.time() - t0:.0f} s; selected step {sel['selected_step']} "
+        f"(source success {sel['success_pct']:.1f}%), checkpoint {out / sel['checkpoint']}"
+    )
     return rd
 
 
@@ -102,18 +121,33 @@ def run_train(algo, seed, steps, preset, sets, out, device, eval_every, val_epis
 @click.option("--algo", required=True, help="Registry name (see `town-gym list`), or `follower`.")
 @click.option("--seed", type=int, default=2, show_default=True, help="Training seed (paper: 2 3 4 5 6).")
 @click.option("--steps", type=int, default=None, help="Training budget in env steps [preset's].")
-@click.option("--preset", default="paper", show_default=True, help="Hyperparameter preset of the algorithm's YAML.")
-@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
-              help="Override: algo.<kwarg>, env.<kwarg>, steps, eval_every, val_episodes, n_envs. Repeatable.")
-@click.option("--out", type=click.Path(path_type=Path), default=None, help="Run directory [runs/ALGO/seed_N].")
+@click.option(
+    "--preset", default="paper", show_default=True, help="Hyperparameter preset of the algorithm's YAML."
+)
+@click.option(
+    "--set",
+    "sets",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Override: algo.<kwarg>, env.<kwarg>, steps, eval_every, val_episodes, n_envs. Repeatable.",
+)
+@click.option(
+    "--out", type=click.Path(path_type=Path), default=None, help="Run directory [runs/ALGO/seed_N]."
+)
 @click.option("--device", default="auto", show_default=True, help="torch device (auto: CUDA when present).")
-@click.option("--eval-every", type=int, default=None, help="Env steps between validations [preset's; paper 10000].")
-@click.option("--val-episodes", type=int, default=None, help="Source-town validation episodes [preset's; paper 20].")
+@click.option(
+    "--eval-every", type=int, default=None, help="Env steps between validations [preset's; paper 10000]."
+)
+@click.option(
+    "--val-episodes", type=int, default=None, help="Source-town validation episodes [preset's; paper 20]."
+)
 @click.option("--resume", is_flag=True, help="Continue a run directory from its latest checkpoint.")
 @click.option("--overwrite", is_flag=True, help="Replace an existing run directory.")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Progress bar with ETA.")
-def train(algo, seed, steps, preset, sets, out, device, eval_every, val_episodes, resume, overwrite, progress):
-    """Train on the source towns with periodic source-town validation and checkpoint selection.
+def train(
+    algo, seed, steps, preset, sets, out, device, eval_every, val_episodes, resume, overwrite, progress
+):
+    r"""Train on the source towns with periodic source-town validation and checkpoint selection.
 
     Every --eval-every steps the model is saved and driven on --val-episodes fixed Town05/Town06
     episodes; the checkpoint with the best success (ties: fewer collisions/km) is selected.
@@ -126,7 +160,9 @@ def train(algo, seed, steps, preset, sets, out, device, eval_every, val_episodes
       town-gym train --algo ppo --set algo.learning_rate=1e-4 --set env.observation=state
       town-gym train --algo ppo --seed 2 --resume
     """
-    run_train(algo, seed, steps, preset, sets, out, device, eval_every, val_episodes, resume, progress, overwrite)
+    run_train(
+        algo, seed, steps, preset, sets, out, device, eval_every, val_episodes, resume, progress, overwrite
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -139,9 +175,13 @@ def run_eval(run_dir, towns, episodes, device="auto", progress=True, echo=click.
 
     rd = RunDir(Path(run_dir))
     if not rd.config.is_file():
-        raise click.UsageError(f"{run_dir} is not a run directory (no config.yaml); create one with `town-gym train`")
+        raise click.UsageError(
+            f"{run_dir} is not a run directory (no config.yaml); create one with `town-gym train`"
+        )
     if not rd.reached("trained"):
-        raise click.UsageError(f"{run_dir} has not finished training; continue it with `town-gym train --resume`")
+        raise click.UsageError(
+            f"{run_dir} has not finished training; continue it with `town-gym train --resume`"
+        )
     bar = None
     if progress:
         from tqdm import tqdm
@@ -149,7 +189,10 @@ def run_eval(run_dir, towns, episodes, device="auto", progress=True, echo=click.
         bar = tqdm(total=episodes * max(1, len(towns) if towns else 2), desc="eval", unit="ep", leave=False)
     try:
         aggs = evaluation.evaluate_run(
-            rd.root, towns or None, episodes, device=device,
+            rd.root,
+            towns or None,
+            episodes,
+            device=device,
             progress=None if bar is None else (lambda t, i, n: bar.update(1)),
         )
     except (ValueError, FileNotFoundError) as e:
@@ -158,9 +201,11 @@ def run_eval(run_dir, towns, episodes, device="auto", progress=True, echo=click.
         if bar is not None:
             bar.close()
     for town, a in aggs.items():
-        echo(f"{town}: success {a['success_pct']:.1f}% ({a['successes']}/{a['episodes']}), "
-             f"distance {a['distance_km']:.2f} km, collisions/km {a['collisions_per_km']:.2f}, "
-             f"lane inv./100 m {a['lane_invasions_per_100m']:.2f}, speed {a['mean_speed_kmh']:.1f} km/h")
+        echo(
+            f"{town}: success {a['success_pct']:.1f}% ({a['successes']}/{a['episodes']}), "
+            f"distance {a['distance_km']:.2f} km, collisions/km {a['collisions_per_km']:.2f}, "
+            f"lane inv./100 m {a['lane_invasions_per_100m']:.2f}, speed {a['mean_speed_kmh']:.1f} km/h"
+        )
     echo(f"wrote {rd.episodes_csv} and {rd.aggregates_json}")
     return aggs
 
@@ -172,7 +217,7 @@ def run_eval(run_dir, towns, episodes, device="auto", progress=True, echo=click.
 @click.option("--device", default="auto", show_default=True)
 @click.option("--progress/--no-progress", default=True, show_default=True)
 def eval_cmd(run_dir, towns, episodes, device, progress):
-    """Evaluate a run's selected checkpoint on the held-out towns.
+    r"""Evaluate a run's selected checkpoint on the held-out towns.
 
     Each town gets --episodes closed-loop episodes with routes drawn uniformly by a fixed
     evaluation seed (the same list for every run). Writes eval/episodes.csv and eval/aggregates.json.
@@ -207,8 +252,10 @@ def _sweep_one(algo, seed, out, preset, steps, sets, device, towns, episodes, lo
             for s in sets:
                 cmd += ["--set", s]
         cmds.append(cmd)
-    cmds.append([*py, "eval", str(rd.root), "--episodes", str(episodes), "--no-progress", "--device", device]
-                + (["--towns", ",".join(towns)] if towns else []))
+    cmds.append(
+        [*py, "eval", str(rd.root), "--episodes", str(episodes), "--no-progress", "--device", device]
+        + (["--towns", ",".join(towns)] if towns else [])
+    )
     log = log_dir / f"{algo}_seed_{seed}.log"
     log_dir.mkdir(parents=True, exist_ok=True)
     with open(log, "a") as f:
@@ -218,8 +265,13 @@ def _sweep_one(algo, seed, out, preset, steps, sets, device, towns, episodes, lo
             rc = subprocess.call(cmd, stdout=f, stderr=subprocess.STDOUT)
             if rc != 0:
                 return f"{algo} seed {seed}: FAILED ({cmd[3]}), see {log}"
-    return f"{algo} seed {seed}: " + ("resumed and evaluated" if len(cmds) == 2 and "--resume" in cmds[0] else
-                                        "trained and evaluated" if len(cmds) == 2 else "evaluated")
+    return f"{algo} seed {seed}: " + (
+        "resumed and evaluated"
+        if len(cmds) == 2 and "--resume" in cmds[0]
+        else "trained and evaluated"
+        if len(cmds) == 2
+        else "evaluated"
+    )
 
 
 @cli.command(context_settings=CONTEXT)
@@ -234,7 +286,7 @@ def _sweep_one(algo, seed, out, preset, steps, sets, device, towns, episodes, lo
 @click.option("--towns", default=None, help="Held-out towns to evaluate [Town03,Town04].")
 @click.option("--episodes", type=int, default=60, show_default=True, help="Evaluation episodes per town.")
 def sweep(algos, seeds, preset, steps, sets, out, jobs, device, towns, episodes):
-    """Train and evaluate many (algorithm, seed) runs in parallel local processes; resumable.
+    r"""Train and evaluate many (algorithm, seed) runs in parallel local processes; resumable.
 
     Runs go to OUT/ALGO/seed_N. A finished run is skipped, a trained one only evaluated, a broken
     one restarted from its last checkpoint. Per-run logs go to OUT/sweep_logs/.
@@ -265,8 +317,22 @@ def sweep(algos, seeds, preset, steps, sets, out, jobs, device, towns, episodes)
     town_list = _csv_list(towns)
     jobs_list = [(a, s) for a in algo_list for s in seed_ints]
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        futs = [pool.submit(_sweep_one, a, s, Path(out), preset, steps, sets, device, town_list, episodes,
-                            Path(out) / "sweep_logs") for a, s in jobs_list]
+        futs = [
+            pool.submit(
+                _sweep_one,
+                a,
+                s,
+                Path(out),
+                preset,
+                steps,
+                sets,
+                device,
+                town_list,
+                episodes,
+                Path(out) / "sweep_logs",
+            )
+            for a, s in jobs_list
+        ]
         results = [f.result() for f in futs]
     for r in results:
         click.echo(r)
@@ -281,10 +347,12 @@ def sweep(algos, seeds, preset, steps, sets, out, jobs, device, towns, episodes)
 
 @cli.command(context_settings=CONTEXT)
 @click.argument("runs_dir", type=click.Path(path_type=Path))
-@click.option("--baseline", "baselines", multiple=True, help="Baseline algorithm for seed-paired tests. Repeatable.")
+@click.option(
+    "--baseline", "baselines", multiple=True, help="Baseline algorithm for seed-paired tests. Repeatable."
+)
 @click.option("--out", type=click.Path(path_type=Path), default=None, help="Output folder [RUNS_DIR/report].")
 def report(runs_dir, baselines, out):
-    """Build the paper's held-out tables from evaluated run directories (Markdown, CSV, PNG).
+    r"""Build the paper's held-out tables from evaluated run directories (Markdown, CSV, PNG).
 
     \b
     Examples:
@@ -308,7 +376,7 @@ def report(runs_dir, baselines, out):
 
 @cli.command("list", context_settings=CONTEXT)
 def list_cmd():
-    """Show algorithms (with presets), environments, towns and routes.
+    r"""Show algorithms (with presets), environments, towns and routes.
 
     \b
     Example:
@@ -323,8 +391,12 @@ def list_cmd():
     for name, spec in known.items():
         try:
             spec.load()
-            pres = ", ".join(registry.presets(name)) if spec.hyperparams_file.is_file() else "(class defaults)"
-            click.echo(f"  {name:22s} {spec.display:30s} input={spec.ac_input:5s} presets: {pres}  [{spec.source}]")
+            pres = (
+                ", ".join(registry.presets(name)) if spec.hyperparams_file.is_file() else "(class defaults)"
+            )
+            click.echo(
+                f"  {name:22s} {spec.display:30s} input={spec.ac_input:5s} presets: {pres}  [{spec.source}]"
+            )
         except registry.RegistryError as e:
             click.echo(f"  {name:22s} unavailable: {str(e).splitlines()[0]}")
     click.echo(f"  {registry.FOLLOWER:22s} {registry.DISPLAY_NAMES[registry.FOLLOWER]:30s} (evaluation only)")
@@ -347,10 +419,12 @@ def list_cmd():
 @click.option("--town", default="Town03", show_default=True)
 @click.option("--route", default="R0", show_default=True)
 @click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--max-steps", type=int, default=None, help="Stop after this many steps (default: episode end).")
+@click.option(
+    "--max-steps", type=int, default=None, help="Stop after this many steps (default: episode end)."
+)
 @click.option("--fps", type=int, default=20, show_default=True, help="Frames per second (20 = real time).")
 def drive(town, route, seed, max_steps, fps):
-    """Drive a route with the keyboard in a pygame window.
+    r"""Drive a route with the keyboard in a pygame window.
 
     \b
     Keys: Up throttle, Down brake, Left/Right steer (hold for more), R reset, Esc quit.
@@ -376,7 +450,7 @@ def drive(town, route, seed, max_steps, fps):
 @click.option("--towns", default=None, help="Comma-separated towns [all four].")
 @click.option("--out", type=click.Path(path_type=Path), default=Path("runs/maps"), show_default=True)
 def render_map(towns, out):
-    """Write a PNG map of each town with its six routes overlaid.
+    r"""Write a PNG map of each town with its six routes overlaid.
 
     \b
     Examples:
@@ -404,7 +478,7 @@ def render_map(towns, out):
 @click.option("--episodes", type=int, default=1, show_default=True)
 @click.option("--out", type=click.Path(path_type=Path), default=None, help="Folder [RUN_DIR/videos].")
 def video(run_dir, town, route, episodes, out):
-    """Record MP4s of the selected checkpoint driving held-out episodes (gymnasium RecordVideo).
+    r"""Record MP4s of the selected checkpoint driving held-out episodes (gymnasium RecordVideo).
 
     \b
     Examples:
@@ -431,12 +505,14 @@ def video(run_dir, town, route, episodes, out):
 @cli.command(context_settings=CONTEXT)
 @click.option("--out", type=click.Path(path_type=Path), default=Path("runs/demo"), show_default=True)
 @click.option("--algo", default="sem_adv_aux", show_default=True)
-@click.option("--preset", default="demo", show_default=True, help="A CPU preset that trains in a few minutes.")
+@click.option(
+    "--preset", default="demo", show_default=True, help="A CPU preset that trains in a few minutes."
+)
 @click.option("--seeds", default="2", show_default=True)
 @click.option("--episodes", type=int, default=12, show_default=True, help="Held-out episodes per town.")
 @click.option("--progress/--no-progress", default=True, show_default=True)
 def demo(out, algo, preset, seeds, episodes, progress):
-    """The main job: train ALGO at a CPU preset, evaluate it on Town03/Town04, write the report.
+    r"""The main job: train ALGO at a CPU preset, evaluate it on Town03/Town04, write the report.
 
     Also evaluates the privileged route follower as an upper bound beside it.
 
@@ -450,12 +526,16 @@ def demo(out, algo, preset, seeds, episodes, progress):
     for s in _csv_list(seeds):
         rd = RunDir(out / algo / f"seed_{s}")
         if not rd.reached("trained"):
-            run_train(algo, int(s), None, preset, (), rd.root, "auto", None, None, rd.config.is_file(), progress)
+            run_train(
+                algo, int(s), None, preset, (), rd.root, "auto", None, None, rd.config.is_file(), progress
+            )
         if not rd.reached("evaluated"):
             run_eval(rd.root, [], episodes, "auto", progress)
     fol = RunDir(out / registry.FOLLOWER / "seed_0")
     if not fol.reached("trained"):
-        run_train(registry.FOLLOWER, 0, None, "none", (), fol.root, "cpu", None, None, False, False, overwrite=True)
+        run_train(
+            registry.FOLLOWER, 0, None, "none", (), fol.root, "cpu", None, None, False, False, overwrite=True
+        )
     if not fol.reached("evaluated"):
         run_eval(fol.root, [], episodes, "cpu", progress)
     from cli.report import build_report

@@ -27,7 +27,8 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from cli import registry, towns as townsmod
+from cli import registry
+from cli import towns as townsmod
 from cli.evaluation import EpisodeSpec, ModelActor, aggregate, run_episodes
 from cli.rundir import RunDir, atomic_save, atomic_write_csv, atomic_write_json, atomic_write_yaml, read_csv
 
@@ -35,8 +36,18 @@ from cli.rundir import RunDir, atomic_save, atomic_write_csv, atomic_write_json,
 VALIDATION_SEED = 10101
 
 SELECTION_FIELDS = [
-    "step", "episodes", "successes", "success_pct", "collisions", "distance_km", "collisions_per_km",
-    "lane_invasions_per_100m", "mean_speed_kmh", "mean_return", "best", "wall_s",
+    "step",
+    "episodes",
+    "successes",
+    "success_pct",
+    "collisions",
+    "distance_km",
+    "collisions_per_km",
+    "lane_invasions_per_100m",
+    "mean_speed_kmh",
+    "mean_return",
+    "best",
+    "wall_s",
 ]
 SELECTION_RULE = (
     "highest mean source-validation success; ties broken by lower collisions/km, then the earlier checkpoint"
@@ -72,6 +83,8 @@ class RunConfig:
         ac_input: actor-critic input ("f_t", "s_t", "other") for the report's grouping.
         keep_all_checkpoints: keep every validation checkpoint (default: only the best and latest).
         validation_seed: seed of the validation episode list.
+        torch_threads: CPU threads for torch in this run's processes (0: torch's default). On a
+            shared CPU, 1 avoids thread contention that makes small networks many times slower.
     """
 
     algo: str
@@ -90,6 +103,7 @@ class RunConfig:
     ac_input: str = "other"
     keep_all_checkpoints: bool = False
     validation_seed: int = VALIDATION_SEED
+    torch_threads: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-data view (for YAML)."""
@@ -149,10 +163,13 @@ def make_run_config(
     env_kwargs = dict(hp.get("env") or {})
     proto = {k: hp[k] for k in registry.PROTOCOL_KEYS if k in hp}
     proto.setdefault("keep_all_checkpoints", False)
+    proto.setdefault("torch_threads", 0)
     valid_algo = sorted(set(registry.constructor_keys(cls)) | set(algo_kwargs))
     unknown_algo = sorted(set(algo_kwargs) - set(valid_algo))
     if unknown_algo:
-        raise ConfigError(f"{spec.hyperparams_file}: unknown keys {unknown_algo} for {algo}; valid: {', '.join(valid_algo)}")
+        raise ConfigError(
+            f"{spec.hyperparams_file}: unknown keys {unknown_algo} for {algo}; valid: {', '.join(valid_algo)}"
+        )
     valid_env = townsmod.env_config_keys()
     for item in sets:
         key, sep, raw = item.partition("=")
@@ -163,11 +180,16 @@ def make_run_config(
         section, dot, name = key.partition(".")
         if dot and section == "algo":
             if name not in valid_algo:
-                raise ConfigError(f"unknown --set key {key!r}; valid algo keys: {', '.join('algo.' + k for k in valid_algo)}")
+                raise ConfigError(
+                    f"unknown --set key {key!r}; valid algo keys: "
+                    + ", ".join("algo." + k for k in valid_algo)
+                )
             algo_kwargs[name] = value
         elif dot and section == "env":
             if name not in valid_env:
-                raise ConfigError(f"unknown --set key {key!r}; valid env keys: {', '.join('env.' + k for k in valid_env)}")
+                raise ConfigError(
+                    f"unknown --set key {key!r}; valid env keys: {', '.join('env.' + k for k in valid_env)}"
+                )
             env_kwargs[name] = value
         elif not dot and key in proto or key in registry.PROTOCOL_KEYS:
             proto[key] = value
@@ -178,28 +200,52 @@ def make_run_config(
         if v is not None:
             proto[k] = v
     townsmod.check_training_env_kwargs(env_kwargs)
-    for k in ("steps", "eval_every", "val_episodes", "n_envs"):
-        if not isinstance(proto.get(k), (int, float)) or int(proto[k]) < 1 or int(proto[k]) != proto[k]:
-            raise ConfigError(f"{k} must be a positive integer, got {proto.get(k)!r}")
+    for k in ("steps", "eval_every", "val_episodes", "n_envs", "torch_threads"):
+        low = 0 if k == "torch_threads" else 1
+        if not isinstance(proto.get(k), (int, float)) or int(proto[k]) < low or int(proto[k]) != proto[k]:
+            raise ConfigError(f"{k} must be an integer >= {low}, got {proto.get(k)!r}")
     env_probe = townsmod.make_env(townsmod.SOURCE_ENV_ID, env_kwargs)
     try:
         policy = registry.choose_policy(cls, env_probe.observation_space)
     finally:
         env_probe.close()
     return RunConfig(
-        algo=algo, seed=int(seed), preset=preset, steps=int(proto["steps"]), eval_every=int(proto["eval_every"]),
-        val_episodes=int(proto["val_episodes"]), n_envs=int(proto["n_envs"]), device=device,
-        env_id=townsmod.SOURCE_ENV_ID, env=env_kwargs, algo_kwargs=algo_kwargs, policy=policy,
-        display=spec.display, ac_input=spec.ac_input, keep_all_checkpoints=bool(proto["keep_all_checkpoints"]),
+        algo=algo,
+        seed=int(seed),
+        preset=preset,
+        steps=int(proto["steps"]),
+        eval_every=int(proto["eval_every"]),
+        val_episodes=int(proto["val_episodes"]),
+        n_envs=int(proto["n_envs"]),
+        device=device,
+        env_id=townsmod.SOURCE_ENV_ID,
+        env=env_kwargs,
+        algo_kwargs=algo_kwargs,
+        policy=policy,
+        display=spec.display,
+        ac_input=spec.ac_input,
+        keep_all_checkpoints=bool(proto["keep_all_checkpoints"]),
+        torch_threads=int(proto["torch_threads"]),
     )
 
 
 def follower_config(seed: int = 0) -> RunConfig:
     """Configuration of a run directory for the privileged route follower (no training)."""
     return RunConfig(
-        algo=registry.FOLLOWER, seed=int(seed), preset="none", steps=0, eval_every=1, val_episodes=1, n_envs=1,
-        device="cpu", env_id=townsmod.SOURCE_ENV_ID, env={}, algo_kwargs={}, policy="privileged",
-        display=registry.DISPLAY_NAMES[registry.FOLLOWER], ac_input="other",
+        algo=registry.FOLLOWER,
+        seed=int(seed),
+        preset="none",
+        steps=0,
+        eval_every=1,
+        val_episodes=1,
+        n_envs=1,
+        device="cpu",
+        env_id=townsmod.SOURCE_ENV_ID,
+        env={},
+        algo_kwargs={},
+        policy="privileged",
+        display=registry.DISPLAY_NAMES[registry.FOLLOWER],
+        ac_input="other",
     )
 
 
@@ -257,8 +303,13 @@ class ValidationCallback(BaseCallback):
         echo: prints one line per validation.
     """
 
-    def __init__(self, run_dir: RunDir, cfg: RunConfig, rows: list[dict[str, Any]] | None = None,
-                 echo: Callable[[str], None] | None = None):
+    def __init__(
+        self,
+        run_dir: RunDir,
+        cfg: RunConfig,
+        rows: list[dict[str, Any]] | None = None,
+        echo: Callable[[str], None] | None = None,
+    ):
         super().__init__(verbose=0)
         self.rd, self.cfg, self.echo = run_dir, cfg, echo
         self.rows = list(rows or [])
@@ -288,9 +339,17 @@ class ValidationCallback(BaseCallback):
         """The currently selected validation row."""
         best = None
         for r in self.rows:
-            cand = {"success_pct": float(r["success_pct"]), "collisions_per_km": float(r["collisions_per_km"])}
-            if best is None or is_better(cand, {"success_pct": float(best["success_pct"]),
-                                               "collisions_per_km": float(best["collisions_per_km"])}):
+            cand = {
+                "success_pct": float(r["success_pct"]),
+                "collisions_per_km": float(r["collisions_per_km"]),
+            }
+            if best is None or is_better(
+                cand,
+                {
+                    "success_pct": float(best["success_pct"]),
+                    "collisions_per_km": float(best["collisions_per_km"]),
+                },
+            ):
                 best = r
         return best
 
@@ -301,7 +360,11 @@ class ValidationCallback(BaseCallback):
         atomic_save(ckpt, lambda tmp: self.model.save(tmp))
         recs = run_episodes(self.val_env, ModelActor(self.model), self.specs)
         agg = aggregate(recs)
-        row = {"step": step, **{k: agg[k] for k in SELECTION_FIELDS if k in agg}, "wall_s": time.time() - self.t0}
+        row = {
+            "step": step,
+            **{k: agg[k] for k in SELECTION_FIELDS if k in agg},
+            "wall_s": time.time() - self.t0,
+        }
         prev_best = self.best_row()
         self.rows.append(row)
         best = self.best_row()
@@ -316,8 +379,9 @@ class ValidationCallback(BaseCallback):
         self.logger.record("val/best_step", int(best["step"]))
         if self.echo:
             self.echo(
-                f"[val] step {step}: success {agg['success_pct']:.1f}% ({agg['successes']}/{agg['episodes']}), "
-                f"collisions/km {agg['collisions_per_km']:.2f}, return {agg['mean_return']:.1f}; best step {best['step']}"
+                f"[val] step {step}: success {agg['success_pct']:.1f}% "
+                f"({agg['successes']}/{agg['episodes']}), collisions/km {agg['collisions_per_km']:.2f}, "
+                f"return {agg['mean_return']:.1f}; best step {best['step']}"
             )
         return row
 
@@ -327,19 +391,22 @@ class ValidationCallback(BaseCallback):
         keep = {int(best["step"]), int(self.rows[-1]["step"])}
         for s in self.rd.checkpoint_steps():
             if s not in keep:
-                self.rd.checkpoint(s).unlink(missing_ok=True)
+                self.rd.remove_checkpoint(s)
 
 
 def write_selection(rd: RunDir, best: Mapping[str, Any], final: bool) -> None:
     """Write ``selection.json`` for the selected row."""
-    atomic_write_json(rd.selection_json, {
-        "selected_step": int(best["step"]),
-        "checkpoint": str(rd.checkpoint(int(best["step"])).relative_to(rd.root)),
-        "success_pct": float(best["success_pct"]),
-        "collisions_per_km": float(best["collisions_per_km"]),
-        "rule": SELECTION_RULE,
-        "final": final,
-    })
+    atomic_write_json(
+        rd.selection_json,
+        {
+            "selected_step": int(best["step"]),
+            "checkpoint": str(rd.checkpoint(int(best["step"])).relative_to(rd.root)),
+            "success_pct": float(best["success_pct"]),
+            "collisions_per_km": float(best["collisions_per_km"]),
+            "rule": SELECTION_RULE,
+            "final": final,
+        },
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -389,7 +456,9 @@ def prepare_run_dir(root: Path, cfg: RunConfig, overwrite: bool = False) -> RunD
     """
     rd = RunDir(Path(root))
     if rd.config.exists() and not overwrite:
-        raise FileExistsError(f"{root} already holds a run; use --resume to continue it or pick another --out")
+        raise FileExistsError(
+            f"{root} already holds a run; use --resume to continue it or pick another --out"
+        )
     if rd.root.exists() and overwrite:
         shutil.rmtree(rd.root)
     rd.root.mkdir(parents=True, exist_ok=True)
@@ -413,6 +482,7 @@ def train(rd: RunDir, progress_bar: bool = True, echo: Callable[[str], None] | N
     if cfg.algo == registry.FOLLOWER:
         raise ConfigError("the route follower needs no training; use `town-gym eval --follower`")
     cls = registry.get_algorithm(cfg.algo).load()
+    set_torch_threads(cfg.torch_threads)
     venv = make_training_env(cfg)
     steps_done = rd.checkpoint_steps()
     rows: list[dict[str, Any]] = []
@@ -433,7 +503,12 @@ def train(rd: RunDir, progress_bar: bool = True, echo: Callable[[str], None] | N
     remaining = cfg.steps - start
     try:
         if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=cb, progress_bar=progress_bar, reset_num_timesteps=start == 0)
+            model.learn(
+                total_timesteps=remaining,
+                callback=cb,
+                progress_bar=progress_bar,
+                reset_num_timesteps=start == 0,
+            )
         elif not cb.rows:
             cb.init_callback(model)
             cb.on_training_start(locals(), globals())
@@ -455,10 +530,22 @@ def load_selected_actor(rd: RunDir, cfg: Mapping[str, Any], device: str = "auto"
     sel = rd.read_selection()
     path = rd.root / sel["checkpoint"]
     if not path.is_file():
-        raise FileNotFoundError(f"selected checkpoint {path} is missing; retrain with `town-gym train --resume`")
+        raise FileNotFoundError(
+            f"selected checkpoint {path} is missing; retrain with `town-gym train --resume`"
+        )
     cls = registry.get_algorithm(cfg["algo"]).load()
+    set_torch_threads(int(cfg.get("torch_threads", 0)))
     model = cls.load(str(path), device=device)
+    set_torch_threads(int(cfg.get("torch_threads", 0)))
     return ModelActor(model), int(sel["selected_step"])
+
+
+def set_torch_threads(n: int) -> None:
+    """``torch.set_num_threads(n)`` when ``n`` > 0 (0 leaves torch's default)."""
+    if n > 0:
+        import torch
+
+        torch.set_num_threads(n)
 
 
 def finite(x: float) -> bool:

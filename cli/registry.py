@@ -45,19 +45,44 @@ HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
 
 #: Report order (the paper's table order, then the SB3 baselines and the privileged follower).
 PAPER_ORDER: tuple[str, ...] = (
-    "sem_adv_aux", "dreamer_aug", "dreamer_dann", "dreamer_std", "sem_rollout_aux", "sem_adv_only",
-    "semsty_noloss", "full_aux", "policy_sem_noloss", "small_grl_sem_policy", "large_grl_sem_policy",
-    "ppo", "a2c", "dqn", "qrdqn", "recurrent_ppo", "follower",
+    "sem_adv_aux",
+    "dreamer_aug",
+    "dreamer_dann",
+    "dreamer_std",
+    "sem_rollout_aux",
+    "sem_adv_only",
+    "semsty_noloss",
+    "full_aux",
+    "policy_sem_noloss",
+    "small_grl_sem_policy",
+    "large_grl_sem_policy",
+    "ppo",
+    "a2c",
+    "dqn",
+    "qrdqn",
+    "recurrent_ppo",
+    "follower",
 )
 
 #: Labels of the paper's variants (used when a class has no ``display_name``).
 DISPLAY_NAMES: dict[str, str] = {
-    "sem_adv_aux": "Sem+Adv-Aux (Ours)", "dreamer_aug": "Dreamer-Aug", "dreamer_dann": "Dreamer-DANN",
-    "dreamer_std": "Dreamer-Std", "sem_rollout_aux": "Sem-Rollout-Aux", "sem_adv_only": "Sem-Adv-Aux",
-    "semsty_noloss": "SemSty-NoLoss", "full_aux": "Full-Aux", "policy_sem_noloss": "Policy-Sem-NoLoss",
-    "small_grl_sem_policy": "Small-GRL Semantic Policy", "large_grl_sem_policy": "Large-GRL Semantic Policy",
-    "ppo": "PPO (SB3)", "a2c": "A2C (SB3)", "dqn": "DQN (SB3)", "qrdqn": "QR-DQN (sb3-contrib)",
-    "recurrent_ppo": "RecurrentPPO (sb3-contrib)", "follower": "Route follower (privileged)",
+    "sem_adv_aux": "Sem+Adv-Aux (Ours)",
+    "dreamer_aug": "Dreamer-Aug",
+    "dreamer_dann": "Dreamer-DANN",
+    "dreamer_std": "Dreamer-Std",
+    "sem_rollout_aux": "Sem-Rollout-Aux",
+    "sem_adv_only": "Sem-Adv-Aux",
+    "semsty_noloss": "SemSty-NoLoss",
+    "full_aux": "Full-Aux",
+    "policy_sem_noloss": "Policy-Sem-NoLoss",
+    "small_grl_sem_policy": "Small-GRL Semantic Policy",
+    "large_grl_sem_policy": "Large-GRL Semantic Policy",
+    "ppo": "PPO (SB3)",
+    "a2c": "A2C (SB3)",
+    "dqn": "DQN (SB3)",
+    "qrdqn": "QR-DQN (sb3-contrib)",
+    "recurrent_ppo": "RecurrentPPO (sb3-contrib)",
+    "follower": "Route follower (privileged)",
 }
 
 _BUILTINS: dict[str, str] = {
@@ -202,7 +227,7 @@ def choose_policy(algo_cls: type, observation_space: gym.Space) -> str:
 # hyperparameters
 
 
-PROTOCOL_KEYS = ("steps", "eval_every", "val_episodes", "n_envs")
+PROTOCOL_KEYS = ("steps", "eval_every", "val_episodes", "n_envs", "torch_threads")
 
 
 def _deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
@@ -224,12 +249,16 @@ def load_hyperparams(name: str) -> dict[str, Any]:
     path = HYPERPARAMS_DIR / f"{name}.yaml"
     if not path.is_file():
         have = sorted(p.stem for p in HYPERPARAMS_DIR.glob("*.yaml"))
-        raise RegistryError(f"no hyperparameter file {path.name} for {name!r}; files exist for: {', '.join(have)}")
+        raise RegistryError(
+            f"no hyperparameter file {path.name} for {name!r}; files exist for: {', '.join(have)}"
+        )
     with open(path) as f:
         data = yaml.safe_load(f) or {}
     unknown = set(data) - {"defaults", "presets", "description"}
     if unknown:
-        raise RegistryError(f"{path}: unknown top-level keys {sorted(unknown)}; valid: defaults, presets, description")
+        raise RegistryError(
+            f"{path}: unknown top-level keys {sorted(unknown)}; valid: defaults, presets, description"
+        )
     return data
 
 
@@ -257,7 +286,17 @@ def resolve_hyperparams(name: str, preset: str) -> dict[str, Any]:
 def constructor_keys(algo_cls: type) -> list[str]:
     """Keyword arguments the algorithm's constructor accepts (beyond policy/env/seed/device)."""
     params = inspect.signature(algo_cls.__init__).parameters
-    skip = {"self", "policy", "env", "seed", "device", "_init_setup_model", "tensorboard_log", "verbose", "config"}
+    skip = {
+        "self",
+        "policy",
+        "env",
+        "seed",
+        "device",
+        "_init_setup_model",
+        "tensorboard_log",
+        "verbose",
+        "config",
+    }
     keys = [p for p, v in params.items() if p not in skip and v.kind not in (v.VAR_KEYWORD, v.VAR_POSITIONAL)]
     # Classes configured by a dataclass through **overrides (dreamer_plugin) accept its fields too.
     config_class = getattr(algo_cls, "config_class", None)

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from cli.rundir import RunDir, atomic_save, atomic_write_csv, atomic_write_text, find_run_dirs, read_csv
+from cli.rundir import atomic_save, atomic_write_csv, atomic_write_text, find_run_dirs, read_csv
 
 #: (key in eval/aggregates.json, column title) in the paper's column order.
 METRICS: tuple[tuple[str, str], ...] = (
@@ -149,7 +149,14 @@ def paired_difference(
     res = stats.ttest_rel(a, b)
     ci = res.confidence_interval(confidence)
     return PairedDifference(
-        n, mean, float(ci.low), float(ci.high), float(res.statistic), int(res.df), float(res.pvalue), tuple(seeds)
+        n,
+        mean,
+        float(ci.low),
+        float(ci.high),
+        float(res.statistic),
+        int(res.df),
+        float(res.pvalue),
+        tuple(seeds),
     )
 
 
@@ -253,7 +260,9 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
     algos = _algo_order(runs)
     for b in baselines:
         if b not in algos:
-            raise KeyError(f"baseline {b!r} has no evaluated run below {runs_dir}; evaluated: {', '.join(algos)}")
+            raise KeyError(
+                f"baseline {b!r} has no evaluated run below {runs_dir}; evaluated: {', '.join(algos)}"
+            )
     by_algo: dict[str, list[EvaluatedRun]] = defaultdict(list)
     for r in runs:
         by_algo[r.algo].append(r)
@@ -287,7 +296,13 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
             rs = [r for r in by_algo[a] if town in r.aggregates]
             if not rs:
                 continue
-            row = {"town": town, "algo": a, "method": display[a], "n_seeds": len(rs), "seeds": " ".join(str(r.seed) for r in rs)}
+            row = {
+                "town": town,
+                "algo": a,
+                "method": display[a],
+                "n_seeds": len(rs),
+                "seeds": " ".join(str(r.seed) for r in rs),
+            }
             cells = [display[a], str(len(rs))]
             summary[town][a] = {}
             for key, _ in METRICS:
@@ -315,8 +330,18 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
                 continue
             lo, hi = max(0.0, iv.low), min(100.0, iv.high)
             ci_rows.append(
-                {"town": town, "algo": a, "method": display[a], "n_seeds": iv.n, "mean": iv.mean, "std": iv.std,
-                 "ci_low": iv.low, "ci_high": iv.high, "ci_low_clipped": lo, "ci_high_clipped": hi}
+                {
+                    "town": town,
+                    "algo": a,
+                    "method": display[a],
+                    "n_seeds": iv.n,
+                    "mean": iv.mean,
+                    "std": iv.std,
+                    "ci_low": iv.low,
+                    "ci_high": iv.high,
+                    "ci_low_clipped": lo,
+                    "ci_high_clipped": hi,
+                }
             )
             cells.append(f"{_fmt(iv.mean, 1)} [{_fmt(lo, 1)}, {_fmt(hi, 1)}] (n={iv.n})")
         md.append("| " + " | ".join(cells) + " |")
@@ -325,7 +350,10 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
     # paired differences
     if baselines:
         md += ["## Seed-paired success differences (method - baseline, percentage points)", ""]
-        md += ["| Town | Method | Baseline | n | mean diff [pp] | 95% CI [pp] | t(n-1) | p |", "|---|---|---|---|---|---|---|---|"]
+        md += [
+            "| Town | Method | Baseline | n | mean diff [pp] | 95% CI [pp] | t(n-1) | p |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
         for town in towns:
             for b in baselines:
                 base = {r.seed: r for r in by_algo[b] if town in r.aggregates}
@@ -335,7 +363,10 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
                     mine = {r.seed: r for r in by_algo[a] if town in r.aggregates}
                     seeds = sorted(set(mine) & set(base))
                     if len(seeds) < 2:
-                        md.append(f"| {town} | {display[a]} | {display[b]} | {len(seeds)} | needs >= 2 shared seeds | | | |")
+                        md.append(
+                            f"| {town} | {display[a]} | {display[b]} | {len(seeds)} | "
+                            "needs >= 2 shared seeds | | | |"
+                        )
                         continue
                     pdiff = paired_difference(
                         [float(mine[s].aggregates[town]["success_pct"]) for s in seeds],
@@ -343,13 +374,24 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
                         seeds=seeds,
                     )
                     paired_rows.append(
-                        {"town": town, "algo": a, "baseline": b, "n": pdiff.n, "seeds": " ".join(map(str, seeds)),
-                         "mean_diff_pp": pdiff.mean, "ci_low": pdiff.low, "ci_high": pdiff.high, "t": pdiff.t,
-                         "df": pdiff.df, "p": pdiff.p}
+                        {
+                            "town": town,
+                            "algo": a,
+                            "baseline": b,
+                            "n": pdiff.n,
+                            "seeds": " ".join(map(str, seeds)),
+                            "mean_diff_pp": pdiff.mean,
+                            "ci_low": pdiff.low,
+                            "ci_high": pdiff.high,
+                            "t": pdiff.t,
+                            "df": pdiff.df,
+                            "p": pdiff.p,
+                        }
                     )
                     md.append(
                         f"| {town} | {display[a]} | {display[b]} | {pdiff.n} | {_fmt(pdiff.mean, 1)} | "
-                        f"[{_fmt(pdiff.low, 1)}, {_fmt(pdiff.high, 1)}] | {_fmt(pdiff.t, 1)} | {_fmt_p(pdiff.p)} |"
+                        f"[{_fmt(pdiff.low, 1)}, {_fmt(pdiff.high, 1)}] | {_fmt(pdiff.t, 1)} | "
+                        f"{_fmt_p(pdiff.p)} |"
                     )
         md.append("")
 
@@ -368,7 +410,16 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
                 re_ = [e for e in eps if e["route"] == route]
                 k = sum(int(e["success"]) for e in re_)
                 pct = 100.0 * k / len(re_) if re_ else math.nan
-                route_rows.append({"town": town, "algo": a, "route": route, "episodes": len(re_), "successes": k, "success_pct": pct})
+                route_rows.append(
+                    {
+                        "town": town,
+                        "algo": a,
+                        "route": route,
+                        "episodes": len(re_),
+                        "successes": k,
+                        "success_pct": pct,
+                    }
+                )
                 cells.append("-" if not re_ else f"{pct:.0f}")
             md.append("| " + " | ".join(cells) + " |")
             failed = [e for e in eps if not int(e["success"])]
@@ -377,15 +428,25 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
                 counts[e["termination"]] += 1
             failure[(town, a)] = dict(counts)
             for mode, c in sorted(counts.items()):
-                fail_rows.append({"town": town, "algo": a, "failed_episodes": len(failed), "mode": mode, "count": c,
-                                  "share_pct": 100.0 * c / len(failed)})
+                fail_rows.append(
+                    {
+                        "town": town,
+                        "algo": a,
+                        "failed_episodes": len(failed),
+                        "mode": mode,
+                        "count": c,
+                        "share_pct": 100.0 * c / len(failed),
+                    }
+                )
     md.append("")
     modes = sorted({m for c in failure.values() for m in c})
     md += ["## Failure-mode composition among failed episodes [%] (pooled across seeds)", ""]
     md += ["| Method | Town | failed | " + " | ".join(modes) + " |", "|---|---|---|" + "---|" * len(modes)]
     for (town, a), c in failure.items():
         nf = sum(c.values())
-        cells = [display[a], town, str(nf)] + [f"{100.0 * c.get(m, 0) / nf:.0f}" if nf else "-" for m in modes]
+        cells = [display[a], town, str(nf)] + [
+            f"{100.0 * c.get(m, 0) / nf:.0f}" if nf else "-" for m in modes
+        ]
         md.append("| " + " | ".join(cells) + " |")
     md.append("")
 
@@ -394,12 +455,41 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
     metric_cols = [f"{k}_{s}" for k, _ in METRICS for s in ("mean", "std")]
     for name, rows, cols in (
         ("table.csv", table_rows, ["town", "algo", "method", "n_seeds", "seeds", *metric_cols]),
-        ("seeds.csv", seed_rows, ["town", "algo", "seed", "episodes", "successes", "collisions", "lane_invasions",
-                                  *[k for k, _ in METRICS]]),
-        ("success_ci.csv", ci_rows, ["town", "algo", "method", "n_seeds", "mean", "std", "ci_low", "ci_high",
-                                     "ci_low_clipped", "ci_high_clipped"]),
-        ("paired.csv", paired_rows, ["town", "algo", "baseline", "n", "seeds", "mean_diff_pp", "ci_low", "ci_high",
-                                     "t", "df", "p"]),
+        (
+            "seeds.csv",
+            seed_rows,
+            [
+                "town",
+                "algo",
+                "seed",
+                "episodes",
+                "successes",
+                "collisions",
+                "lane_invasions",
+                *[k for k, _ in METRICS],
+            ],
+        ),
+        (
+            "success_ci.csv",
+            ci_rows,
+            [
+                "town",
+                "algo",
+                "method",
+                "n_seeds",
+                "mean",
+                "std",
+                "ci_low",
+                "ci_high",
+                "ci_low_clipped",
+                "ci_high_clipped",
+            ],
+        ),
+        (
+            "paired.csv",
+            paired_rows,
+            ["town", "algo", "baseline", "n", "seeds", "mean_diff_pp", "ci_low", "ci_high", "t", "df", "p"],
+        ),
         ("per_route.csv", route_rows, ["town", "algo", "route", "episodes", "successes", "success_pct"]),
         ("failure_modes.csv", fail_rows, ["town", "algo", "failed_episodes", "mode", "count", "share_pct"]),
     ):
@@ -415,7 +505,11 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
     return ReportFiles(md_path, tuple(csvs), tuple(pngs))
 
 
-_GROUP_TITLE = {"f_t": "actor-critic on f_t", "s_t": "actor-critic on s_t", "other": "other (SB3 / privileged)"}
+_GROUP_TITLE = {
+    "f_t": "actor-critic on f_t",
+    "s_t": "actor-critic on s_t",
+    "other": "other (SB3 / privileged)",
+}
 
 
 def _success_chart(path, towns, algos, display, ac_input, summary) -> Path:
@@ -427,7 +521,9 @@ def _success_chart(path, towns, algos, display, ac_input, summary) -> Path:
     groups = [g for g in ("f_t", "s_t", "other") if any(ac_input[a] == g for a in algos)]
     ordered = [a for g in groups for a in algos if ac_input[a] == g]
     colours = {"f_t": "tab:blue", "s_t": "tab:orange", "other": "tab:gray"}
-    fig, axes = plt.subplots(1, len(towns), figsize=(max(4.0, 0.6 * len(ordered) + 2) * len(towns), 4.2), squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(towns), figsize=(max(4.0, 0.6 * len(ordered) + 2) * len(towns), 4.2), squeeze=False
+    )
     for ax, town in zip(axes[0], towns, strict=True):
         xs, x = [], 0.0
         prev = None
@@ -443,8 +539,9 @@ def _success_chart(path, towns, algos, display, ac_input, summary) -> Path:
                 continue
             lo, hi = max(0.0, iv.low), min(100.0, iv.high)
             yerr = None if math.isnan(lo) else [[iv.mean - lo], [hi - iv.mean]]
-            ax.bar(xi, iv.mean, color=colours[ac_input[a]], yerr=yerr, capsize=3,
-                   label=_GROUP_TITLE[ac_input[a]])
+            ax.bar(
+                xi, iv.mean, color=colours[ac_input[a]], yerr=yerr, capsize=3, label=_GROUP_TITLE[ac_input[a]]
+            )
         ax.set_xticks(xs, [display[a] for a in ordered], rotation=45, ha="right", fontsize=8)
         ax.set_ylim(0, 100)
         ax.set_ylabel("success [%]")
@@ -464,14 +561,19 @@ def _failure_chart(path, towns, algos, display, failure, modes) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(towns), figsize=(max(4.0, 0.6 * len(algos) + 2) * len(towns), 4.2), squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(towns), figsize=(max(4.0, 0.6 * len(algos) + 2) * len(towns), 4.2), squeeze=False
+    )
     cmap = plt.get_cmap("tab10")
     for ax, town in zip(axes[0], towns, strict=True):
         present = [a for a in algos if (town, a) in failure]
         bottom = np.zeros(len(present))
         for j, m in enumerate(modes):
             share = np.array(
-                [100.0 * failure[(town, a)].get(m, 0) / max(1, sum(failure[(town, a)].values())) for a in present]
+                [
+                    100.0 * failure[(town, a)].get(m, 0) / max(1, sum(failure[(town, a)].values()))
+                    for a in present
+                ]
             )
             ax.bar(range(len(present)), share, bottom=bottom, color=cmap(j % 10), label=m)
             bottom += share

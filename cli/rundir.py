@@ -23,6 +23,7 @@ import csv
 import io
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -75,21 +76,33 @@ def atomic_write_csv(path: Path, rows: Iterable[Mapping[str, Any]], fieldnames: 
     atomic_write_text(path, buf.getvalue())
 
 
-def atomic_save(path: Path, save: Callable[[Path], None]) -> None:
-    """Call ``save(tmp_path)`` and rename the result onto ``path``.
+def atomic_save(path: Path, save: Callable[[Path], None]) -> list[Path]:
+    """Call ``save(tmp_path)`` in a private temporary folder, then rename its files into place.
 
-    ``save`` writes a file at the temporary path it is given (for example ``model.save``); the
-    temporary path keeps ``path``'s suffix so libraries that append ``.zip`` leave it alone.
+    ``save`` writes the file it is given (for example ``model.save``) and may write side files next
+    to it (a checkpoint's ``<stem>.config.json``); every file it leaves in the temporary folder is
+    renamed into ``path``'s folder under the same name, the main file last. Nothing appears under
+    a final name before it is complete.
+
+    Returns:
+        The final paths, the main file last.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+    tmpdir = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
     try:
-        save(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+        save(tmpdir / path.name)
+        produced = sorted(p for p in tmpdir.iterdir() if p.is_file())
+        if tmpdir / path.name not in produced:
+            raise FileNotFoundError(f"saving {path} wrote no file at the path it was given")
+        produced.remove(tmpdir / path.name)
+        out = []
+        for p in [*produced, tmpdir / path.name]:
+            os.replace(p, path.parent / p.name)
+            out.append(path.parent / p.name)
+        return out
+    finally:
+        shutil.rmtree(tmpdir, ignore_errors=True)
 
 
 def read_csv(path: Path) -> list[dict[str, str]]:
@@ -208,9 +221,16 @@ class RunDir:
     def read_aggregates(self) -> dict[str, Any]:
         """The per-town evaluation aggregates of this run."""
         if not self.aggregates_json.is_file():
-            raise FileNotFoundError(f"{self.root} has no eval/aggregates.json: run `town-gym eval {self.root}`")
+            raise FileNotFoundError(
+                f"{self.root} has no eval/aggregates.json: run `town-gym eval {self.root}`"
+            )
         with open(self.aggregates_json) as f:
             return json.load(f)
+
+    def remove_checkpoint(self, step: int) -> None:
+        """Delete the checkpoint of ``step`` and its side files (``step_<N>.*``)."""
+        for p in self.checkpoints.glob(f"step_{int(step)}.*"):
+            p.unlink(missing_ok=True)
 
     def checkpoint_steps(self) -> list[int]:
         """Steps of the saved ``step_<N>.zip`` checkpoints, ascending."""
@@ -219,7 +239,7 @@ class RunDir:
         steps = []
         for p in self.checkpoints.glob("step_*.zip"):
             try:
-                steps.append(int(p.stem.split("_", 1)[1]))
+                steps.append(int(p.name[len("step_") : -len(".zip")]))
             except ValueError:
                 continue
         return sorted(steps)

@@ -73,7 +73,9 @@ def assert_source_env(env_id: str) -> None:
     """Raise :class:`HeldOutTownError` unless ``env_id`` is the source-town pool or a source town."""
     allowed = {SOURCE_ENV_ID, *(f"TownGym/{t}-v0" for t in source_towns())}
     if env_id not in allowed:
-        raise HeldOutTownError(f"training environment {env_id!r} is not a source-town environment; use {SOURCE_ENV_ID}")
+        raise HeldOutTownError(
+            f"training environment {env_id!r} is not a source-town environment; use {SOURCE_ENV_ID}"
+        )
 
 
 def env_config_keys() -> list[str]:

@@ -16,9 +16,11 @@ defaults:
 presets:
   paper: {}
   cpu:
+    torch_threads: 1
     steps: 100000
     val_episodes: 10
   debug:
+    torch_threads: 1
     steps: 256
     eval_every: 128
     val_episodes: 2

@@ -19,10 +19,12 @@ defaults:
 presets:
   paper: {}
   cpu:
+    torch_threads: 1
     steps: 100000
     val_episodes: 10
     algo: {buffer_size: 50000, learning_starts: 2000}
   debug:
+    torch_threads: 1
     steps: 256
     eval_every: 128
     val_episodes: 2

@@ -12,19 +12,23 @@ defaults:
 presets:
   paper: {}
   cpu:                 # CPU-sized run (tens of minutes on 2 cores)
+    torch_threads: 1
     steps: 20000
     eval_every: 5000
     val_episodes: 10
     algo:
       preset: debug
+      torch_threads: 1
       prefill: 1000
       train_ratio: 64
   demo:                # the README's main job: a few minutes on a CPU
+    torch_threads: 1
     steps: 1500
     eval_every: 500
     val_episodes: 4
     algo:
       preset: debug
+      torch_threads: 1
       deter: 128
       hidden: 128
       units: 128
@@ -35,11 +39,13 @@ presets:
       prefill: 300
       train_ratio: 32
   debug:               # seconds: smoke tests
+    torch_threads: 1
     steps: 256
     eval_every: 128
     val_episodes: 2
     algo:
       preset: debug
+      torch_threads: 1
       deter: 32
       hidden: 32
       units: 32
@@ -51,4 +57,4 @@ presets:
       batch_size: 2
       batch_length: 8
       prefill: 32
-      train_ratio: 16
+      train_ratio: 4

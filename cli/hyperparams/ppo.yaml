@@ -19,12 +19,14 @@ defaults:
 presets:
   paper: {}
   cpu:                 # a CPU-sized run that learns something in tens of minutes
+    torch_threads: 1
     steps: 100000
     eval_every: 10000
     val_episodes: 10
     n_envs: 4
     algo: {n_steps: 512, batch_size: 128, n_epochs: 5}
   debug:               # seconds: smoke tests
+    torch_threads: 1
     steps: 256
     eval_every: 128
     val_episodes: 2

@@ -17,11 +17,13 @@ defaults:
 presets:
   paper: {}
   cpu:
+    torch_threads: 1
     steps: 100000
     val_episodes: 10
     n_envs: 4
     algo: {n_steps: 256}
   debug:
+    torch_threads: 1
     steps: 256
     eval_every: 128
     val_episodes: 2

@@ -12,20 +12,24 @@ defaults:
 presets:
   paper: {}
   cpu:                 # CPU-sized run (tens of minutes on 2 cores)
+    torch_threads: 1
     steps: 20000
     eval_every: 5000
     val_episodes: 10
     algo:
       preset: debug
+      torch_threads: 1
       prefill: 1000
       train_ratio: 64
       clip_pretrained: null   # randomly initialised OpenCLIP ViT-B-32: no weights can be downloaded here
   demo:                # the README's main job: a few minutes on a CPU
+    torch_threads: 1
     steps: 1500
     eval_every: 500
     val_episodes: 4
     algo:
       preset: debug
+      torch_threads: 1
       deter: 128
       hidden: 128
       units: 128
@@ -41,11 +45,13 @@ presets:
       adv_hidden: 128
       clip_pretrained: null   # randomly initialised OpenCLIP ViT-B-32 (set clip_weights for the real one)
   debug:               # seconds: smoke tests
+    torch_threads: 1
     steps: 256
     eval_every: 128
     val_episodes: 2
     algo:
       preset: debug
+      torch_threads: 1
       deter: 32
       hidden: 32
       units: 32
@@ -57,7 +63,7 @@ presets:
       batch_size: 2
       batch_length: 8
       prefill: 32
-      train_ratio: 16
+      train_ratio: 4
       sem_dim: 32
       ctx_dim: 32
       aux_hidden: 32

@@ -15,9 +15,21 @@ T975_DF2 = 4.302652730
 
 
 def _episode(town, route, success, dist, col=0, inv=0, term=None, speed=20.0):
-    return {"town": town, "route": route, "success": int(success), "termination": term or ("goal" if success else "off_road"),
-            "distance_m": dist, "collisions": col, "lane_invasions": inv, "off_center_m": 0.5, "heading_error_rad": 0.02,
-            "mean_speed_kmh": speed, "steps": 100, "return": 1.0, "env_seed": 1}
+    return {
+        "town": town,
+        "route": route,
+        "success": int(success),
+        "termination": term or ("goal" if success else "off_road"),
+        "distance_m": dist,
+        "collisions": col,
+        "lane_invasions": inv,
+        "off_center_m": 0.5,
+        "heading_error_rad": 0.02,
+        "mean_speed_kmh": speed,
+        "steps": 100,
+        "return": 1.0,
+        "env_seed": 1,
+    }
 
 
 def _write_run(root, algo, seed, ac_input, per_town):
@@ -38,7 +50,10 @@ def runs(tmp_path):
     # method "ours": successes 3, 4, 5 of 6 per seed; baseline: 1, 3, 2 of 6.
     for seed, k_ours, k_base in ((2, 3, 1), (3, 4, 3), (4, 5, 2)):
         ours = [_episode("Town03", f"R{i}", i < k_ours, 100.0, col=int(i == 5), inv=2) for i in range(6)]
-        base = [_episode("Town03", f"R{i}", i < k_base, 50.0, inv=1, term="collision" if i == 5 else None) for i in range(6)]
+        base = [
+            _episode("Town03", f"R{i}", i < k_base, 50.0, inv=1, term="collision" if i == 5 else None)
+            for i in range(6)
+        ]
         _write_run(tmp_path, "ours", seed, "f_t", {"Town03": ours})
         _write_run(tmp_path, "base", seed, "s_t", {"Town03": base})
     return tmp_path

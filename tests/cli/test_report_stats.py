@@ -73,7 +73,7 @@ def test_paired_difference_paper_row():
     sd = 7.1 / 4.4 * math.sqrt(5)  # the sd that gives t = 4.4
     diffs = [7.1 + sd * b / sd_b for b in d_base]
     base = [29.5, 28.0, 31.0, 30.0, 29.0]
-    res = paired_difference([b + d for b, d in zip(base, diffs)], base)
+    res = paired_difference([b + d for b, d in zip(base, diffs, strict=False)], base)
     assert res.t == pytest.approx(4.4)
     assert round(res.p, 3) == 0.012
     assert [round(res.low, 1), round(res.high, 1)] == [2.6, 11.6]
