@@ -1,0 +1,116 @@
+"""Drive every route of every town with the privileged route follower and write a summary.
+
+    python examples/drive_all_routes.py --out runs/demo
+
+Writes ``summary.json`` (one record per route plus totals) and ``summary.md`` (a table) to
+``--out`` and prints the table. Both files are written to a temporary name and renamed, so a
+crashed run leaves no half-written summary. Towns whose builder is not installed yet are listed
+as missing.
+"""
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+
+import gymnasium as gym
+
+import town_gym  # noqa: F401  (registers the envs)
+from town_gym.config import ALL_TOWNS, available_towns
+from town_gym.follower import RouteFollower
+
+
+def drive(env, route, follower):
+    env.reset(seed=0, options={"route": route})
+    follower.reset()
+    raw = env.unwrapped
+    off_road_steps = wrong_lane_steps = 0
+    while True:
+        _, _, terminated, truncated, info = env.step(follower.act(raw))
+        off_road_steps += info["off_road"]
+        wrong_lane_steps += info["wrong_lane"]
+        if terminated or truncated:
+            break
+    ep = info["episode"]
+    return {
+        "town": ep["town"], "route": route, "tags": list(raw.route.tags),
+        "success": bool(ep["success"]), "termination": ep["termination"],
+        "route_length_m": round(raw.route.length, 2), "distance_m": round(ep["distance_m"], 2),
+        "steps": ep["steps"], "mean_speed_kmh": round(ep["mean_speed_kmh"], 2),
+        "collisions": ep["collisions"], "lane_invasions": ep["lane_invasions"],
+        "mean_off_center_m": round(ep["mean_off_center_m"], 3),
+        "mean_heading_error_rad": round(ep["mean_heading_error"], 4),
+        "off_road_steps": off_road_steps, "wrong_lane_steps": wrong_lane_steps,
+        "return": round(ep["return"], 1),
+    }
+
+
+def markdown(records, missing):
+    lines = [
+        "| town | route | success | termination | distance (m) | steps | mean speed (km/h) | invasions "
+        "| off-center (m) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in records:
+        lines.append(
+            f"| {r['town']} | {r['route']} | {'yes' if r['success'] else 'no'} | {r['termination']} | "
+            f"{r['distance_m']:.1f} | {r['steps']} | {r['mean_speed_kmh']:.1f} | {r['lane_invasions']} | "
+            f"{r['mean_off_center_m']:.3f} |"
+        )
+    n_ok = sum(r["success"] for r in records)
+    lines.append("")
+    lines.append(f"{n_ok} of {len(records)} routes completed by the privileged route follower.")
+    if missing:
+        lines.append(f"Towns not built in this installation: {', '.join(missing)}.")
+    return "\n".join(lines) + "\n"
+
+
+def write_atomic(path, text):
+    d = os.path.dirname(path)
+    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-", suffix=os.path.basename(path))
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description="Drive every route with the route follower; write a summary.")
+    p.add_argument("--out", required=True, help="output folder (created if needed)")
+    p.add_argument("--towns", nargs="*", default=None, help="towns to drive (default: all built towns)")
+    args = p.parse_args(argv)
+    towns = args.towns if args.towns else list(available_towns())
+    unknown = [t for t in towns if t not in ALL_TOWNS]
+    if unknown:
+        p.error(f"unknown town(s) {unknown}; valid towns: {list(ALL_TOWNS)}")
+    missing = [t for t in ALL_TOWNS if t not in available_towns()]
+    os.makedirs(args.out, exist_ok=True)
+    follower = RouteFollower()
+    records = []
+    t0 = time.perf_counter()
+    for town in towns:
+        env = gym.make(f"TownGym/{town}-v0")
+        env.reset(seed=0)
+        for route in sorted(env.unwrapped.town.routes):
+            records.append(drive(env, route, follower))
+        env.close()
+    elapsed = time.perf_counter() - t0
+    summary = {
+        "driver": "town_gym.follower.RouteFollower (privileged)",
+        "routes": records,
+        "n_routes": len(records),
+        "n_success": sum(r["success"] for r in records),
+        "total_distance_m": round(sum(r["distance_m"] for r in records), 1),
+        "missing_towns": missing,
+        "wall_time_s": round(elapsed, 2),
+    }
+    table = markdown(records, missing)
+    write_atomic(os.path.join(args.out, "summary.json"), json.dumps(summary, indent=2) + "\n")
+    write_atomic(os.path.join(args.out, "summary.md"), "# Route follower on every route\n\n" + table)
+    print(table, end="")
+    print(f"wrote {os.path.join(args.out, 'summary.json')} and summary.md ({elapsed:.1f} s)")
+    return 0 if summary["n_success"] == len(records) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
