@@ -86,7 +86,6 @@ def _render_camera(out, ss, rays, sky, col_lo, col_hi,
     gj0 = max(int(math.floor((cam_y - max_dist - grid_y0) / grid_cell)), 0)
     gj1 = min(int(math.floor((cam_y + max_dist - grid_y0) / grid_cell)), grid_ny - 1)
     reach = (max_dist + grid_cell) * (max_dist + grid_cell)
-    n_total = n_edges + 4 * nveh
     k_static = 0
     for gj in range(gj0, gj1 + 1):
         for gi in range(gi0, gi1 + 1):
@@ -230,10 +229,10 @@ def _render_camera(out, ss, rays, sky, col_lo, col_hi,
         for jj in range(ws):
 
             f = rays[ii, jj, 0]
-            l = rays[ii, jj, 1]
+            lft = rays[ii, jj, 1]
             s = rays[ii, jj, 2]
-            wx = f * cy - l * sy
-            wy = f * sy + l * cy
+            wx = f * cy - lft * sy
+            wy = f * sy + lft * cy
             kind = _SKY
             best = 1e30
             if s < 0.0:
@@ -262,11 +261,11 @@ def _render_camera(out, ss, rays, sky, col_lo, col_hi,
                 b0 = v_b0[q]
                 ex = v_a1[q] - a0
                 ey = v_b1[q] - b0
-                den = f * ey - l * ex
+                den = f * ey - lft * ex
                 if den > -1e-12 and den < 1e-12:
                     continue
                 t = (a0 * ey - b0 * ex) / den
-                u = (a0 * l - b0 * f) / den
+                u = (a0 * lft - b0 * f) / den
                 if u < 0.0 or u > 1.0 or t <= 0.0 or t >= best:
                     continue
                 eid = v_id[q]
@@ -434,14 +433,15 @@ def _render_birdview(out, ego_x, ego_y, ego_yaw, mpp, ego_row, lvl, rdata, rx0, 
 class SceneGeometry:
     """Structures and ceilings of a town packed into flat arrays for the kernels, with an edge grid.
 
+    Geometry only: colours come from a style (:meth:`colors`), so one geometry serves every style.
+
     Args:
         town: the town (reads ``structures``, ``ceilings``, ``bounds``).
-        style: colours and lighting.
     """
 
-    def __init__(self, town: Any, style: Style) -> None:
-        edges, e_struct, e_along, e_light = [], [], [], []
-        heights, colors, windows, vstart, vcount, verts = [], [], [], [], [], []
+    def __init__(self, town: Any) -> None:
+        edges, e_struct, e_along, e_normal = [], [], [], []
+        heights, kinds, windows, vstart, vcount, verts = [], [], [], [], [], []
         n_by_kind: dict[str, int] = {}
         nv = 0
         for si, st in enumerate(town.structures):
@@ -452,7 +452,7 @@ class SceneGeometry:
             idx = n_by_kind.get(st.kind, 0)
             n_by_kind[st.kind] = idx + 1
             heights.append(float(st.height))
-            colors.append(style.structure_color(st.kind, idx))
+            kinds.append((st.kind, idx))
             windows.append(1 if st.kind == "building" and st.height > 4.0 else 0)
             vstart.append(nv)
             vcount.append(n)
@@ -468,14 +468,14 @@ class SceneGeometry:
                 edges.append((a[0], a[1], b[0], b[1]))
                 e_struct.append(si)
                 e_along.append((along, ln))
-                e_light.append(style.face_light(d[1] / ln, -d[0] / ln))
+                e_normal.append((d[1] / ln, -d[0] / ln))
                 along += ln
         self.edges = np.asarray(edges, dtype=np.float64).reshape(-1, 4)
         self.e_struct = np.asarray(e_struct, dtype=np.int64)
         self.e_along = np.asarray(e_along, dtype=np.float64).reshape(-1, 2)
-        self.e_light = np.asarray(e_light, dtype=np.float32)
+        self.e_normal = np.asarray(e_normal, dtype=np.float64).reshape(-1, 2)
         self.s_height = np.asarray(heights, dtype=np.float64)
-        self.s_color = np.asarray(colors, dtype=np.float32).reshape(-1, 3)
+        self.s_kinds = tuple(kinds)
         self.s_windows = np.asarray(windows, dtype=np.uint8)
         self.s_vstart = np.asarray(vstart, dtype=np.int64)
         self.s_vcount = np.asarray(vcount, dtype=np.int64)
@@ -514,6 +514,15 @@ class SceneGeometry:
         self.c_bbox = np.asarray(cb, dtype=np.float64).reshape(-1, 4)
 
 
+    def colors(self, style: Style) -> tuple[np.ndarray, np.ndarray]:
+        """Per-structure facade colours ``(S, 3)`` and per-edge face brightness ``(E,)`` under a style."""
+        s_color = np.asarray([style.structure_color(k, i) for k, i in self.s_kinds], dtype=np.float32).reshape(-1, 3)
+        sun = style.sun()
+        sh = sun[:2] / max(float(np.hypot(sun[0], sun[1])), 1e-9)
+        e_light = style.ambient + (1.0 - style.ambient) * np.maximum(0.0, self.e_normal @ sh)
+        return s_color, e_light.astype(np.float32)
+
+
 class CameraRenderer:
     """Renders the front camera of a car in a town.
 
@@ -525,14 +534,17 @@ class CameraRenderer:
         raster: the town's raster (:func:`town_gym.camera.raster.load_or_build_raster`).
         cfg: camera config.
         style: visual style.
+        scene: the town's packed structure geometry, if already built (it is shared between styles).
     """
 
     def __init__(self, town: Any, raster: TownRaster, cfg: CameraConfig, style: Style,
                  scene: SceneGeometry | None = None) -> None:
         self.cfg = cfg
+        self.town = town
         self.raster = raster
         self.style = style
-        self.scene = scene if scene is not None else SceneGeometry(town, style)
+        self.scene = scene if scene is not None else SceneGeometry(town)
+        self.s_color, self.e_light = self.scene.colors(style)
         n = cfg.supersample
         rays = pixel_rays(cfg, n)
         if np.any(rays[..., 0] <= 0.0):
@@ -603,8 +615,8 @@ class CameraRenderer:
         r, sc = self.raster, self.scene
         _render_camera(out, cfg.supersample, self.rays, self.sky, self.col_lo, self.col_hi, cx, cy, cfg.z, float(yaw), cfg.max_distance,
                        cfg.haze_distance, self.haze_col, r.data, r.x0, r.y0, self.rinv, r.widths,
-                       r.heights, r.offsets, self.pal, sc.edges, sc.e_struct, sc.e_along, sc.e_light,
-                       sc.s_height, sc.s_color, sc.s_windows, sc.s_vstart, sc.s_vcount, sc.verts,
+                       r.heights, r.offsets, self.pal, sc.edges, sc.e_struct, sc.e_along, self.e_light,
+                       sc.s_height, self.s_color, sc.s_windows, sc.s_vstart, sc.s_vcount, sc.verts,
                        self.top_light, self.win_col, self.style.floor_height, self.style.window_spacing,
                        sc.grid_x0, sc.grid_y0, _GRID_CELL, sc.grid_nx, sc.grid_ny, sc.grid_start,
                        sc.grid_edges, sc.c_vstart, sc.c_vcount, sc.c_verts, sc.c_h, sc.c_bbox, self.ceil_col,
@@ -642,8 +654,10 @@ class BirdviewRenderer:
 
     def render(self, x: float, y: float, yaw: float, length: float, width: float,
                vehicles: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
-        """Render the view around a car at ``(x, y, yaw)`` of the given size (m); other vehicles as in
-        :meth:`CameraRenderer.render`. Returns ``(H, W, 3)`` uint8."""
+        """Render the view around a car at ``(x, y, yaw)`` (m, rad) of the given size (m).
+
+        Other vehicles are given as in :meth:`CameraRenderer.render`. Returns ``(H, W, 3)`` uint8.
+        """
         if out is None:
             out = np.empty((self.height, self.width, 3), dtype=np.uint8)
         r = self.raster

@@ -88,11 +88,6 @@ class Style:
         az, el = math.radians(self.sun_azimuth_deg), math.radians(self.sun_elevation_deg)
         return np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
 
-    def face_light(self, nx: float, ny: float) -> float:
-        """Brightness of a vertical face with outward normal ``(nx, ny)``."""
-        s = self.sun()
-        return self.ambient + (1.0 - self.ambient) * max(0.0, nx * s[0] + ny * s[1]) / max(math.hypot(s[0], s[1]), 1e-9)
-
     def top_light(self) -> float:
         """Brightness of a horizontal top face."""
         return min(1.0, self.ambient + (1.0 - self.ambient) * float(self.sun()[2]) + 0.1)

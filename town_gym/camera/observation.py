@@ -1,0 +1,175 @@
+"""Image observations: ``camera`` (the paper's front RGB camera), ``birdview`` and ``dict``.
+
+Each is built by a factory that takes the :class:`town_gym.config.EnvConfig` (see
+``town_gym/observations.py``) and follows its ``Observation`` protocol. The town raster is loaded
+from the disk cache (built on first use) when an episode starts in a town not seen before; the
+renderers are then pure functions of the pose.
+
+==========  =======================================================================  ===========
+name        space                                                                    contents
+==========  =======================================================================  ===========
+camera      ``Box(0, 255, (H, W, 3), uint8)``, default 128 x 128                     front camera
+birdview    ``Box(0, 255, (h, w, 3), uint8)``                                        top-down, ego-centred
+dict        ``Dict(camera=..., state=...)``                                          camera + privileged state
+==========  =======================================================================  ===========
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import gymnasium as gym
+import numpy as np
+
+from town_gym.camera.config import CameraConfig
+from town_gym.camera.raster import RasterParams, TownRaster, load_or_build_raster
+from town_gym.camera.renderer import BirdviewRenderer, CameraRenderer, SceneGeometry
+from town_gym.camera.style import Style, randomize_style, town_style
+
+if TYPE_CHECKING:  # pragma: no cover
+    from town_gym.config import EnvConfig
+    from town_gym.env import TownDrivingEnv
+
+
+def vehicle_array(vehicles: Any) -> np.ndarray:
+    """Other vehicles (``EgoState``-like: x, y, yaw, length, width) as an ``(N, 5)`` float64 array."""
+    if not vehicles:
+        return np.zeros((0, 5), dtype=np.float64)
+    return np.array([[v.x, v.y, v.yaw, v.length, v.width] for v in vehicles], dtype=np.float64)
+
+
+class TownAssets:
+    """Per-town raster and structure geometry, loaded once per town and kept for the object's life.
+
+    Args:
+        cfg: camera config (its ``raster_resolution``).
+    """
+
+    def __init__(self, cfg: CameraConfig) -> None:
+        self.params = RasterParams(resolution=cfg.raster_resolution)
+        self._towns: dict[str, tuple[Any, TownRaster, SceneGeometry]] = {}
+
+    def get(self, town: Any) -> tuple[TownRaster, SceneGeometry]:
+        """The raster and the packed structure geometry of ``town``."""
+        hit = self._towns.get(town.name)
+        if hit is None or hit[0] is not town:
+            hit = (town, load_or_build_raster(town, self.params), SceneGeometry(town))
+            self._towns[town.name] = hit
+        return hit[1], hit[2]
+
+
+def episode_style(cfg: CameraConfig, town_name: str, rng: np.random.Generator | None) -> Style:
+    """The style of an episode: the town's, jittered from ``rng`` when ``cfg.randomize_style``."""
+    style = town_style(town_name)
+    if cfg.randomize_style:
+        if rng is None:
+            raise ValueError("randomize_style needs the environment's random generator (reset with a seed)")
+        style = randomize_style(style, rng, cfg.style_jitter)
+    return style
+
+
+class CameraObservation:
+    """The front RGB camera (``"camera"``): ``Box(0, 255, (H, W, 3), uint8)``, channel-last.
+
+    Mounted ``cfg.x`` m ahead of the car's centre and ``cfg.z`` m high, pitched ``cfg.pitch_deg``,
+    ``cfg.hfov_deg`` horizontal field of view (defaults: the paper's 1.5 m, 1.6 m, -5 deg, 110 deg,
+    128 x 128). See :mod:`town_gym.camera.renderer` for what it shows.
+
+    Args:
+        config: the environment's config (reads ``config.camera``).
+    """
+
+    def __init__(self, config: EnvConfig) -> None:
+        self.cfg: CameraConfig = config.camera
+        self._space = gym.spaces.Box(0, 255, (self.cfg.height, self.cfg.width, 3), dtype=np.uint8)
+        self._assets = TownAssets(self.cfg)
+        self._renderers: dict[str, CameraRenderer] = {}
+        self.renderer: CameraRenderer | None = None
+
+    def space(self) -> gym.Space:
+        """``Box(0, 255, (H, W, 3), uint8)``."""
+        return self._space
+
+    def reset(self, env: TownDrivingEnv) -> None:
+        """Load the town's raster (first time only) and pick the episode's style."""
+        town = env.town
+        if self.cfg.randomize_style:
+            raster, scene = self._assets.get(town)
+            style = episode_style(self.cfg, town.name, env.np_random)
+            self.renderer = CameraRenderer(town, raster, self.cfg, style, scene)
+            return
+        renderer = self._renderers.get(town.name)
+        if renderer is None or renderer.town is not town:
+            raster, scene = self._assets.get(town)
+            renderer = CameraRenderer(town, raster, self.cfg, town_style(town.name), scene)
+            self._renderers[town.name] = renderer
+        self.renderer = renderer
+
+    def observe(self, env: TownDrivingEnv) -> np.ndarray:
+        """The camera image of the current step (a new array)."""
+        if self.renderer is None:
+            raise RuntimeError("CameraObservation.observe() before reset(): call env.reset() first")
+        ego = env.ego
+        return self.renderer.render(ego.x, ego.y, ego.yaw, vehicle_array(env.vehicles))
+
+
+class BirdviewObservation:
+    """Ego-centred, ego-rotated top-down RGB (``"birdview"``): road, markings, scenery footprints, vehicles.
+
+    Forward is up, the car's left is the image's left; size and scale come from
+    ``cfg.birdview_width``, ``cfg.birdview_height`` (px) and ``cfg.birdview_resolution`` (m/px).
+
+    Args:
+        config: the environment's config (reads ``config.camera``).
+    """
+
+    def __init__(self, config: EnvConfig) -> None:
+        self.cfg: CameraConfig = config.camera
+        self._space = gym.spaces.Box(0, 255, (self.cfg.birdview_height, self.cfg.birdview_width, 3), dtype=np.uint8)
+        self._assets = TownAssets(self.cfg)
+        self.renderer: BirdviewRenderer | None = None
+
+    def space(self) -> gym.Space:
+        """``Box(0, 255, (h, w, 3), uint8)``."""
+        return self._space
+
+    def reset(self, env: TownDrivingEnv) -> None:
+        """Load the town's raster (first time only) and pick the episode's style."""
+        raster, _ = self._assets.get(env.town)
+        style = episode_style(self.cfg, env.town.name, env.np_random)
+        self.renderer = BirdviewRenderer(raster, self.cfg, style)
+
+    def observe(self, env: TownDrivingEnv) -> np.ndarray:
+        """The top-down image of the current step (a new array)."""
+        if self.renderer is None:
+            raise RuntimeError("BirdviewObservation.observe() before reset(): call env.reset() first")
+        ego = env.ego
+        return self.renderer.render(ego.x, ego.y, ego.yaw, ego.length, ego.width, vehicle_array(env.vehicles))
+
+
+class DictObservation:
+    """``{"camera": camera image, "state": privileged state vector}`` (``"dict"``).
+
+    Args:
+        config: the environment's config.
+    """
+
+    def __init__(self, config: EnvConfig) -> None:
+        from town_gym.observations import StateObservation
+
+        self.camera = CameraObservation(config)
+        self.state = StateObservation(config)
+        self._space = gym.spaces.Dict({"camera": self.camera.space(), "state": self.state.space()})
+
+    def space(self) -> gym.Space:
+        """``Dict(camera=Box(...uint8), state=Box(...float32))``."""
+        return self._space
+
+    def reset(self, env: TownDrivingEnv) -> None:
+        """Reset both parts."""
+        self.camera.reset(env)
+        self.state.reset(env)
+
+    def observe(self, env: TownDrivingEnv) -> dict[str, np.ndarray]:
+        """Both parts of the current step."""
+        return {"camera": self.camera.observe(env), "state": self.state.observe(env)}

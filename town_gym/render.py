@@ -1,0 +1,146 @@
+"""Human and ``rgb_array`` rendering of a :class:`town_gym.env.TownDrivingEnv`.
+
+A frame (640 x 360 RGB) shows a chase camera behind the ego car (the car drawn as a box), the
+agent's own front camera, an ego-centred top-down view and one line of live metrics: speed,
+route progress, episode return, last step reward and the termination once the episode has ended.
+``render_mode="rgb_array"`` returns the frame (``gymnasium.wrappers.RecordVideo`` writes it to
+a video at the env's ``metadata["render_fps"]``); ``render_mode="human"`` shows it in a pygame
+window (pygame is imported only then).
+
+The town map PNGs with the labelled routes are made by :mod:`town_gym.town_map`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+from town_gym.camera.observation import TownAssets, episode_style, vehicle_array
+from town_gym.camera.renderer import BirdviewRenderer, CameraRenderer
+
+FRAME_WIDTH, FRAME_HEIGHT = 640, 360
+_CHASE = (448, 336)  # width, height of the chase view
+_SIDE = 192  # width of the right column (camera above, top-down below)
+_TEXT_H = FRAME_HEIGHT - _CHASE[1]
+
+
+def _resize(img: np.ndarray, width: int, height: int) -> np.ndarray:
+    return np.asarray(Image.fromarray(img).resize((width, height), Image.BILINEAR))
+
+
+class EnvRenderer:
+    """Composes the frames of ``env.render()``.
+
+    Args:
+        render_mode: ``"rgb_array"`` or ``"human"``.
+        fps: frame rate of the human window, frames/s (the env's ``metadata["render_fps"]``).
+    """
+
+    def __init__(self, render_mode: str, fps: int = 20) -> None:
+        if render_mode not in ("rgb_array", "human"):
+            raise ValueError(f"render_mode must be 'rgb_array' or 'human', got {render_mode!r}")
+        self.render_mode = render_mode
+        self.fps = fps
+        self._assets: TownAssets | None = None
+        self._town: Any = None
+        self._views: tuple[CameraRenderer, CameraRenderer, BirdviewRenderer] | None = None
+        self._font = ImageFont.load_default()
+        self._window: Any = None
+        self._clock: Any = None
+        self._last_step = -1
+        self._last_return = 0.0
+        self._last_reward = 0.0
+
+    def _setup(self, env: Any) -> None:
+        cam_cfg = env.config.camera
+        if self._assets is None:
+            self._assets = TownAssets(cam_cfg)
+        raster, scene = self._assets.get(env.town)
+        style = episode_style(replace(cam_cfg, randomize_style=False), env.town.name, None)
+        chase_cfg = replace(cam_cfg, x=-9.0, y=0.0, z=4.2, pitch_deg=-14.0, hfov_deg=80.0, width=_CHASE[0],
+                            height=_CHASE[1], supersample=1)
+        agent_cfg = replace(cam_cfg, supersample=max(cam_cfg.supersample, 1))
+        self._views = (
+            CameraRenderer(env.town, raster, chase_cfg, style, scene),
+            CameraRenderer(env.town, raster, agent_cfg, style, scene),
+            BirdviewRenderer(raster, cam_cfg, style, width=_SIDE, height=_CHASE[1] - _SIDE, resolution=0.35),
+        )
+        self._town = env.town
+
+    def metrics_line(self, env: Any) -> str:
+        """The text line of live metrics."""
+        ego, ps = env.ego, env.path_state
+        length = env.reference.length if getattr(env, "reference", None) is not None else float("nan")
+        steps, ret = env.metrics.steps, env.metrics.ret
+        if steps == self._last_step + 1:
+            self._last_reward = ret - self._last_return
+        elif steps == 0:
+            self._last_reward = 0.0
+        self._last_step, self._last_return = steps, ret
+        ended = getattr(env, "_needs_reset", False) and steps > 0
+        term = getattr(env, "termination", None) or ("ended" if ended else "running")
+        return (f"{env.town.name} {env.route.name}  t {steps * env.dt:5.1f} s  speed {ego.speed * 3.6:5.1f} km/h  "
+                f"progress {ps.progress:6.1f}/{length:.0f} m  reward {self._last_reward:+6.3f}  "
+                f"return {ret:+7.2f}  {term}")
+
+    def frame(self, env: Any) -> np.ndarray:
+        """Compose the current frame, ``(360, 640, 3)`` uint8."""
+        if env.town is None or env.ego is None:
+            raise RuntimeError("render() before reset(): call env.reset() first")
+        if self._views is None or self._town is not env.town:
+            self._setup(env)
+        chase, agent, top = self._views
+        ego = env.ego
+        others = vehicle_array(env.vehicles)
+        me = np.array([[ego.x, ego.y, ego.yaw, ego.length, ego.width]])
+        frame = np.zeros((FRAME_HEIGHT, FRAME_WIDTH, 3), dtype=np.uint8)
+        frame[: _CHASE[1], : _CHASE[0]] = chase.render(ego.x, ego.y, ego.yaw, np.concatenate([me, others]))
+        cam = agent.render(ego.x, ego.y, ego.yaw, others)
+        frame[:_SIDE, _CHASE[0]:] = _resize(cam, _SIDE, _SIDE)
+        frame[_SIDE: _CHASE[1], _CHASE[0]:] = top.render(ego.x, ego.y, ego.yaw, ego.length, ego.width, others)
+        img = Image.fromarray(frame)
+        draw = ImageDraw.Draw(img)
+        draw.rectangle([0, _CHASE[1], FRAME_WIDTH, FRAME_HEIGHT], fill=(20, 20, 24))
+        draw.text((6, _CHASE[1] + 6), self.metrics_line(env), fill=(235, 235, 235), font=self._font)
+        draw.text((_CHASE[0] + 4, 3), "camera", fill=(255, 255, 255), font=self._font)
+        return np.asarray(img)
+
+    def render(self, env: Any) -> np.ndarray | None:
+        """``rgb_array``: return the frame; ``human``: show it in the window and return None."""
+        frame = self.frame(env)
+        if self.render_mode == "rgb_array":
+            return frame
+        try:
+            import pygame
+        except ImportError as err:  # pragma: no cover - pygame ships with highway-env
+            raise ImportError("render_mode='human' needs pygame: pip install pygame-ce") from err
+        if self._window is None:
+            pygame.init()
+            pygame.display.set_caption("town-gym")
+            self._window = pygame.display.set_mode((FRAME_WIDTH, FRAME_HEIGHT))
+            self._clock = pygame.time.Clock()
+        for event in pygame.event.get():
+            if event.type == pygame.QUIT:
+                self.close()
+                return None
+        surf = pygame.surfarray.make_surface(np.ascontiguousarray(frame.transpose(1, 0, 2)))
+        self._window.blit(surf, (0, 0))
+        pygame.display.flip()
+        self._clock.tick(self.fps)
+        return None
+
+    def close(self) -> None:
+        """Close the window, if any."""
+        if self._window is not None:
+            import pygame
+
+            pygame.display.quit()
+            self._window = None
+
+
+def make_renderer(env: Any) -> EnvRenderer:
+    """The renderer ``TownDrivingEnv.render()`` uses (built on its first call)."""
+    return EnvRenderer(env.render_mode, int(env.metadata.get("render_fps", 20)))
