@@ -1,0 +1,424 @@
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+from dreamer_plugin import DreamerConfig, DreamerV3, FieldSpec, LossTerm, TermOutput, make_config
+from dreamer_plugin.augment import augment_images
+from dreamer_plugin.rssm import RSSM
+from dreamer_plugin.world_model import ObsLayout
+
+TINY = dict(
+    deter=32,
+    hidden=32,
+    units=32,
+    stoch=4,
+    classes=4,
+    mlp_layers=1,
+    head_layers=1,
+    cnn_depth=4,
+    batch_size=4,
+    batch_length=8,
+    prefill=40,
+    train_ratio=16,
+    imag_horizon=5,
+    torch_threads=1,
+    log_every=1,
+)
+
+
+class ImageEnv(gym.Env):
+    """Tiny image task: the frame's brightness is the step count; reward for action 1 on odd steps."""
+
+    def __init__(self, size=16, dict_obs=False, channel_first=False):
+        shape = (3, size, size) if channel_first else (size, size, 3)
+        img = spaces.Box(0, 255, shape, np.uint8)
+        self.dict_obs = dict_obs
+        self.observation_space = (
+            spaces.Dict({"image": img, "vec": spaces.Box(-1, 1, (2,), np.float32)}) if dict_obs else img
+        )
+        self.action_space = spaces.Discrete(2)
+        self.shape = shape
+
+    def _obs(self):
+        img = np.full(self.shape, 10 * self.t, np.uint8)
+        if self.dict_obs:
+            return {"image": img, "vec": np.array([self.t / 10, -1], np.float32)}
+        return img
+
+    def reset(self, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return self._obs(), {}
+
+    def step(self, action):
+        self.t += 1
+        reward = float(action == self.t % 2)
+        return self._obs(), reward, self.t >= 12, False, {}
+
+
+def tiny(policy="MlpPolicy", env="CartPole-v1", seed=0, **kw):
+    return DreamerV3(policy, env, seed=seed, preset="debug", **{**TINY, **kw})
+
+
+# ---------------------------------------------------------------- errors
+def test_bad_inputs_give_clear_errors(tmp_path):
+    with pytest.raises(ValueError, match="MlpPolicy"):
+        DreamerV3("LstmPolicy", "CartPole-v1")
+    with pytest.raises(TypeError, match=r"'detr' \(did you mean 'deter'\?\).*Valid keys: deter"):
+        DreamerV3("MlpPolicy", "CartPole-v1", detr=64)
+    with pytest.raises(ValueError, match="Unknown preset"):
+        make_config("huge")
+    with pytest.raises(ValueError, match="CnnPolicy needs"):
+        DreamerV3("CnnPolicy", "CartPole-v1", **TINY)
+    with pytest.raises(ValueError, match="MultiInputPolicy"):
+        DreamerV3("MlpPolicy", ImageEnv(dict_obs=True), **TINY)
+    with pytest.raises(FileNotFoundError, match="No DreamerV3 checkpoint"):
+        DreamerV3.load(tmp_path / "nothing_here")
+    with pytest.raises(ValueError, match="must be > 0"):
+        make_config("debug", deter=0)
+
+
+def test_presets_and_config():
+    for name in ("debug", "small", "medium", "large", "paper"):
+        cfg = make_config(name)
+        assert cfg.model_lr == 1e-4 and cfg.actor_lr == 3e-5 and cfg.critic_lr == 3e-5
+        assert (
+            cfg.model_eps == 1e-8
+            and cfg.actor_eps == 1e-5
+            and cfg.model_clip == 1000
+            and cfg.actor_clip == 100
+        )
+        assert cfg.free_bits == 1.0 and cfg.dyn_scale == 0.5 and cfg.rep_scale == 0.1 and cfg.bins == 255
+        assert cfg.imag_horizon == 15 and cfg.return_lambda == 0.95 and cfg.discount == 0.997
+        assert cfg.actor_entropy == 3e-4 and cfg.unimix == 0.01 and cfg.replay_capacity == 100_000
+    paper = make_config("paper")
+    assert (paper.deter, paper.hidden, paper.stoch, paper.classes) == (4096, 1024, 32, 32)
+    assert (paper.batch_size, paper.batch_length) == (16, 64)
+    with pytest.raises(dataclasses_error()):
+        paper.deter = 3
+
+
+def dataclasses_error():
+    import dataclasses
+
+    return dataclasses.FrozenInstanceError
+
+
+# ---------------------------------------------------------------- determinism and persistence
+def test_same_seed_gives_identical_first_losses():
+    runs = []
+    for _ in range(2):
+        m = tiny(seed=7)
+        m.learn(41)  # prefill of 40 steps, then the first update(s)
+        first = dict(m.last_metrics)
+        runs.append((first, m.train_step()))
+    (a1, a2), (b1, b2) = runs
+    assert a1.keys() == b1.keys() and len(a1) > 10
+    for k in a1:
+        assert a1[k] == b1[k], k
+    for k in a2:
+        assert torch.equal(torch.as_tensor(a2[k]), torch.as_tensor(b2[k])), k
+    other = tiny(seed=8)
+    other.learn(41)
+    assert other.last_metrics["loss_model"] != a1["loss_model"]
+
+
+def test_save_load_identical_predictions_and_next_losses(tmp_path):
+    m = tiny(seed=1)
+    m.learn(80)
+    m.save(tmp_path / "ckpt")
+    m.save_replay(tmp_path / "replay")
+    assert (tmp_path / "ckpt.pt").exists()
+    saved_cfg = json.loads((tmp_path / "ckpt.config.json").read_text())
+    assert saved_cfg["deter"] == 32 and saved_cfg["policy"] == "MlpPolicy"
+    obs = np.random.default_rng(0).normal(size=(5, 4)).astype(np.float32)
+    act_a, state_a = m.predict(obs, deterministic=True)
+    next_a = m.train_step()
+    loaded = DreamerV3.load(tmp_path / "ckpt", env=gym.make("CartPole-v1"))
+    loaded.load_replay(tmp_path / "replay.npz")
+    assert loaded.cfg == m.cfg and loaded.num_timesteps == 80 and loaded._n_updates == m._n_updates - 1
+    act_b, state_b = loaded.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(act_a, act_b)
+    for sa, sb in zip(state_a, state_b, strict=True):
+        np.testing.assert_array_equal(sa, sb)
+    next_b = loaded.train_step()
+    for k in next_a:
+        assert torch.equal(torch.as_tensor(next_a[k]), torch.as_tensor(next_b[k])), k
+    # training continues from the loaded counters
+    loaded.learn(10, reset_num_timesteps=False)
+    assert loaded.num_timesteps == 90
+    # loading without an env still predicts
+    bare = DreamerV3.load(tmp_path / "ckpt.pt")
+    np.testing.assert_array_equal(bare.predict(obs, deterministic=True)[0], act_a)
+
+
+# ---------------------------------------------------------------- acting
+def test_predict_carries_state_and_evaluate_policy_works():
+    m = tiny(seed=2)
+    m.learn(60)
+    env = gym.make("CartPole-v1")
+    obs, _ = env.reset(seed=0)
+    a0, s0 = m.predict(obs, deterministic=True)
+    assert np.ndim(a0) == 0 and s0[0].shape == (1, 32) and s0[1].shape == (1, 4, 4) and s0[2].shape == (1, 2)
+    # episode_start resets to the initial state: same as starting with state=None
+    a1, s1 = m.predict(obs, state=s0, episode_start=np.array([True]), deterministic=True)
+    np.testing.assert_array_equal(s1[0], s0[0])
+    # without the reset the state moves on
+    _, s2 = m.predict(obs, state=s0, episode_start=np.array([False]), deterministic=True)
+    assert not np.allclose(s2[0], s0[0])
+    # batched, per-env resets
+    batch = np.stack([obs, obs])
+    _, sb = m.predict(
+        batch,
+        state=(
+            np.concatenate([s0[0], s2[0]]),
+            np.concatenate([s0[1], s2[1]]),
+            np.concatenate([s0[2], s2[2]]),
+        ),
+        episode_start=np.array([True, False]),
+        deterministic=True,
+    )
+    np.testing.assert_allclose(sb[0][0], s0[0][0], atol=1e-6)
+    mean, std = evaluate_policy(m, Monitor(gym.make("CartPole-v1")), n_eval_episodes=3, deterministic=True)
+    assert mean > 0
+    mean, _ = evaluate_policy(
+        m, DummyVecEnv([lambda: Monitor(gym.make("CartPole-v1"))] * 2), n_eval_episodes=4
+    )
+    assert mean > 0
+
+
+def test_learn_with_sb3_callbacks_logger_and_progress_bar(tmp_path):
+    m = tiny(seed=3)
+    m.set_logger(configure(str(tmp_path / "log"), ["stdout", "csv", "tensorboard"]))
+    calls = []
+
+    def fn(locals_, globals_):
+        calls.append(locals_["self"].num_timesteps)
+        return True
+
+    ckpt = CheckpointCallback(save_freq=50, save_path=str(tmp_path / "ckpt"), save_replay_buffer=True)
+    evalcb = EvalCallback(
+        Monitor(gym.make("CartPole-v1")),
+        eval_freq=60,
+        n_eval_episodes=2,
+        best_model_save_path=str(tmp_path / "best"),
+        log_path=str(tmp_path / "eval"),
+    )
+    m.learn(120, callback=CallbackList([ckpt, evalcb]), log_interval=1, progress_bar=True)
+    m.learn(20, callback=fn, reset_num_timesteps=False)
+    assert calls and calls[-1] == 140
+    files = sorted(p.name for p in (tmp_path / "ckpt").iterdir())
+    assert "rl_model_100_steps.zip" in files and "rl_model_replay_buffer_100_steps.npz" in files
+    assert (tmp_path / "best" / "best_model.pt").exists()
+    assert np.load(tmp_path / "eval" / "evaluations.npz")["results"].shape == (2, 2)
+    csv = (tmp_path / "log" / "progress.csv").read_text()
+    assert "train/loss_model" in csv and "rollout/ep_rew_mean" in csv
+    assert any(p.name.startswith("events") for p in (tmp_path / "log").iterdir())
+    back = DreamerV3.load(tmp_path / "ckpt" / "rl_model_100_steps.zip")
+    assert back.num_timesteps == 100
+    stop = CallbackList([CheckpointCallback(1000, str(tmp_path / "x")), _Stopper(30)])
+    m.learn(500, callback=stop)
+    assert m.num_timesteps == 30
+
+
+class _Stopper(BaseCallback):
+    def __init__(self, at):
+        super().__init__()
+        self.at = at
+
+    def _on_step(self):
+        return self.num_timesteps < self.at
+
+
+def test_cnn_dict_box_and_vec_envs(tmp_path):
+    # channel-last image env: SB3 wraps it in VecTransposeImage, the model sees (C, H, W)
+    m = tiny("CnnPolicy", ImageEnv(), prefill=30)
+    assert m.observation_space.shape == (3, 16, 16) and m.policy.wm.layout.channel_first == (True,)
+    m.learn(50)
+    frame_hwc = ImageEnv().reset()[0]
+    a_hwc, _ = m.predict(frame_hwc, deterministic=True)  # a raw channel-last frame is accepted too
+    a_chw, _ = m.predict(np.moveaxis(frame_hwc, -1, 0), deterministic=True)
+    assert a_hwc == a_chw
+    # a channel-first env is left as it is
+    m2 = tiny("CnnPolicy", ImageEnv(channel_first=True), prefill=30, augment=True)
+    m2.learn(40)
+    # dict observations: image + vector
+    m3 = tiny("MultiInputPolicy", ImageEnv(dict_obs=True), prefill=30)
+    m3.learn(40)
+    obs = ImageEnv(dict_obs=True).reset()[0]
+    assert m3.predict(obs)[0] in (0, 1)
+    m3.save(tmp_path / "dict")
+    DreamerV3.load(tmp_path / "dict", env=ImageEnv(dict_obs=True)).learn(10)
+    # continuous actions, two envs in a DummyVecEnv
+    venv = DummyVecEnv([lambda: gym.make("Pendulum-v1")] * 2)
+    m4 = tiny("MlpPolicy", venv, prefill=30)
+    m4.learn(60)
+    act, _ = m4.predict(np.zeros((2, 3), np.float32))
+    assert act.shape == (2, 1) and (np.abs(act) <= 2.0).all()
+    assert m4.replay_buffer.n_envs == 2 and len(m4.replay_buffer) >= 60
+
+
+def test_subproc_vec_env():
+    venv = SubprocVecEnv([lambda: gym.make("CartPole-v1")] * 2)
+    try:
+        m = tiny("MlpPolicy", venv, prefill=20)
+        m.learn(60)
+        assert m.num_timesteps == 60 and m._n_updates > 0
+    finally:
+        venv.close()
+
+
+def test_obs_layout_both_image_orders():
+    hwc = ObsLayout.from_space(spaces.Box(0, 255, (64, 48, 3), np.uint8))
+    chw = ObsLayout.from_space(spaces.Box(0, 255, (3, 64, 48), np.uint8))
+    assert hwc.image_shape == chw.image_shape == (3, 64, 48)
+    assert hwc.channel_first == (False,) and chw.channel_first == (True,)
+    vec = ObsLayout.from_space(spaces.Box(-1, 1, (5,), np.float32))
+    assert vec.image_keys == () and vec.vector_dims == (5,)
+
+
+def test_augment_images():
+    g = torch.Generator().manual_seed(0)
+    x = torch.rand(4, 3, 3, 16, 16, generator=g)
+    y = augment_images(x, 0.2, 0.2, 0.2, 1.0, 0.01, generator=torch.Generator().manual_seed(1))
+    z = augment_images(x, 0.2, 0.2, 0.2, 1.0, 0.01, generator=torch.Generator().manual_seed(1))
+    assert y.shape == x.shape and torch.equal(y, z) and not torch.allclose(x, y)
+    assert y.min() >= 0 and y.max() <= 1
+    same = augment_images(x, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert torch.allclose(same, x, atol=1e-6)
+
+
+# ---------------------------------------------------------------- extension points (next issue's hooks)
+def test_rollout_logged_masks_episode_boundaries():
+    torch.manual_seed(0)
+    rssm = RSSM(6, 2, 8, 8, 2, 3, 0.01)
+    B, T, H = 2, 6, 3
+    is_first = torch.zeros(B, T, dtype=torch.bool)
+    is_first[:, 0] = True
+    is_first[1, 3] = True
+    post, _ = rssm.observe(torch.randn(B, T, 6), torch.zeros(B, T, 2), is_first)
+    out = rssm.rollout_logged(post, torch.randn(B, T, 2), is_first, H)
+    assert out.states.deter.shape == (H, B, T, 8) and out.mask.shape == (H, B, T)
+    m = out.mask
+    for h in range(1, H + 1):
+        for t in range(T):
+            assert m[h - 1, 0, t] == float(t + h < T)
+            crosses = any(is_first[1, k] for k in range(t + 1, min(t + h, T - 1) + 1))
+            assert m[h - 1, 1, t] == float(t + h < T and not crosses), (h, t)
+    # step 1 of the rollout equals one prior step from the posterior under the logged action
+    action = torch.randn(B, T, 2)
+    rssm.eval()
+    out = rssm.rollout_logged(post.detach(), action, is_first, 1, sample=False)
+    s = post.detach().map(lambda x: x[:, 2])
+    ref = rssm.img_step(s, action[:, 2], sample=False)
+    assert torch.allclose(out.states.deter[0, :, 2], ref.deter, atol=1e-6)
+
+
+class CountTerm(LossTerm):
+    name = "count"
+
+    def __init__(self, deter):
+        super().__init__()
+        self.proj = torch.nn.Linear(deter, 3)
+        self.calls = 0
+        self.shapes = None
+
+    def replay_fields(self):
+        return {"label": FieldSpec((), "int64", default=-1), "emb": FieldSpec((5,), "float16")}
+
+    def record(self, obs, infos):
+        n = obs["obs"].shape[0]
+        return {"label": np.full(n, 1), "emb": np.ones((n, 5), np.float16)}
+
+    def features(self):
+        return {"g": 3}
+
+    def feature(self, name, state):
+        return self.proj(state.deter)
+
+    def forward(self, ctx):
+        self.calls += 1
+        self.shapes = {
+            "deter": tuple(ctx.post.deter.shape),
+            "stoch": tuple(ctx.post.stoch.shape),
+            "embed": tuple(ctx.embed.shape),
+            "label": tuple(ctx.batch["label"].shape),
+            "emb_dtype": ctx.batch["emb"].dtype,
+            "progress": ctx.progress,
+        }
+        assert (ctx.batch["label"] == 1).all()
+        loss = (self.proj(ctx.post.deter) ** 2).mean()
+        return TermOutput({"sq": 0.5 * loss}, {"label_mean": ctx.batch["label"].float().mean()})
+
+
+class CountDreamer(DreamerV3):
+    def build_terms(self):
+        return [CountTerm(self.cfg.deter)]
+
+
+def test_loss_term_hook_replay_fields_and_feature_switch(tmp_path):
+    m = CountDreamer("MlpPolicy", "CartPole-v1", seed=0, preset="debug", **TINY, ac_input="g")
+    term = m.policy.wm.terms["count"]
+    assert m.policy.ac.actor.net.body[0].in_features == 3  # the actor consumes the term's feature
+    assert "label" in m.replay_buffer.fields and m.replay_buffer.data["emb"].dtype == np.float16
+    m.learn(60)
+    assert term.calls == m._n_updates > 0
+    assert term.shapes["deter"] == (4, 8, 32) and term.shapes["stoch"] == (4, 8, 4, 4)
+    assert term.shapes["label"] == (4, 8) and term.shapes["emb_dtype"] == torch.float16
+    assert 0 < term.shapes["progress"] <= 1
+    assert "count/loss_sq" in m.last_metrics and m.last_metrics["count/label_mean"] == 1.0
+    # the term's parameters are trained by the model optimiser
+    opt_params = {id(p) for g in m.model_opt.param_groups for p in g["params"]}
+    assert all(id(p) in opt_params for p in term.parameters())
+    m.save(tmp_path / "c")
+    back = CountDreamer.load(tmp_path / "c")
+    assert back.cfg.ac_input == "g" and "count" in back.policy.wm.terms
+    with pytest.raises(ValueError, match="ac_input='nope' is not provided; available: f, g"):
+        CountDreamer("MlpPolicy", "CartPole-v1", **TINY, ac_input="nope")
+
+
+def test_config_subclass_for_extensions():
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class MyConfig(DreamerConfig):
+        lambda_extra: float = 0.3
+
+    cfg = make_config("debug", config_class=MyConfig, lambda_extra=1.0)
+    assert cfg.lambda_extra == 1.0 and cfg.deter == 128
+    with pytest.raises(TypeError, match="lambda_extra"):
+        make_config("debug", config_class=MyConfig, lambda_extr=1.0)
+
+
+# ---------------------------------------------------------------- town_gym
+def _town_env():
+    try:
+        import town_gym  # noqa: F401
+
+        return gym.make("TownGym/Town05-v0")
+    except Exception as exc:  # the environment is built in parallel; skip until it exists
+        pytest.skip(f"TownGym/Town05-v0 is not available yet ({type(exc).__name__}: {exc})")
+
+
+def test_tiny_learn_on_town_gym():
+    env = _town_env()
+    space = env.observation_space
+    policy = (
+        "MultiInputPolicy"
+        if isinstance(space, spaces.Dict)
+        else ("CnnPolicy" if ObsLayout.from_space(space).image_keys else "MlpPolicy")
+    )
+    m = DreamerV3(policy, env, seed=0, preset="debug", **{**TINY, "cnn_minres": 4, "prefill": 30})
+    m.learn(60)
+    assert m.num_timesteps == 60 and m._n_updates > 0
+    action, _ = m.predict(env.reset(seed=0)[0], deterministic=True)
+    assert env.action_space.contains(action)
