@@ -1,11 +1,19 @@
-"""A privileged route follower: pure pursuit on the reference path, mapped onto the 147 actions.
+"""A privileged route follower: path tracking on the reference path, mapped onto the 147 actions.
 
 It reads the environment's internal reference path, so it is an upper-bound reference driver for
 tests, demos and benchmarks, not an agent of the paper's protocol.
 
-- Steering: pure pursuit about the rear axle towards the path point ``lookahead`` metres ahead of
-  the projection, ``delta = atan(2 L sin(alpha) / l_d)``, with ``L`` the wheelbase, ``alpha`` the
-  angle from the heading to the target and ``l_d`` the rear-axle-to-target distance.
+- Steering: a Stanley-type law with curvature feed-forward, on the bounding-box centre's path
+  state::
+
+      delta = atan(L * kappa) - k_h * wrap(yaw + beta - psi_path) - atan(k_e * e_lat / (v + 1))
+
+  with ``kappa`` the path curvature ``curvature_lead * v`` metres ahead, ``L`` the wheelbase,
+  ``beta = atan(l_r * tan(atan(L * kappa)) / L)`` the side-slip the bicycle has on that curvature
+  (the body of a car turning about its rear axle points outwards of the centre's tangent),
+  ``e_lat`` the signed lateral offset (positive left) and ``v`` the speed. (A pure-pursuit law
+  lagged the path by ~6 deg through the 9.7 m right turns of Town05 and touched the next lane on
+  the exit; this one stays within 0.1 m of the path.)
 - Speed: a target of ``cruise_speed`` (the reward's 5 m/s), lowered so that the lateral
   acceleration on the sharpest curvature in the next ``curve_preview`` metres stays below
   ``max_lateral_accel``; a proportional controller with a feed-forward for drag and rolling
@@ -30,7 +38,7 @@ import math
 from dataclasses import dataclass
 
 from town_gym.actions import STEER_BINS, control_to_index, index_to_control
-from town_gym.dynamics import longitudinal_acceleration
+from town_gym.dynamics import longitudinal_acceleration, wrap_angle
 
 
 @dataclass(frozen=True)
@@ -41,21 +49,23 @@ class FollowerConfig:
         cruise_speed: target speed on straights, m/s.
         max_lateral_accel: lateral acceleration limit for the curve speed, m/s^2.
         curve_preview: distance ahead over which the sharpest curvature sets the speed, m.
-        min_lookahead: pure-pursuit lookahead at rest, m.
-        lookahead_time: extra lookahead per m/s of speed, s.
+        curvature_lead: the feed-forward curvature is read this many seconds ahead (times speed), s.
+        heading_gain: ``k_h``, rad of wheel angle per rad of velocity-heading error.
+        lateral_gain: ``k_e``, 1/s: the lateral correction is ``atan(k_e * e_lat / (v + 1 m/s))``.
         speed_gain: longitudinal command per m/s of speed error, 1/(m/s).
     """
 
     cruise_speed: float = 5.0
     max_lateral_accel: float = 2.0
     curve_preview: float = 12.0
-    min_lookahead: float = 3.0
-    lookahead_time: float = 0.6
+    curvature_lead: float = 0.3
+    heading_gain: float = 1.5
+    lateral_gain: float = 1.5
     speed_gain: float = 0.5
 
 
 class RouteFollower:
-    """Pure-pursuit follower of the env's reference path (see the module docstring).
+    """Path-tracking follower of the env's reference path (see the module docstring).
 
     Args:
         config: follower settings.
@@ -82,20 +92,13 @@ class RouteFollower:
         params = env.params
         rho = env.path_state.progress
         v = ego.speed
-        c, s = math.cos(ego.yaw), math.sin(ego.yaw)
-        lr = params.rear_axle_to_center
-        rx, ry = ego.x - lr * c, ego.y - lr * s
-        lookahead = cfg.min_lookahead + cfg.lookahead_time * v
-        tx, ty = ref.point_at(rho + lookahead)
-        if rho + lookahead > ref.length:  # extend past the end along the final heading
-            extra = rho + lookahead - ref.length
-            h_end = ref.heading_at(ref.length)
-            tx += extra * math.cos(h_end)
-            ty += extra * math.sin(h_end)
-        dx, dy = tx - rx, ty - ry
-        ld = math.hypot(dx, dy)
-        alpha = math.atan2(dy, dx) - ego.yaw
-        delta = math.atan2(2.0 * params.wheelbase * math.sin(alpha), max(ld, 1e-3))
+        ps = env.path_state
+        kappa = ref.curvature_at(rho + cfg.curvature_lead * v)
+        delta_ff = math.atan(params.wheelbase * kappa)
+        beta_ff = math.atan(params.rear_axle_to_center * math.tan(delta_ff) / params.wheelbase)
+        heading_err = wrap_angle(ego.yaw + beta_ff - ps.path_heading)
+        delta = (delta_ff - cfg.heading_gain * heading_err
+                 - math.atan(cfg.lateral_gain * ps.lateral / (v + 1.0)))
         steer = delta / params.max_steer_angle
         steer = max(STEER_BINS[0], min(STEER_BINS[-1], steer))
         # curve speed
