@@ -181,7 +181,10 @@ class Road:
         n_bwd: lanes against it (left of the reference line).
         median: gap between the directions, metres (0: double yellow on the reference line).
         sidewalk: sidewalks and curbs on both edges.
-        barrier: concrete barriers on both edges (highways, ramps).
+        barrier: concrete barriers along the edges (highways, ramps).
+        barrier_sides: which edges get them: -1 right, +1 left.
+        barrier_trim: per side, metres left without barrier at the road's (start, end), where a
+            ramp merges or leaves.
         median_barrier: a barrier in the middle of the median.
         lights: street lights along the sidewalks.
         no_surface: arc-length ranges (s0, s1) where no surface/markings/sidewalk are painted (the
@@ -195,9 +198,15 @@ class Road:
     median: float = 0.0
     sidewalk: bool = True
     barrier: bool = False
+    barrier_sides: tuple[int, ...] = (-1, 1)
+    barrier_trim: dict[int, tuple[float, float]] = field(default_factory=dict)
     median_barrier: bool = False
     lights: bool = True
     no_surface: list[tuple[float, float]] = field(default_factory=list)
+    fwd_from: str | None = None
+    fwd_to: str | None = None
+    bwd_from: str | None = None
+    bwd_to: str | None = None
 
     def __post_init__(self) -> None:
         self.starts = np.concatenate([[0.0], np.cumsum([p.length for p in self.pieces])])
@@ -224,12 +233,17 @@ class Road:
 
     def fwd_id(self, i: int, k: int) -> LaneId:
         """Id of forward lane ``i`` on piece ``k``."""
-        return (f"{self.name}>{k}", f"{self.name}>{k + 1}", i)
+        last = len(self.pieces) - 1
+        a = self.fwd_from if (k == 0 and self.fwd_from) else f"{self.name}>{k}"
+        b = self.fwd_to if (k == last and self.fwd_to) else f"{self.name}>{k + 1}"
+        return (a, b, i)
 
     def bwd_id(self, i: int, k: int) -> LaneId:
         """Id of backward lane ``i`` on piece ``k``."""
         kk = len(self.pieces) - 1 - k
-        return (f"{self.name}<{kk}", f"{self.name}<{kk + 1}", i)
+        a = self.bwd_from if (kk == 0 and self.bwd_from) else f"{self.name}<{kk}"
+        b = self.bwd_to if (kk == len(self.pieces) - 1 and self.bwd_to) else f"{self.name}<{kk + 1}"
+        return (a, b, i)
 
     def point(self, s: float, off: float = 0.0) -> np.ndarray:
         """Point at arc length ``s`` along the reference line, ``off`` metres to its left."""
@@ -357,6 +371,37 @@ class TownBuilder:
         self._road_scenery(road)
         return road
 
+    def continue_road(self, prev: Road, name: str, pen: Pen, n_fwd: int, n_bwd: int, **kw) -> Road:
+        """A road that continues ``prev`` past its end B, sharing its end nodes (lane i meets lane i).
+
+        Lanes that exist on only one side of the joint simply start or end there (an added
+        acceleration / turn lane, or a lane that leaves along a ramp).
+        """
+        kw.setdefault("fwd_from", self.node_fwd_end(prev))
+        if n_bwd and prev.n_bwd:
+            kw.setdefault("bwd_to", self.node_bwd_start(prev))
+        return self.road(name, pen, n_fwd, n_bwd, **kw)
+
+    @staticmethod
+    def node_fwd_end(road: Road) -> str:
+        """Node where the road's forward lanes end (its end B)."""
+        return road.fwd_id(0, len(road.pieces) - 1)[1]
+
+    @staticmethod
+    def node_fwd_start(road: Road) -> str:
+        """Node where the road's forward lanes start (its end A)."""
+        return road.fwd_id(0, 0)[0]
+
+    @staticmethod
+    def node_bwd_start(road: Road) -> str:
+        """Node where the road's backward lanes start (its end B)."""
+        return road.bwd_id(0, len(road.pieces) - 1)[0]
+
+    @staticmethod
+    def node_bwd_end(road: Road) -> str:
+        """Node where the road's backward lanes end (its end A)."""
+        return road.bwd_id(0, 0)[1]
+
     def _road_scenery(self, road: Road) -> None:
         w_half = 0.5 * LANE_WIDTH
         for s0, s1 in road.painted_ranges():
@@ -386,9 +431,12 @@ class TownBuilder:
                     self.side_surfaces.append(
                         Surface("sidewalk", ccw(strip(road, edge, edge + side * (SIDEWALK + CURB), s0, s1))))
                     self.curbs.append(Surface("curb", ccw(strip(road, edge, edge + side * CURB, s0, s1))))
-                if road.barrier:
-                    self.structures.append(Structure(
-                        "barrier", ccw(strip(road, edge + side * 0.4, edge + side * 0.9, s0, s1)), 0.9))
+                if road.barrier and side in road.barrier_sides:
+                    t0, t1 = road.barrier_trim.get(side, (0.0, 0.0))
+                    a, bb = max(s0, t0), min(s1, road.length - t1)
+                    if bb - a > 0.5:
+                        self.structures.append(Structure(
+                            "barrier", ccw(strip(road, edge + side * 0.4, edge + side * 0.9, a, bb)), 0.9))
                 if road.sidewalk and road.lights:
                     self._lights(road, edge + side * (CURB + 0.5), s0, s1)
             if road.median_barrier and road.median > 0:
@@ -472,7 +520,8 @@ class TownBuilder:
 
     def junction(self, name: str, legs: list[tuple[Road, str]], *, forbid: tuple = (),
                  turns: tuple[str, ...] = ("through", "left", "right"), stop_lines: bool = True,
-                 sidewalk: bool | None = None, through_lanes: str = "all") -> None:
+                 sidewalk: bool | None = None, through_lanes: str = "all",
+                 uturns: tuple[tuple[int, int, int], ...] = (), surface: bool = True) -> None:
         """Join road ends with connector lanes and paint the junction area.
 
         Args:
@@ -483,6 +532,9 @@ class TownBuilder:
             stop_lines: paint stop lines across the incoming lanes.
             sidewalk: corner sidewalks (default: when both legs have sidewalks).
             through_lanes: ``"all"`` (lane i to lane i) or ``"inner"`` (only lane 0).
+            uturns: (leg, in_lane, out_lane) U-turns through a median at a leg (both lanes at
+                the same mouth; radius = half the distance between them).
+            surface: paint the junction's road polygon and corners.
         """
         info = []
         for road, end in legs:
@@ -520,6 +572,10 @@ class TownBuilder:
                     pairs = [(lin[-1], lout[-1])]
                 for p, q in pairs:
                     self.connect(p, q)
+        for leg, i_in, i_out in uturns:
+            self.connect(info[leg]["lin"][i_in], info[leg]["lout"][i_out])
+        if not surface:
+            return
         # surface: polygon through the mouth corners with rounded corners between legs
         order = sorted(range(len(info)), key=lambda k: info[k]["u"])
         poly = []
@@ -734,6 +790,10 @@ def connector_pieces(p0: np.ndarray, h0: float, p1: np.ndarray, h1: float) -> li
             first = Piece(p0[0], p0[1], h0, r * a, sgn / r)
             m = first.point(first.length)
             return [first, Piece(m[0], m[1], first.end_heading, r * a, -sgn / r)]
+    elif abs(abs(th) - math.pi) < 1e-6 and abs(along) < 1e-6 and abs(across) > 1e-3:
+        # U-turn (median crossover): a half circle
+        r = abs(across) / 2.0
+        return [Piece(p0[0], p0[1], h0, math.pi * r, math.copysign(1.0 / r, across))]
     elif abs(math.sin(th)) > 1e-3:
         c1, s1 = math.cos(h1), math.sin(h1)
         det = c0 * s1 - s0 * c1
@@ -773,10 +833,11 @@ def corner_curve(pa: np.ndarray, ua: float, pb: np.ndarray, ub: float, n: int = 
     """
     da = np.array([-math.cos(ua), -math.sin(ua)])  # along edge a towards the junction
     db = np.array([math.cos(ub), math.sin(ub)])  # along edge b away from it
-    det = da[0] * (-db[1]) - da[1] * (-db[0])
+    # pa + al * da = pb - be * db
+    det = da[0] * db[1] - da[1] * db[0]
     d = pb - pa
     if abs(det) > 1e-6:
-        al = (d[0] * (-db[1]) - d[1] * (-db[0])) / det
+        al = (d[0] * db[1] - d[1] * db[0]) / det
         be = (da[0] * d[1] - da[1] * d[0]) / det
         if al > 0.05 and be > 0.05:
             c = pa + al * da
