@@ -246,8 +246,10 @@ class TownDrivingEnv(gym.Env):
 
     ## Observation Space
 
-    Pluggable (``observation=`` argument, :mod:`town_gym.observations`). The default ``"state"``
-    is a privileged ``Box(28,)`` float32 vector:
+    Pluggable (``observation=`` argument, :mod:`town_gym.observations`): ``"camera"`` (the
+    paper's front RGB camera, ``Box(0, 255, (128, 128, 3), uint8)``), ``"birdview"`` (top-down),
+    ``"dict"`` (camera and state) from :mod:`town_gym.camera.observation`, and ``"state"``, the
+    default, a privileged ``Box(28,)`` float32 vector:
 
     | index | field | unit |
     |-------|-------|------|
@@ -307,8 +309,7 @@ class TownDrivingEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version (ego-only, state observation; the camera observation is added by
-      ``town_gym.camera``).
+    * v0: initial version (ego-only; state, camera, birdview and dict observations).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}

@@ -52,6 +52,9 @@ class Observation(Protocol):
 
 OBSERVATION_TYPES: Mapping[str, str] = MappingProxyType({
     "state": "town_gym.observations:StateObservation",
+    "camera": "town_gym.camera.observation:CameraObservation",
+    "birdview": "town_gym.camera.observation:BirdviewObservation",
+    "dict": "town_gym.camera.observation:DictObservation",
 })
 """Observation name -> ``"module:factory"``. A factory takes the :class:`EnvConfig`."""
 

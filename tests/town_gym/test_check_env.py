@@ -84,3 +84,15 @@ def test_source_env_never_runs_a_held_out_town():
             env.reset(options={"town": town})
     seen = {env.reset()[1]["town"] for _ in range(30)}
     assert seen == {"Town05", "Town06"}
+
+
+@pytest.mark.skipif("Town05" not in BUILT, reason="Town05 is not built yet")
+def test_render_rgb_array_and_observation_registry():
+    from town_gym.observations import OBSERVATION_TYPES
+
+    assert set(OBSERVATION_TYPES) >= {"state", "camera", "birdview", "dict"}
+    env = gym.make("TownGym/Town05-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    env.close()

@@ -281,13 +281,15 @@ def test_state_observation_matches_env(towns):
     assert obs[22] == pytest.approx(140.0)
 
 
-def test_registered_ids_and_render_error(towns):
+def test_registered_ids(towns):
     env = gym.make("TownGym/SourceTowns-v0")
     assert env.unwrapped.config.towns == ("Town05", "Town06")
     assert env.spec.max_episode_steps == 2000
-    env = gym.make("TownGym/Town05-v0", render_mode="rgb_array", route="R0")
-    env.reset()
-    try:
-        env.render()
-    except RuntimeError as e:
-        assert "town_gym.render" in str(e)
+    env = gym.make("TownGym/HeldOutTowns-v0", route="R1")
+    _, info = env.reset(seed=0)
+    assert info["town"] in ("Town03", "Town04") and info["route"] == "R1" and info["domain_label"] == -1
+
+
+def test_render_mode_validation():
+    with pytest.raises(ValueError, match="render_mode"):
+        make(render_mode="window")
