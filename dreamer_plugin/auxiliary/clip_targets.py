@@ -194,7 +194,7 @@ class OpenClipEmbedder:
             array = np.ascontiguousarray(array.transpose(0, 2, 3, 1))
         if array.shape[-1] != 3:
             raise ValueError(f"frames must be RGB with 3 channels, got shape {array.shape}")
-        return torch.stack([self.preprocess(Image.fromarray(frame, mode="RGB")) for frame in array]).to(
+        return torch.stack([self.preprocess(Image.fromarray(frame)) for frame in array]).to(
             self.device)
 
     def embed(self, frames: np.ndarray | Sequence[np.ndarray]) -> np.ndarray:

@@ -1,0 +1,255 @@
+"""The auxiliaries wired into the learner: losses, gradient paths, GRL schedule, labels, logging."""
+
+import csv
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.logger import configure
+
+from dreamer_plugin.auxiliary.clip_targets import OpenClipEmbedder
+from dreamer_plugin.auxiliary.domain import HeldOutTownError
+from dreamer_plugin.auxiliary.module import encoder_embed_dim
+from dreamer_plugin.variants import VARIANT_CLASSES, AuxDreamer, DreamerDANN, SemAdvAux, SemRolloutAux
+
+TINY = dict(preset="debug", deter=64, hidden=64, units=64, stoch=4, classes=4, mlp_layers=1, head_layers=1,
+            cnn_depth=4, batch_size=3, batch_length=12, prefill=40, train_ratio=9, sem_dim=32, ctx_dim=32,
+            aux_hidden=32, adv_hidden=32, clip_pretrained=None, clip_batch_size=16, log_every=1,
+            torch_threads=1)
+
+
+class TownImageEnv(gym.Env):
+    """Small camera-like env with town_gym's town infos: the town sets the image brightness."""
+
+    def __init__(self, towns=("Town05", "Town06"), labels=(0, 1), size=32):
+        self.observation_space = spaces.Box(0, 255, (size, size, 3), np.uint8)
+        self.action_space = spaces.Discrete(4)
+        self.towns, self.labels, self.size = towns, labels, size
+
+    def _obs(self):
+        img = np.full((self.size, self.size, 3), 50 + 100 * self.k, np.uint8)
+        img[:, (3 * self.t) % self.size] = 255
+        return img
+
+    def _info(self):
+        return {"town": self.towns[self.k], "domain_label": self.labels[self.k]}
+
+    def reset(self, seed=None, options=None):
+        super().reset(seed=seed)
+        self.k, self.t = int(self.np_random.integers(len(self.towns))), 0
+        self.length = int(self.np_random.integers(8, 20))
+        return self._obs(), self._info()
+
+    def step(self, action):
+        self.t += 1
+        return self._obs(), float(action == 1), self.t >= self.length, False, self._info()
+
+
+class NoInfoEnv(TownImageEnv):
+    def _info(self):
+        return {}
+
+
+class MemoEmbedder(OpenClipEmbedder):
+    """The random-init ViT-B-32, run once per distinct frame (the test env repeats its frames)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.memo = {}
+
+    def embed(self, frames):
+        frames = np.asarray(frames)
+        frames = frames[None] if frames.ndim == 3 else frames
+        keys = [f.tobytes() + bytes(str(f.shape), "ascii") for f in frames]
+        new = [i for i, k in enumerate(keys) if k not in self.memo]
+        if new:
+            for i, row in zip(new, super().embed(frames[new]), strict=True):
+                self.memo[keys[i]] = row
+        return np.stack([self.memo[k] for k in keys])
+
+
+@pytest.fixture(scope="module")
+def clip():
+    old = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield MemoEmbedder(pretrained=None, batch_size=16)
+    torch.set_num_threads(old)
+
+
+def _model(cls, env=None, clip=None, **kw):
+    model = cls("CnnPolicy", env or TownImageEnv(), seed=0, **{**TINY, **kw})
+    if clip is not None and model.auxiliaries is not None and model.auxiliaries.clip_key is not None:
+        model.auxiliaries.set_embedder(clip)
+    return model
+
+
+def _filled(cls, clip=None, **kw):
+    """A model whose replay holds a few episodes (prefill only, no update yet)."""
+    model = _model(cls, clip=clip, prefill=10_000, **kw)
+    model.learn(60)
+    assert model._n_updates == 0
+    return model
+
+
+def _batch(model):
+    cfg = model.cfg
+    return model._batch_to_device(model.replay_buffer.sample(cfg.batch_size, cfg.batch_length))
+
+
+def _grads(module):
+    return [p.grad for p in module.parameters()]
+
+
+def _nonzero(module):
+    return any(g is not None and bool(g.abs().sum() > 0) for g in _grads(module))
+
+
+def test_replay_carries_unit_norm_clip_targets_and_town_labels(clip):
+    model = _filled(SemAdvAux, clip=clip)
+    data, n = model.replay_buffer.data, int(model.replay_buffer.count[0])
+    emb = data["clip_embed"][0, :n].astype(np.float32)
+    assert data["clip_embed"].dtype == np.float16
+    assert np.allclose(np.linalg.norm(emb, axis=1), 1.0, atol=3e-3)   # every stored step embedded
+    assert set(np.unique(data["town_label"][0, :n])) <= {0, 1}
+    assert np.all(data["town_mask"][0, :n] == 1)
+    # the label belongs to the stored frame: brightness 50 is Town05 (0), 150 is Town06 (1)
+    frames = data["obs/obs"][0, :n]                                    # channel-first after VecTransposeImage
+    bright = np.median(frames.reshape(n, -1), axis=1)
+    assert np.array_equal(data["town_label"][0, :n], (bright > 100).astype(np.int64))
+    # the stored embedding is the one of the stored frame
+    probe = [0, n // 2, n - 1]
+    again = clip.embed(frames[probe])
+    assert np.allclose(again.astype(np.float32), emb[probe], atol=3e-3)
+
+
+def test_model_loss_adds_weighted_terms(clip):
+    model = _filled(SemAdvAux, clip=clip)
+    wm = model.policy.wm
+    torch.manual_seed(0)
+    batch = _batch(model)
+    total, _, metrics = wm.loss(batch, progress=0.5)
+    aux = {k: float(v) for k, v in metrics.items() if k.startswith("aux/")}
+    base = sum(model.cfg.__getattribute__(f"{k}_scale") * float(metrics[f"loss_{k}"])
+               for k in ("dyn", "rep", "dec", "reward", "cont"))
+    assert aux["aux/loss_sem"] == pytest.approx(0.3 * aux["aux/sem"], rel=1e-5)
+    assert aux["aux/loss_adv"] == pytest.approx(1.0 * aux["aux/adv"], rel=1e-5)
+    assert float(total.detach()) == pytest.approx(base + aux["aux/loss_sem"] + aux["aux/loss_adv"], rel=1e-4)
+    assert aux["aux/gamma"] == pytest.approx(2 / (1 + np.exp(-5)) - 1)
+    for key in ("aux/adv_acc", "aux/probe_acc", "aux/probe_gain", "aux/sem_loss_h1", "aux/sem_valid_h5"):
+        assert key in aux
+
+
+def test_semantic_loss_reaches_encoder_rssm_and_heads_never_openclip(clip):
+    zero_wm = dict(dyn_scale=0.0, rep_scale=0.0, dec_scale=0.0, reward_scale=0.0, cont_scale=0.0)
+    model = _filled(SemRolloutAux, clip=clip, **zero_wm)
+    wm, aux = model.policy.wm, model.auxiliaries
+    before = [p.detach().clone() for p in clip.parameters()][:3]
+    total, _, metrics = wm.loss(_batch(model), progress=0.3)
+    assert float(total.detach()) == pytest.approx(float(metrics["aux/loss_sem"]))    # only lambda_sem * L_sem
+    total.backward()
+    for part in (wm.cnn, wm.rssm.gru, wm.rssm.img_in_z, wm.rssm.obs_out_e, aux.p_sem, aux.m_ctx, aux.q_heads):
+        assert _nonzero(part), part
+    for part in (wm.cnn_dec, wm.reward_head, wm.cont_head):
+        assert not _nonzero(part)
+    assert all(p.grad is None and not p.requires_grad for p in clip.parameters())
+    assert all(torch.equal(a, b) for a, b in zip(before, list(clip.parameters())[:3], strict=False))
+
+
+@pytest.mark.parametrize("cls,adv_part", [(DreamerDANN, "f"), (SemAdvAux, "s")])
+def test_grl_schedule_scales_the_reversed_gradient(cls, adv_part, clip):
+    zero_wm = dict(dyn_scale=0.0, rep_scale=0.0, dec_scale=0.0, reward_scale=0.0, cont_scale=0.0,
+                   lambda_sem=0.0)
+    model = _filled(cls, clip=clip, **zero_wm)
+    wm, aux = model.policy.wm, model.auxiliaries
+    assert aux.cfg.adv_input == adv_part
+    batch = _batch(model)
+    grads = {}
+    for p in (0.0, 1.0):
+        wm.zero_grad(set_to_none=True)
+        torch.manual_seed(1)
+        total, _, metrics = wm.loss(batch, progress=p)
+        total.backward()
+        assert _nonzero(aux.adversary)                 # the domain head always learns
+        grads[p] = torch.cat([g.flatten() for g in _grads(wm.cnn) if g is not None] or [torch.zeros(1)])
+    # p = 0: gamma = 0 blocks the reversed gradient; p = 1: gamma ~ 1 lets it reach the encoder
+    assert float(grads[0.0].abs().sum()) == 0.0
+    assert float(grads[1.0].abs().sum()) > 0.0
+
+
+def test_adversary_reversal_sign_on_the_feature(clip):
+    """d(loss)/d(s_t) through the GRL is -gamma times the head's plain gradient."""
+    model = _filled(SemAdvAux, clip=clip)
+    aux = model.auxiliaries
+    feat = torch.randn(20, model.cfg.sem_dim, requires_grad=True)
+    labels, mask = torch.randint(0, 2, (20,)), torch.ones(20)
+    loss, _ = aux.adversary(feat, labels, mask, gamma=0.7)
+    (g_rev,) = torch.autograd.grad(loss, feat)
+    plain = torch.nn.functional.cross_entropy(aux.adversary.head(feat), labels)
+    (g_plain,) = torch.autograd.grad(plain, feat)
+    assert torch.allclose(g_rev, -0.7 * g_plain, atol=1e-6)
+
+
+def test_held_out_towns_never_enter_town_supervised_training():
+    held_out = TownImageEnv(towns=("Town03", "Town04"), labels=(-1, -1))
+    with pytest.raises(HeldOutTownError, match="held out"):
+        _model(DreamerDANN, env=held_out).learn(30)
+    with pytest.raises(KeyError, match="domain_label"):
+        _model(DreamerDANN, env=NoInfoEnv()).learn(30)
+    # variants without town labels do not need them
+    _model(VARIANT_CLASSES["semsty_noloss"], env=NoInfoEnv(), prefill=10_000).learn(30)
+
+
+def test_semantic_rollout_needs_images():
+    class VectorEnv(TownImageEnv):
+        def __init__(self):
+            super().__init__()
+            self.observation_space = spaces.Box(-1, 1, (5,), np.float32)
+
+        def _obs(self):
+            return np.zeros(5, np.float32)
+
+    with pytest.raises(ValueError, match="needs RGB camera observations"):
+        SemAdvAux("MlpPolicy", VectorEnv(), **TINY)
+    # the vision-free path works for the variants without semantic rollout
+    model = VARIANT_CLASSES["sem_adv_only"]("MlpPolicy", VectorEnv(), seed=0, **{**TINY, "prefill": 20})
+    model.learn(60)
+    assert "aux/adv_acc" in model.last_metrics
+
+
+def test_every_loss_term_gamma_and_probe_reach_the_sb3_logger(tmp_path, clip):
+    model = _model(VARIANT_CLASSES["full_aux"], clip=clip)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(90, log_interval=1)
+    with open(tmp_path / "progress.csv") as f:
+        header = next(csv.reader(f))
+    for key in ("loss_sem", "loss_adv", "loss_ctx_town", "sem", "adv", "ctx_town", "gamma", "adv_acc",
+                "ctx_town_acc", "probe_acc", "probe_gain"):
+        assert f"train/aux/{key}" in header, key
+    assert 0.0 < model.last_metrics["aux/gamma"] <= 1.0
+
+
+def test_encoder_embed_dim_matches_the_world_model(clip):
+    model = _model(SemAdvAux, clip=clip)
+    assert encoder_embed_dim(model.observation_space, model.cfg) == model.policy.wm.embed_dim
+    assert model.auxiliaries.m_ctx.in_dim == model.policy.wm.embed_dim
+
+
+def test_semantic_policy_feeds_s_t_to_actor_and_critic(clip):
+    model = _model(VARIANT_CLASSES["policy_sem_noloss"], clip=clip)
+    wm = model.policy.wm
+    assert wm.ac_feature_dim == model.cfg.sem_dim
+    assert model.policy.ac.actor is not None
+    state = wm.rssm.initial(3)
+    assert torch.allclose(wm.ac_feature(state), model.auxiliaries.p_sem(state.deter))
+    std = _model(VARIANT_CLASSES["sem_adv_aux"], clip=clip)
+    assert std.policy.wm.ac_feature_dim == std.cfg.deter + std.cfg.stoch * std.cfg.classes
+
+
+def test_plain_variants_have_no_auxiliary_term():
+    for name in ("dreamer_std", "dreamer_aug"):
+        model = _model(VARIANT_CLASSES[name])
+        assert model.auxiliaries is None and len(model.policy.wm.terms) == 0
+    assert _model(VARIANT_CLASSES["dreamer_aug"]).cfg.augment
+    assert isinstance(_model(AuxDreamer).cfg.sem_proj, bool)
