@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from cli import towns as townsmod
-from cli.rundir import RunDir
+from cli.rundir import RunDir, atomic_save
 
 #: Steering command reached by holding Left/Right for a while (positive steers left).
 STEER_STEPS = (0.0, 0.1, 0.25, 0.5)
@@ -115,16 +115,18 @@ def _metrics_line(info: dict, ret: float) -> str:
 
 
 def render_maps(towns: list[str], out: Path) -> list[Path]:
-    """Write ``<town>.png`` maps with the six routes overlaid (``town_gym.town_map``)."""
+    """Write ``<town>.png`` maps with the six routes overlaid (``town_gym.town_map.plot_town_map``)."""
     try:
         tm = importlib.import_module("town_gym.town_map")
     except ImportError as e:
         raise RuntimeError(f"town maps need town_gym.town_map, which this town_gym lacks: {e}") from e
+    from town_gym.towns import get_town
+
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for t in towns:
         p = out / f"{t}.png"
-        tm.save_town_map(t, p)
+        atomic_save(p, lambda tmp, t=t: tm.plot_town_map(get_town(t), tmp))
         paths.append(p)
     return paths
 

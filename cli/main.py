@@ -405,6 +405,9 @@ def list_cmd():
     click.echo("Environments:")
     for env_id in sorted(k for k in gym.registry if k.startswith("TownGym/")):
         click.echo(f"  {env_id}")
+    from town_gym.observations import OBSERVATION_TYPES
+
+    click.echo("Observations (--set env.observation=NAME): " + ", ".join(sorted(OBSERVATION_TYPES)))
     click.echo("Towns and routes:")
     for t in townsmod.all_towns():
         role = "source" if t in townsmod.source_towns() else "held-out"
@@ -443,7 +446,10 @@ def drive(town, route, seed, max_steps, fps):
         townsmod.check_route(town, route)
     except ValueError as e:
         raise click.UsageError(str(e)) from e
-    keyboard_drive(town, route, seed, max_steps, fps, click.echo)
+    try:
+        keyboard_drive(town, route, seed, max_steps, fps, click.echo)
+    except (RuntimeError, ImportError) as e:
+        raise _fail(e) from e
 
 
 @cli.command("render-map", context_settings=CONTEXT)
@@ -467,7 +473,11 @@ def render_map(towns, out):
             raise click.UsageError(str(e)) from e
     from cli.drive import render_maps
 
-    for p in render_maps(town_list, Path(out)):
+    try:
+        paths = render_maps(town_list, Path(out))
+    except (RuntimeError, ImportError) as e:
+        raise _fail(e) from e
+    for p in paths:
         click.echo(f"wrote {p}")
 
 
@@ -494,6 +504,8 @@ def video(run_dir, town, route, episodes, out):
         paths = record_video(rd, town, route, episodes, Path(out) if out else rd.root / "videos")
     except (ValueError, FileNotFoundError) as e:
         raise click.UsageError(str(e).splitlines()[0]) from e
+    except (RuntimeError, ImportError) as e:
+        raise _fail(e) from e
     for p in paths:
         click.echo(f"wrote {p}")
 

@@ -85,6 +85,9 @@ class RunConfig:
         validation_seed: seed of the validation episode list.
         torch_threads: CPU threads for torch in this run's processes (0: torch's default). On a
             shared CPU, 1 avoids thread contention that makes small networks many times slower.
+        reward_scale: factor on the reward the learner sees during training (SB3 baselines use
+            0.01: the paper's reward reaches hundreds per step, which swamps their value
+            losses). Validation, selection and evaluation always use the environment's reward.
     """
 
     algo: str
@@ -104,6 +107,7 @@ class RunConfig:
     keep_all_checkpoints: bool = False
     validation_seed: int = VALIDATION_SEED
     torch_threads: int = 0
+    reward_scale: float = 1.0
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-data view (for YAML)."""
@@ -164,6 +168,7 @@ def make_run_config(
     proto = {k: hp[k] for k in registry.PROTOCOL_KEYS if k in hp}
     proto.setdefault("keep_all_checkpoints", False)
     proto.setdefault("torch_threads", 0)
+    proto.setdefault("reward_scale", 1.0)
     valid_algo = sorted(set(registry.constructor_keys(cls)) | set(algo_kwargs))
     unknown_algo = sorted(set(algo_kwargs) - set(valid_algo))
     if unknown_algo:
@@ -226,7 +231,14 @@ def make_run_config(
         ac_input=spec.ac_input,
         keep_all_checkpoints=bool(proto["keep_all_checkpoints"]),
         torch_threads=int(proto["torch_threads"]),
+        reward_scale=_positive_float("reward_scale", proto["reward_scale"]),
     )
+
+
+def _positive_float(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+        raise ConfigError(f"{name} must be a positive number, got {value!r}")
+    return float(value)
 
 
 def follower_config(seed: int = 0) -> RunConfig:
@@ -432,7 +444,9 @@ def make_training_env(cfg: RunConfig):
     def factory(i: int):
         def _make():
             env = SourceTownsOnly(townsmod.make_env(cfg.env_id, cfg.env))
-            env = Monitor(env)
+            env = Monitor(env)  # episode returns in the logs are the environment's, unscaled
+            if cfg.reward_scale != 1.0:
+                env = gym.wrappers.TransformReward(env, lambda r: cfg.reward_scale * r)
             env.reset(seed=cfg.seed * 1000 + i)
             return env
 

@@ -227,7 +227,7 @@ def choose_policy(algo_cls: type, observation_space: gym.Space) -> str:
 # hyperparameters
 
 
-PROTOCOL_KEYS = ("steps", "eval_every", "val_episodes", "n_envs", "torch_threads")
+PROTOCOL_KEYS = ("steps", "eval_every", "val_episodes", "n_envs", "torch_threads", "reward_scale")
 
 
 def _deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:

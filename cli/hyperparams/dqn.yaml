@@ -3,6 +3,7 @@ defaults:
   steps: 500000
   eval_every: 10000
   val_episodes: 20
+  reward_scale: 0.01   # training reward seen by the learner (validation/eval use the env's)
   n_envs: 1
   env: {}
   algo:

@@ -3,6 +3,7 @@ defaults:
   steps: 500000        # environment steps (the paper's budget)
   eval_every: 10000    # environment steps between source-town validations
   val_episodes: 20     # closed-loop source-town validation episodes per validation
+  reward_scale: 0.01   # training reward seen by the learner (validation/eval use the env's)
   n_envs: 1
   env: {}
   algo:
@@ -18,11 +19,11 @@ defaults:
     max_grad_norm: 0.5
 presets:
   paper: {}
-  cpu:                 # a CPU-sized run that learns something in tens of minutes
+  cpu:                 # a CPU-sized run: about 10 minutes on 2 shared cores
     torch_threads: 1
-    steps: 100000
-    eval_every: 10000
-    val_episodes: 10
+    steps: 300000
+    eval_every: 20000
+    val_episodes: 20
     n_envs: 4
     algo: {n_steps: 512, batch_size: 128, n_epochs: 5}
   debug:               # seconds: smoke tests
