@@ -105,6 +105,14 @@ def test_follower_reaches_goal(towns):
     assert all(i["reward_terms"]["goal"] == 0.0 for i in infos[:-1])
     for i, r in zip(infos, rewards, strict=True):
         assert sum(i["reward_terms"].values()) == pytest.approx(r)
+        t = i["reward_terms"]
+        assert t["progress"] == pytest.approx(50 * min(max(i["delta_progress"], -0.5), 0.5))
+        assert t["lateral"] == pytest.approx(-10 * min(i["d_lat"], 1.5) ** 2)
+        assert t["heading"] == pytest.approx(-50 * min(i["e_head"], 0.5) ** 2)
+        assert i["e_head"] == pytest.approx(abs(i["heading_error"]) / math.pi)
+        assert t["speed_tracking"] == pytest.approx(-abs(i["v_par"] - 5.0))
+        assert t["lateral_speed"] == pytest.approx(-2 * abs(i["v_perp"]))
+        assert i["speed_kmh"] == pytest.approx(3.6 * math.hypot(i["v_par"], i["v_perp"]))
 
 
 def test_full_brake_from_rest_ends_by_low_speed_at_step_200(towns):
