@@ -345,6 +345,10 @@ class TownDrivingEnv(gym.Env):
         self.path_state: PathState | None = None
         self.lane_state = None
         self.last_control: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._structure_index: StructureIndex | None = None
+        self._lanes: LaneMonitor | None = None
+        self._touching: frozenset = frozenset()
+        self._domain_label = -1
         self._needs_reset = True
 
     # ---- set-up per episode ----------------------------------------------------------------

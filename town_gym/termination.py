@@ -421,7 +421,7 @@ _EDGE_MARGIN = 0.5  # m; corners within this of the lane edge (first-order estim
 
 
 class LaneState:
-    """The ego's relation to the lanes at one step (read by observations).
+    """The ego's relation to the lanes at the current step (updated in place every step).
 
     Attributes:
         lane: the current lane (the lane under the ego centre best aligned with its heading;
