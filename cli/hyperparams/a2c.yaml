@@ -5,7 +5,8 @@ defaults:
   val_episodes: 20
   reward_scale: 0.01   # training reward seen by the learner (validation/eval use the env's)
   n_envs: 4
-  env: {}
+  env:
+    observation: camera   # the paper's front RGB camera (CnnPolicy)
   algo:
     learning_rate: 7.0e-4
     n_steps: 16
@@ -16,12 +17,22 @@ defaults:
     max_grad_norm: 0.5
 presets:
   paper: {}
+  cpu_camera:          # the camera at 64 x 64 on a CPU budget
+    torch_threads: 1
+    steps: 300000
+    eval_every: 20000
+    val_episodes: 20
+    n_envs: 4
+    env:
+      camera: {width: 64, height: 64}
   cpu:
     torch_threads: 1
+    env: {observation: state}   # privileged state vector (see town_gym.observations)
     steps: 100000
     val_episodes: 10
   debug:
     torch_threads: 1
+    env: {observation: state}   # privileged state vector (see town_gym.observations)
     steps: 256
     eval_every: 128
     val_episodes: 2

@@ -5,7 +5,8 @@ defaults:
   val_episodes: 20     # closed-loop source-town validation episodes per validation
   reward_scale: 0.01   # training reward seen by the learner (validation/eval use the env's)
   n_envs: 1
-  env: {}
+  env:
+    observation: camera   # the paper's front RGB camera (CnnPolicy)
   algo:
     learning_rate: 3.0e-4
     n_steps: 2048
@@ -19,8 +20,18 @@ defaults:
     max_grad_norm: 0.5
 presets:
   paper: {}
+  cpu_camera:          # the camera at 64 x 64 on a CPU budget
+    torch_threads: 1
+    steps: 300000
+    eval_every: 20000
+    val_episodes: 20
+    n_envs: 4
+    env:
+      camera: {width: 64, height: 64}
+    algo: {n_steps: 512, batch_size: 128, n_epochs: 5}
   cpu:                 # a CPU-sized run: about 10 minutes on 2 shared cores
     torch_threads: 1
+    env: {observation: state}   # privileged state vector (see town_gym.observations)
     steps: 300000
     eval_every: 20000
     val_episodes: 20
@@ -28,6 +39,7 @@ presets:
     algo: {n_steps: 512, batch_size: 128, n_epochs: 5}
   debug:               # seconds: smoke tests
     torch_threads: 1
+    env: {observation: state}   # privileged state vector (see town_gym.observations)
     steps: 256
     eval_every: 128
     val_episodes: 2

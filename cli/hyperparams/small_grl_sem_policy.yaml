@@ -6,7 +6,8 @@ defaults:
   eval_every: 10000    # environment steps between source-town validations
   val_episodes: 20     # source-town validation episodes per validation
   n_envs: 1
-  env: {}
+  env:
+    observation: camera   # the paper's front RGB camera, 128 x 128
   algo:
     preset: paper      # deter 4096, hidden 1024, stoch 32 x 32
 presets:
@@ -16,6 +17,8 @@ presets:
     steps: 20000
     eval_every: 5000
     val_episodes: 10
+    env:
+      camera: {width: 64, height: 64}
     algo:
       preset: debug
       torch_threads: 1
@@ -27,6 +30,8 @@ presets:
     steps: 1500
     eval_every: 500
     val_episodes: 4
+    env:
+      camera: {width: 64, height: 64}
     algo:
       preset: debug
       torch_threads: 1
@@ -49,6 +54,8 @@ presets:
     steps: 256
     eval_every: 128
     val_episodes: 2
+    env:
+      camera: {width: 32, height: 32}
     algo:
       preset: debug
       torch_threads: 1

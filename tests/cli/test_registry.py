@@ -1,0 +1,97 @@
+"""The registry: builtins, entry-point discovery, policy choice, every preset resolves."""
+
+from importlib import metadata
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from cli import protocol, registry
+
+PAPER_VARIANTS = (
+    "dreamer_std",
+    "dreamer_aug",
+    "dreamer_dann",
+    "sem_adv_aux",
+    "semsty_noloss",
+    "sem_rollout_aux",
+    "full_aux",
+    "sem_adv_only",
+    "policy_sem_noloss",
+    "small_grl_sem_policy",
+    "large_grl_sem_policy",
+)
+
+
+def test_builtins_and_variants_registered():
+    algos = registry.available_algorithms()
+    for name in ("ppo", "a2c", "dqn", "qrdqn", "recurrent_ppo", *PAPER_VARIANTS):
+        assert name in algos, name
+    assert algos["ppo"].load().__name__ == "PPO"
+    assert algos["recurrent_ppo"].load().__name__ == "RecurrentPPO"
+    assert {n: algos[n].ac_input for n in ("sem_adv_aux", "policy_sem_noloss", "ppo")} == {
+        "sem_adv_aux": "f_t",
+        "policy_sem_noloss": "s_t",
+        "ppo": "other",
+    }
+    assert algos["sem_adv_aux"].display == "Sem+Adv-Aux (Ours)"
+    for name in PAPER_VARIANTS:
+        assert algos[name].source != "builtin"  # discovered through the entry-point group
+
+
+def test_third_party_entry_point_is_discovered(monkeypatch):
+    real = metadata.entry_points
+
+    def fake(**kw):
+        eps = list(real(**kw))
+        if kw.get("group") == registry.ENTRY_POINT_GROUP:
+            eps.append(metadata.EntryPoint("my_a2c", "stable_baselines3:A2C", registry.ENTRY_POINT_GROUP))
+            eps.append(metadata.EntryPoint("ppo", "sb3_contrib:QRDQN", registry.ENTRY_POINT_GROUP))
+            eps.append(metadata.EntryPoint("broken", "no_such_module:Algo", registry.ENTRY_POINT_GROUP))
+        return eps
+
+    monkeypatch.setattr(registry.metadata, "entry_points", fake)
+    assert registry.get_algorithm("my_a2c").load().__name__ == "A2C"
+    assert registry.get_algorithm("ppo").load().__name__ == "PPO"  # a plugin cannot replace a builtin
+    with pytest.raises(registry.RegistryError, match="no_such_module"):
+        registry.get_algorithm("broken")
+
+
+def test_policy_choice():
+    from sb3_contrib import RecurrentPPO
+    from stable_baselines3 import PPO
+
+    img = gym.spaces.Box(0, 255, (64, 64, 3), np.uint8)
+    vec = gym.spaces.Box(-1, 1, (28,), np.float32)
+    both = gym.spaces.Dict({"camera": img, "state": vec})
+    assert [registry.choose_policy(PPO, s) for s in (img, vec, both)] == [
+        "CnnPolicy",
+        "MlpPolicy",
+        "MultiInputPolicy",
+    ]
+    assert registry.choose_policy(RecurrentPPO, img) == "CnnLstmPolicy"
+
+
+@pytest.mark.parametrize("algo", sorted(registry.available_algorithms()))
+def test_every_preset_resolves(algo):
+    for preset in registry.presets(algo):
+        cfg = protocol.make_run_config(algo, 2, preset)
+        assert cfg.steps >= cfg.eval_every >= 1 and cfg.env_id == "TownGym/SourceTowns-v0"
+        assert protocol.RunConfig.from_dict(cfg.to_dict()) == cfg
+
+
+def test_set_values_are_parsed():
+    cfg = protocol.make_run_config(
+        "ppo",
+        2,
+        "debug",
+        sets=[
+            "algo.learning_rate=1e-4",
+            "algo.n_steps=32",
+            "env.towns=[Town05]",
+            "steps=64",
+            "reward_scale=0.5",
+        ],
+    )
+    assert cfg.algo_kwargs["learning_rate"] == 1e-4 and cfg.algo_kwargs["n_steps"] == 32
+    assert cfg.env["towns"] == ["Town05"] and cfg.steps == 64 and cfg.reward_scale == 0.5
