@@ -54,11 +54,16 @@ def plot_town_map(town: Town, path: str | Path | None = None, *, routes: bool = 
     scale = size_in / max(w, h)
     fig, ax = plt.subplots(figsize=(w * scale + 0.4, h * scale + 0.6))
     ax.set_facecolor("#a4c28a")
-    for kind in ("water", "grass", "plaza", "road", "median", "sidewalk", "curb"):
-        polys = [s.polygon for s in town.surfaces if s.kind == kind]
-        if polys:
-            ax.add_collection(PolyCollection(polys, facecolors=SURFACE_COLOURS.get(kind, "#999999"),
-                                             edgecolors="none", zorder=1))
+    # surfaces in list order (later on top), consecutive ones of a kind in one collection
+    runs: list[tuple[str, list[np.ndarray]]] = []
+    for s in town.surfaces:
+        if runs and runs[-1][0] == s.kind:
+            runs[-1][1].append(s.polygon)
+        else:
+            runs.append((s.kind, [s.polygon]))
+    for kind, polys in runs:
+        ax.add_collection(PolyCollection(polys, facecolors=SURFACE_COLOURS.get(kind, "#999999"),
+                                         edgecolors="none", zorder=1))
     for m_kind, style in MARKING_STYLES.items():
         lines = [m.points for m in town.markings if m.kind == m_kind]
         if lines:
@@ -87,7 +92,11 @@ def plot_town_map(town: Town, path: str | Path | None = None, *, routes: bool = 
             x, y, hd = r.start
             ax.annotate("", xy=(x + 8 * np.cos(hd), y + 8 * np.sin(hd)), xytext=(x, y), zorder=6,
                         arrowprops=dict(arrowstyle="-|>", color=c, lw=1.5))
-            ax.text(x, y, f" {name}", color="black", fontsize=8, fontweight="bold", zorder=7,
+            # label beside the start, on the left of the start heading, staggered by route
+            lx = x - (6 + 4 * (k % 2)) * np.sin(hd)
+            ly = y + (6 + 4 * (k % 2)) * np.cos(hd)
+            ax.text(lx, ly, name, color="black", fontsize=8, fontweight="bold", zorder=7,
+                    ha="center", va="center",
                     bbox=dict(boxstyle="round,pad=0.15", fc=c, ec="black", lw=0.4, alpha=0.9))
     ax.set_xlim(xmin - pad, xmax + pad)
     ax.set_ylim(ymin - pad, ymax + pad)  # y grows upwards: north up

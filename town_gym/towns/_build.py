@@ -521,7 +521,8 @@ class TownBuilder:
     def junction(self, name: str, legs: list[tuple[Road, str]], *, forbid: tuple = (),
                  turns: tuple[str, ...] = ("through", "left", "right"), stop_lines: bool = True,
                  sidewalk: bool | None = None, through_lanes: str = "all",
-                 uturns: tuple[tuple[int, int, int], ...] = (), surface: bool = True) -> None:
+                 uturns: tuple[tuple[int, int, int], ...] = (), surface: bool = True,
+                 max_turn_deg: float = 160.0) -> None:
         """Join road ends with connector lanes and paint the junction area.
 
         Args:
@@ -535,6 +536,7 @@ class TownBuilder:
             uturns: (leg, in_lane, out_lane) U-turns through a median at a leg (both lanes at
                 the same mouth; radius = half the distance between them).
             surface: paint the junction's road polygon and corners.
+            max_turn_deg: sharper turns get no connector, degrees.
         """
         info = []
         for road, end in legs:
@@ -557,7 +559,7 @@ class TownBuilder:
                 h_in = wrap(la["u"] + math.pi)
                 h_out = lb["u"]
                 th = wrap(h_out - h_in)
-                if abs(th) > math.radians(160):
+                if abs(th) > math.radians(max_turn_deg):
                     continue
                 kind = "through" if abs(th) < math.radians(35) else ("left" if th > 0 else "right")
                 if kind not in turns:
@@ -655,16 +657,18 @@ class TownBuilder:
                 self.junction_lanes.append(lid)
                 ring_ids.setdefault(node, []).append(lid)
         self.ring_lanes[name] = ring_ids
-        outer = n_ring - 1
         for phi, node, kind, k in nodes:
             road, end = legs[k]
             if kind == "entry":
-                for lin in self.lanes_in(road, end)[-1:]:
-                    self.connect(lin, ring_ids[node][outer])
+                lins = self.lanes_in(road, end)
+                for i, lin in enumerate(lins[-n_ring:]):
+                    self.connect(lin, ring_ids[node][i + max(0, n_ring - len(lins))])
             else:
-                # the outer ring lane arriving at this exit node
-                arriving = [lid for lids in ring_ids.values() for lid in lids if lid[1] == node and lid[2] == outer]
-                for lout in self.lanes_out(road, end)[-1:]:
+                louts = self.lanes_out(road, end)
+                for i, lout in enumerate(louts[-n_ring:]):
+                    ring_i = i + max(0, n_ring - len(louts))
+                    arriving = [lid for lids in ring_ids.values() for lid in lids
+                                if lid[1] == node and lid[2] == ring_i]
                     self.connect(arriving[0], lout)
         r_out = radius + n_ring * LANE_WIDTH
         # surfaces: outer disc of road (under the legs), island with curb and grass
@@ -683,11 +687,27 @@ class TownBuilder:
         hull = convex_hull(pts)
         self.road_surfaces.append(Surface("road", hull))
         self.junction_polys.append(hull)
+        # sidewalks along the hull between consecutive legs (from one leg's left corner to the
+        # next leg's right corner, counter-clockwise)
+        def hull_index(p):
+            return int(np.argmin(np.hypot(*(hull - p).T)))
+
+        for n_leg in range(len(poly)):
+            a = hull_index(poly[n_leg][1])
+            z = hull_index(poly[(n_leg + 1) % len(poly)][0])
+            idx = [a]
+            while idx[-1] != z and len(idx) <= len(hull):
+                idx.append((idx[-1] + 1) % len(hull))
+            chain = hull[idx]
+            if len(chain) >= 2:
+                dense = np.concatenate([np.linspace(chain[i], chain[i + 1], 4)[:-1] for i in range(len(chain) - 1)]
+                                       + [chain[-1:]])
+                self._corner_walk(dense)
         island = np.array([c + radius * np.array([math.cos(a), math.sin(a)]) for a in np.linspace(0, 2 * math.pi, 73)[:-1]])
         island_in = np.array([c + (radius - CURB) * np.array([math.cos(a), math.sin(a)])
                               for a in np.linspace(0, 2 * math.pi, 73)[:-1]])
         self.curbs.append(Surface("curb", island))
-        self.curbs.append(Surface("grass", island_in))
+        self.curbs.append(Surface("grass", island_in))  # painted after (on top of) the curb disc
         # solid monument in the middle
         self.structures.append(Structure("wall", np.array(
             [c + min(4.0, radius / 3) * np.array([math.cos(a), math.sin(a)]) for a in np.linspace(0, 2 * math.pi, 17)[:-1]]),
