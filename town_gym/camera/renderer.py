@@ -86,7 +86,6 @@ def _render_camera(out, ss, rays, sky, col_lo, col_hi,
     gj0 = max(int(math.floor((cam_y - max_dist - grid_y0) / grid_cell)), 0)
     gj1 = min(int(math.floor((cam_y + max_dist - grid_y0) / grid_cell)), grid_ny - 1)
     reach = (max_dist + grid_cell) * (max_dist + grid_cell)
-    k_static = 0
     for gj in range(gj0, gj1 + 1):
         for gi in range(gi0, gi1 + 1):
             ccx = grid_x0 + (gi + 0.5) * grid_cell - cam_x
@@ -99,7 +98,6 @@ def _render_camera(out, ss, rays, sky, col_lo, col_hi,
                 if seen[e]:
                     continue
                 seen[e] = 1
-                k_static += 1
                 x0, y0, x1, y1 = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
                 # front-facing: camera on the outward (right-hand) side of the CCW edge
                 if (x1 - x0) * (cam_y - y0) - (y1 - y0) * (cam_x - x0) >= 0.0:
@@ -213,14 +211,21 @@ def _render_camera(out, ss, rays, sky, col_lo, col_hi,
         col_start[j + 1] += col_start[j]
     fill = col_start[:-1].copy()
     items = np.empty(col_start[ws], dtype=np.int64)
+    v_h = np.empty(nv)
+    col_hmax = np.zeros(ws)
+    for q in range(nv):
+        eid = v_id[q]
+        v_h[q] = s_height[e_struct[eid]] if eid >= 0 else veh_h
     for r in range(nv):
         q = order[r]
         for j in range(v_j0[q], v_j1[q] + 1):
             items[fill[j]] = q
             fill[j] += 1
+            if v_h[q] > col_hmax[j]:
+                col_hmax[j] = v_h[q]
     # ---------------- 2. per-(sub)pixel shading ----------------
     h_out, w_out = out.shape[0], out.shape[1]
-    acc = np.zeros((h_out, w_out, 3), dtype=np.float32)
+    acc = np.zeros((h_out if ss > 1 else 1, w_out if ss > 1 else 1, 3), dtype=np.float32)
     n_ceil = c_h.shape[0]
     for ii in range(hs):
         oi = ii // ss
@@ -253,26 +258,37 @@ def _render_camera(out, ss, rays, sky, col_lo, col_hi,
                     if _pip(px, py, c_verts, c_vstart[c], c_vcount[c]):
                         best = tc
                         kind = _CEIL
+            # rays going up pass over everything beyond the distance where they clear the tallest edge
+            bound = best
+            if s > 0.0:
+                clear = (col_hmax[jj] - cam_z) / s
+                if clear < bound:
+                    bound = clear
             for k in range(col_start[jj], col_start[jj + 1]):
                 q = items[k]
-                if v_amin[q] >= best:
+                amin = v_amin[q]
+                if amin >= best or amin >= bound:
                     break
+                if s > 0.0 and cam_z + s * amin > v_h[q]:
+                    continue
                 a0 = v_a0[q]
                 b0 = v_b0[q]
                 ex = v_a1[q] - a0
                 ey = v_b1[q] - b0
+                # front faces have cross(P0, E) < 0, so a hit in front needs den < 0
                 den = f * ey - lft * ex
-                if den > -1e-12 and den < 1e-12:
+                if den > -1e-12:
                     continue
-                t = (a0 * ey - b0 * ex) / den
-                u = (a0 * lft - b0 * f) / den
-                if u < 0.0 or u > 1.0 or t <= 0.0 or t >= best:
+                u_num = a0 * lft - b0 * f
+                if u_num > 0.0 or u_num < den:
                     continue
+                t_num = a0 * ey - b0 * ex
+                if t_num <= best * den:
+                    continue
+                t = t_num / den
+                u = u_num / den
                 eid = v_id[q]
-                if eid >= 0:
-                    height = s_height[e_struct[eid]]
-                else:
-                    height = veh_h
+                height = v_h[q]
                 z = cam_z + s * t
                 if z >= 0.0 and z <= height:
                     best = t
@@ -355,6 +371,11 @@ def _render_camera(out, ss, rays, sky, col_lo, col_hi,
                     r += (haze_col[0] - r) * hzf
                     g += (haze_col[1] - g) * hzf
                     b += (haze_col[2] - b) * hzf
+            if ss == 1:
+                out[ii, jj, 0] = np.uint8(min(max(r + 0.5, 0.0), 255.0))
+                out[ii, jj, 1] = np.uint8(min(max(g + 0.5, 0.0), 255.0))
+                out[ii, jj, 2] = np.uint8(min(max(b + 0.5, 0.0), 255.0))
+                continue
             acc[oi, oj, 0] += r
             acc[oi, oj, 1] += g
             acc[oi, oj, 2] += b
@@ -362,13 +383,15 @@ def _render_camera(out, ss, rays, sky, col_lo, col_hi,
             if sub == ss:
                 sub = 0
                 oj += 1
+    if ss == 1:
+        return nv
     norm = 1.0 / (ss * ss)
     for i in range(h_out):
         for j in range(w_out):
             for ch in range(3):
                 v = acc[i, j, ch] * norm + 0.5
                 out[i, j, ch] = 255 if v >= 255.0 else (0 if v <= 0.0 else np.uint8(v))
-    return k_static
+    return nv
 
 
 @numba.njit(cache=True)
