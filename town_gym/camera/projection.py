@@ -146,8 +146,9 @@ def ground_lookup(cfg: CameraConfig, supersample: int | None = None) -> tuple[np
 
     Returns:
         ``(points, footprint)``: ``(Hn, Wn, 2)`` ground points x, y relative to the car centre
-        (NaN for rays at or above the horizon) and ``(Hn, Wn)`` the side of the square with the
-        same ground area as one (sub)pixel, m (NaN above the horizon).
+        (NaN for rays at or above the horizon) and ``(Hn, Wn)`` the longer side of one
+        (sub)pixel's ground footprint, m (NaN above the horizon): isotropic mip-mapping picks the
+        level from it, so that no ground feature is thinner than a texel of the level sampled.
     """
     n = cfg.supersample if supersample is None else supersample
 
@@ -166,5 +167,4 @@ def ground_lookup(cfg: CameraConfig, supersample: int | None = None) -> tuple[np
     g = hit(0.0, 0.0)
     gu = hit(0.5, 0.0) - hit(-0.5, 0.0)
     gv = hit(0.0, 0.5) - hit(0.0, -0.5)
-    area = np.abs(gu[..., 0] * gv[..., 1] - gu[..., 1] * gv[..., 0])
-    return g, np.sqrt(area)
+    return g, np.maximum(np.hypot(gu[..., 0], gu[..., 1]), np.hypot(gv[..., 0], gv[..., 1]))

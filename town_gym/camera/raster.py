@@ -29,7 +29,7 @@ from typing import Any
 import numba
 import numpy as np
 
-RASTER_VERSION = 1
+RASTER_VERSION = 2
 
 _SURFACES = ("road", "sidewalk", "curb", "grass", "plaza", "median", "shoulder", "parking", "water",
              "bridge", "other_surface")
@@ -284,6 +284,8 @@ def paint_level0(town: Any, params: RasterParams) -> tuple[np.ndarray, float, fl
     for s in town.surfaces:
         _fill_polygon(img, x0, y0, res, np.ascontiguousarray(s.polygon, dtype=np.float64),
                       _class_of(s.kind, "other_surface"), False)
+    # a line thinner than 1.2 texels would break into dashes where it runs diagonally
+    min_half = 0.6 * res
     for m in town.markings:
         pts = np.ascontiguousarray(m.points, dtype=np.float64)
         if len(pts) < 2:
@@ -293,10 +295,11 @@ def paint_level0(town: Any, params: RasterParams) -> tuple[np.ndarray, float, fl
             line = width / 3.0
             for off in (-line, line):
                 _draw_polyline(img, x0, y0, res, np.ascontiguousarray(_offset_polyline(pts, off)),
-                               line / 2.0, CLASS_INDEX["double_yellow"], 1.0, 0.0)
+                               max(line / 2.0, min_half), CLASS_INDEX["double_yellow"], 1.0, 0.0)
         else:
             on, off = (params.dash_length, params.gap_length) if m.kind == "broken_white" else (1.0, 0.0)
-            _draw_polyline(img, x0, y0, res, pts, width / 2.0, _class_of(m.kind, "solid_white"), on, off)
+            _draw_polyline(img, x0, y0, res, pts, max(width / 2.0, min_half), _class_of(m.kind, "solid_white"),
+                           on, off)
     for st in town.structures:
         _fill_polygon(img, x0, y0, res, np.ascontiguousarray(st.polygon, dtype=np.float64),
                       _class_of(st.kind, "other_structure"), False)

@@ -5,7 +5,7 @@ Nothing is redrawn from the town's polygons per frame:
 * **Ground.** Every (sub)pixel ray's ground intersection is fixed in the camera frame (the ground
   is flat), so it is computed once (:func:`town_gym.camera.projection.ground_lookup`), moved by the
   ego pose and gathered from the raster. The mip level comes from the ray's ground footprint
-  (the side of the square of equal area), so distant markings fade instead of shimmering.
+  (its longer side), so thin and distant markings fade instead of breaking up or shimmering.
 * **Vertical structures** (facades, barriers, tunnel walls, poles; other vehicles as boxes) are
   ray cast exactly per (sub)pixel: the front-facing edges near the camera are found through a
   uniform grid, binned to the image columns whose rays can cross them and sorted by distance; a

@@ -1,0 +1,97 @@
+"""Write the front-camera view at the start, a junction and a curve of one route per town.
+
+    .venv/bin/python examples/render_camera_views.py            # -> docs/images/camera_<Town>_<where>.png
+    .venv/bin/python examples/render_camera_views.py --out /tmp/views --scale 2
+
+Each PNG is exactly the 128 x 128 ``camera`` observation (``--scale`` enlarges it with nearest
+neighbour for viewing). ``camera_views.png`` puts them all on one sheet, a row per town.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import types
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageDraw
+
+from town_gym.camera.observation import CameraObservation
+from town_gym.config import make_config
+from town_gym.towns import TOWN_NAMES, get_town
+
+JUNCTION_TAGS = ("junction", "roundabout", "michigan", "ramp", "turn", "five_leg", "t_junction")
+
+
+def pick_route(town):
+    """The route with a junction and the sharpest curve (ties: the lower name)."""
+    def score(route):
+        dh = np.abs(np.diff(np.unwrap(route.heading)))
+        has_junction = any(lane in town.junction_lanes for lane in route.lanes)
+        return (has_junction, float(dh.max() / 0.5 if len(dh) else 0.0) > 0.02, -int(route.name[1:]))
+    return max(town.routes.values(), key=score)
+
+
+def view_indices(town, route, lead: float = 12.0) -> dict[str, int]:
+    """Path indices of the three views: start, ``lead`` m before the first junction, before the sharpest curve."""
+    s = np.asarray(route.s)
+    lop = np.asarray(route.lane_of_point)
+    junction = None
+    if len(lop) == len(s):
+        inside = [i for i in range(len(s)) if route.lanes[lop[i]] in town.junction_lanes]
+        if inside:
+            junction = int(np.searchsorted(s, max(s[inside[0]] - lead, 0.0)))
+    heading = np.unwrap(np.asarray(route.heading))
+    window = 10.0
+    ahead = np.searchsorted(s, np.minimum(s + window, s[-1]))
+    turn = np.abs(heading[ahead] - heading)
+    curve = int(np.argmax(turn))
+    if junction is None:
+        junction = int(len(s) // 2)
+    return {"start": 0, "junction": junction, "curve": max(curve - 1, 0)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default="docs/images", help="output folder")
+    ap.add_argument("--scale", type=int, default=1, help="nearest-neighbour enlargement of each PNG")
+    a = ap.parse_args()
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for name in TOWN_NAMES:
+        if importlib.util.find_spec(f"town_gym.towns.{name.lower()}") is None:
+            print(f"{name}: not built yet, skipped")
+            continue
+        town = get_town(name)
+        route = pick_route(town)
+        cam = CameraObservation(make_config(towns=name, observation="camera"))
+        env = types.SimpleNamespace(town=town, vehicles=(), np_random=np.random.default_rng(0))
+        cam.reset(env)
+        row = []
+        for where, i in view_indices(town, route).items():
+            x, y = route.path[i]
+            env.ego = types.SimpleNamespace(x=float(x), y=float(y), yaw=float(route.heading[i]), length=4.72,
+                                            width=2.09)
+            img = cam.observe(env)
+            row.append(img)
+            path = out / f"camera_{name}_{where}.png"
+            Image.fromarray(img).resize((128 * a.scale, 128 * a.scale), Image.NEAREST).save(path)
+            print(f"{path}  ({route.name} {'/'.join(route.tags)}, s = {route.s[i]:.0f} m)")
+        rows.append((f"{name} {route.name}", row))
+    if rows:
+        s = 2
+        sheet = Image.new("RGB", (3 * 128 * s + 4 * 4, len(rows) * (128 * s + 18) + 4), (255, 255, 255))
+        draw = ImageDraw.Draw(sheet)
+        for r, (label, imgs) in enumerate(rows):
+            y = 4 + r * (128 * s + 18)
+            draw.text((4, y), f"{label}: start, junction, curve", fill=(0, 0, 0))
+            for c, img in enumerate(imgs):
+                sheet.paste(Image.fromarray(img).resize((128 * s, 128 * s), Image.NEAREST), (4 + c * (128 * s + 4), y + 14))
+        sheet.save(out / "camera_views.png")
+        print(out / "camera_views.png")
+
+
+if __name__ == "__main__":
+    main()
