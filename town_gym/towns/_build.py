@@ -146,9 +146,12 @@ class Pen:
 
     def arc(self, radius: float, angle_deg: float) -> Pen:
         """Append an arc of ``radius`` metres turning ``angle_deg`` degrees (positive: left)."""
-        ang = math.radians(angle_deg)
-        p = Piece(self.x, self.y, self.h, abs(ang) * radius, math.copysign(1.0 / radius, ang))
-        self._append(p)
+        # arcs longer than 90 deg are split: highway-env's CircularLane.local_coordinates wraps the
+        # phase to +-180 deg around the start, which breaks for longer arcs
+        n = max(1, int(math.ceil(abs(angle_deg) / 90.0 - 1e-9)))
+        ang = math.radians(angle_deg) / n
+        for _ in range(n):
+            self._append(Piece(self.x, self.y, self.h, abs(ang) * radius, math.copysign(1.0 / radius, ang)))
         return self
 
     def to_x(self, x: float) -> Pen:
@@ -185,6 +188,7 @@ class Road:
         barrier_sides: which edges get them: -1 right, +1 left.
         barrier_trim: per side, metres left without barrier at the road's (start, end), where a
             ramp merges or leaves.
+        barrier_gaps: arc-length ranges without any barrier (where another road crosses over).
         median_barrier: a barrier in the middle of the median.
         lights: street lights along the sidewalks.
         no_surface: arc-length ranges (s0, s1) where no surface/markings/sidewalk are painted (the
@@ -200,6 +204,7 @@ class Road:
     barrier: bool = False
     barrier_sides: tuple[int, ...] = (-1, 1)
     barrier_trim: dict[int, tuple[float, float]] = field(default_factory=dict)
+    barrier_gaps: list[tuple[float, float]] = field(default_factory=list)
     median_barrier: bool = False
     lights: bool = True
     no_surface: list[tuple[float, float]] = field(default_factory=list)
@@ -284,6 +289,14 @@ class Road:
         return [r for r in ranges if r[1] - r[0] > 0.05]
 
 
+def _minus(a: float, b: float, gaps: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The parts of [a, b] outside the gaps, dropping pieces shorter than 0.5 m."""
+    parts = [(a, b)]
+    for g0, g1 in gaps:
+        parts = [q for p0, p1 in parts for q in ((p0, min(p1, g0)), (max(p0, g1), p1))]
+    return [(p0, p1) for p0, p1 in parts if p1 - p0 > 0.5]
+
+
 def strip(road: Road, off0: float, off1: float, s0: float = 0.0, s1: float | None = None) -> np.ndarray:
     """Polygon between two offsets of a road over an arc-length range."""
     a = road.sample(off0, s0, s1)
@@ -352,8 +365,28 @@ class TownBuilder:
         self.ring_lanes: dict[str, dict[str, list[LaneId]]] = {}
 
     # ---- roads -----------------------------------------------------------------------------
-    def road(self, name: str, pen: Pen, n_fwd: int, n_bwd: int, **kw) -> Road:
-        """Add a road along the pen's pieces (see :class:`Road` for the keyword options)."""
+    def road(self, name: str, pen: Pen, n_fwd: int, n_bwd: int, *, attach_a: tuple[Road, str] | None = None,
+             attach_b: tuple[Road, str] | None = None, **kw) -> Road:
+        """Add a road along the pen's pieces (see :class:`Road` for the keyword options).
+
+        ``attach_a`` / ``attach_b`` = (other road, its end) join this road's end A / B to an end of
+        an existing road so that their lanes share nodes (lane i meets lane i of the same
+        direction); the two ends must coincide geometrically.
+        """
+        for mine, att in (("A", attach_a), ("B", attach_b)):
+            if att is None:
+                continue
+            other, end = att
+            if end == "B":
+                arriving, departing = self.node_fwd_end(other), self.node_bwd_start(other)
+            else:
+                arriving, departing = self.node_bwd_end(other), self.node_fwd_start(other)
+            if mine == "A":
+                kw.setdefault("fwd_from", arriving)
+                kw.setdefault("bwd_to", departing)
+            else:
+                kw.setdefault("bwd_from", arriving)
+                kw.setdefault("fwd_to", departing)
         if name in self.roads:
             raise ValueError(f"{self.name}: duplicate road name {name!r}")
         if any(c in name for c in "<>~.|"):
@@ -433,14 +466,14 @@ class TownBuilder:
                     self.curbs.append(Surface("curb", ccw(strip(road, edge, edge + side * CURB, s0, s1))))
                 if road.barrier and side in road.barrier_sides:
                     t0, t1 = road.barrier_trim.get(side, (0.0, 0.0))
-                    a, bb = max(s0, t0), min(s1, road.length - t1)
-                    if bb - a > 0.5:
+                    for a, bb in _minus(max(s0, t0), min(s1, road.length - t1), road.barrier_gaps):
                         self.structures.append(Structure(
                             "barrier", ccw(strip(road, edge + side * 0.4, edge + side * 0.9, a, bb)), 0.9))
                 if road.sidewalk and road.lights:
                     self._lights(road, edge + side * (CURB + 0.5), s0, s1)
             if road.median_barrier and road.median > 0:
-                self.structures.append(Structure("barrier", ccw(strip(road, -0.25, 0.25, s0, s1)), 0.9))
+                for a, bb in _minus(s0, s1, road.barrier_gaps):
+                    self.structures.append(Structure("barrier", ccw(strip(road, -0.25, 0.25, a, bb)), 0.9))
 
     def _lights(self, road: Road, off: float, s0: float, s1: float, spacing: float = 30.0) -> None:
         if s1 - s0 < 20:
@@ -579,7 +612,9 @@ class TownBuilder:
         if not surface:
             return
         # surface: polygon through the mouth corners with rounded corners between legs
-        order = sorted(range(len(info)), key=lambda k: info[k]["u"])
+        centroid = np.mean([a["ref"] for a in info], axis=0)
+        order = sorted(range(len(info)),
+                       key=lambda k: math.atan2(*(info[k]["ref"] - centroid)[::-1]) if len(info) > 2 else info[k]["u"])
         poly = []
         for n, k in enumerate(order):
             a = info[k]
@@ -812,8 +847,10 @@ def connector_pieces(p0: np.ndarray, h0: float, p1: np.ndarray, h1: float) -> li
             return [first, Piece(m[0], m[1], first.end_heading, r * a, -sgn / r)]
     elif abs(abs(th) - math.pi) < 1e-6 and abs(along) < 1e-6 and abs(across) > 1e-3:
         # U-turn (median crossover): a half circle
-        r = abs(across) / 2.0
-        return [Piece(p0[0], p0[1], h0, math.pi * r, math.copysign(1.0 / r, across))]
+        r = abs(across) / 2.0  # two quarter circles (see Pen.arc on long CircularLanes)
+        first = Piece(p0[0], p0[1], h0, math.pi * r / 2, math.copysign(1.0 / r, across))
+        m = first.point(first.length)
+        return [first, Piece(m[0], m[1], first.end_heading, math.pi * r / 2, math.copysign(1.0 / r, across))]
     elif abs(math.sin(th)) > 1e-3:
         c1, s1 = math.cos(h1), math.sin(h1)
         det = c0 * s1 - s0 * c1
