@@ -24,7 +24,7 @@ def rect(x0, y0, x1, y1):
     return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=float)
 
 
-def make_town(structures=(), ceilings=(), length=800.0, name="StraightTown", marking_width=0.15):
+def make_town(structures=(), ceilings=(), length=800.0, name="StraightTown", marking_width=0.15, markings=True):
     """A long straight two-lane-per-direction road running east from x = -50."""
     net = RoadNetwork()
     for i in range(2):
@@ -35,6 +35,8 @@ def make_town(structures=(), ceilings=(), length=800.0, name="StraightTown", mar
     markings = [Marking("double_yellow", np.array([[-50, 0.0], [length, 0.0]]), 0.3),
                 Marking("solid_white", np.array([[-50, 2 * LANE], [length, 2 * LANE]]), marking_width),
                 Marking("solid_white", np.array([[-50, -2 * LANE], [length, -2 * LANE]]), marking_width)]
+    if not markings:
+        markings = []
     return Town(name, None, net, surfaces, markings, structures, ceilings, [], bounds=(-60.0, -80.0, length + 10, 80.0))
 
 
@@ -98,9 +100,12 @@ def test_horizon_row_matches_formula(plain, pitch):
 def test_marking_lands_in_predicted_column():
     town = make_town(marking_width=0.6)
     raster = load_or_build_raster(town, cache=False)
-    cfg = CameraConfig()
+    # sample level 0 everywhere: the geometry is checked without the mip filter's texel quantisation
+    cfg = CameraConfig(mip_bias=-8.0)
     img, _ = render(town, raster, cfg)
-    lum = img.astype(float).mean(axis=-1)
+    bare = make_town(markings=False)
+    plain_img, _ = render(bare, load_or_build_raster(bare, cache=False), cfg)
+    lum = np.abs(img.astype(float) - plain_img.astype(float)).sum(axis=-1)  # where the markings are
     for d in (6.0, 9.0, 12.0):
         row = int(math.floor(ground_row(d, cfg)))
         for lateral in (2 * LANE, -2 * LANE):  # the solid white edge lines, left and right
@@ -112,11 +117,10 @@ def test_marking_lands_in_predicted_column():
             dx = math.cos(p) - up * math.sin(p)
             dist = cfg.z / -dz * dx
             u, _, _ = project_vehicle(np.array([[cfg.x + dist, lateral - EGO_Y, 0.0]]), cfg)
-            expected = int(math.floor(u[0]))
             lo, hi = (0, 64) if lateral > 0 else (64, 128)
             seg = lum[row, lo:hi]
-            got = lo + int(np.argmax(seg))
-            assert abs(got - expected) <= 1, (d, lateral, got, expected)
+            got = lo + float(np.sum(seg * (np.arange(hi - lo) + 0.5)) / np.sum(seg))  # centre of the marking
+            assert abs(got - u[0]) <= 1.0, (d, lateral, got, u[0])
     # the double yellow centre line is left of the ego, hence left of the image centre
     row = int(ground_row(8.0, cfg))
     yellow = (img[row, :, 0].astype(int) - img[row, :, 2].astype(int)) > 40
