@@ -289,6 +289,89 @@ def _near_kernel(x, y, k0, k1, segs, fl, it, out_lane, out_s, out_lat, out_d):  
 
 
 @numba.njit(cache=True)
+def _closest_kernel(x, y, heading, use_heading, grid, ptr, segs, fl, it, lengths, margin):  # pragma: no cover
+    """Lane number minimising highway-env's lane distance, searching grid rings outwards."""
+    nx = int(grid[3])
+    ny = int(grid[4])
+    cell = 1.0 / grid[2]
+    cx0 = int(math.floor((x - grid[0]) * grid[2]))
+    cy0 = int(math.floor((y - grid[1]) * grid[2]))
+    best = 1e300
+    best_lane = -1
+    max_ring = max(nx, ny) + abs(cx0) + abs(cy0)
+    for ring in range(max_ring + 1):
+        for iy in range(cy0 - ring, cy0 + ring + 1):
+            if iy < 0 or iy >= ny:
+                continue
+            on_edge_y = iy == cy0 - ring or iy == cy0 + ring
+            step = 1 if on_edge_y else 2 * ring
+            ix = cx0 - ring
+            while ix <= cx0 + ring:
+                if 0 <= ix < nx:
+                    c = iy * nx + ix
+                    for k in range(ptr[c], ptr[c + 1]):
+                        j = segs[k]
+                        ln = it[j, _LANE]
+                        if it[j, _ARC] == 1:
+                            ddx = x - fl[j, _CX]
+                            ddy = y - fl[j, _CY]
+                            r = math.sqrt(ddx * ddx + ddy * ddy)
+                            dphi = math.atan2(ddy, ddx) - fl[j, _PHI]
+                            dphi = (dphi + math.pi) % (2.0 * math.pi) - math.pi
+                            rad = fl[j, _R]
+                            sl = fl[j, _DIR] * dphi * rad
+                            slen = fl[j, _SLEN]
+                            tc = sl
+                            if tc < 0.0 and it[j, _FIRST] == 0:
+                                tc = 0.0
+                            if tc > slen and it[j, _LAST] == 0:
+                                tc = slen
+                            if tc == sl:
+                                d = abs(rad - r)
+                            else:
+                                ph = fl[j, _PHI] + fl[j, _DIR] * tc / rad
+                                ex = ddx - rad * math.cos(ph)
+                                ey = ddy - rad * math.sin(ph)
+                                d = math.sqrt(ex * ex + ey * ey)
+                            s = fl[j, _S0] + tc
+                            h = fl[j, _PHI] + fl[j, _DIR] * (tc / rad + 0.5 * math.pi)
+                        else:
+                            dx = x - fl[j, _AX]
+                            dy = y - fl[j, _AY]
+                            ux = fl[j, _UX]
+                            uy = fl[j, _UY]
+                            t = dx * ux + dy * uy
+                            tc = t
+                            if tc < 0.0 and it[j, _FIRST] == 0:
+                                tc = 0.0
+                            if tc > fl[j, _LEN] and it[j, _LAST] == 0:
+                                tc = fl[j, _LEN]
+                            if tc == t:
+                                d = abs(ux * dy - uy * dx)
+                            else:
+                                px = dx - tc * ux
+                                py = dy - tc * uy
+                                d = math.sqrt(px * px + py * py)
+                            s = fl[j, _S0] + tc * fl[j, _SCALE]
+                            h = math.atan2(uy, ux)
+                        if s < 0.0:
+                            d += -s
+                        if s > lengths[ln]:
+                            d += s - lengths[ln]
+                        if use_heading:
+                            e = heading - h
+                            e = (e + math.pi) % (2.0 * math.pi) - math.pi
+                            d += abs(e)
+                        if d < best:
+                            best = d
+                            best_lane = ln
+                ix += step if step > 0 else 1
+        if best_lane >= 0 and best <= ring * cell + margin:
+            break
+    return best_lane
+
+
+@numba.njit(cache=True)
 def _over_length(out_s, out_d, lengths, out_lane, count):  # pragma: no cover
     for m in range(count):
         extra = out_s[m] - lengths[out_lane[m]]
@@ -413,8 +496,16 @@ class LaneIndex:
             ``|lat| <= width / 2`` (lat positive to the left of the lane direction), metres.
         """
         n = _locate_kernel(
-            float(x), float(y), self._grid, self._surf_ptr, self._surf_segs, self._fl, self._it,
-            self._buf_lane, self._buf_s, self._buf_lat,
+            float(x),
+            float(y),
+            self._grid,
+            self._surf_ptr,
+            self._surf_segs,
+            self._fl,
+            self._it,
+            self._buf_lane,
+            self._buf_s,
+            self._buf_lat,
         )
         ids = self.lane_ids
         return [(ids[self._buf_lane[k]], float(self._buf_s[k]), float(self._buf_lat[k])) for k in range(n)]
@@ -422,8 +513,16 @@ class LaneIndex:
     def lanes_at(self, x: float, y: float) -> list[LaneId]:
         """Lanes whose surface contains the point (x, y), metres."""
         n = _locate_kernel(
-            float(x), float(y), self._grid, self._surf_ptr, self._surf_segs, self._fl, self._it,
-            self._buf_lane, self._buf_s, self._buf_lat,
+            float(x),
+            float(y),
+            self._grid,
+            self._surf_ptr,
+            self._surf_segs,
+            self._fl,
+            self._it,
+            self._buf_lane,
+            self._buf_s,
+            self._buf_lat,
         )
         ids = self.lane_ids
         buf = self._buf_lane
@@ -432,8 +531,16 @@ class LaneIndex:
     def lane_numbers_at(self, x: float, y: float) -> np.ndarray:
         """Like :meth:`lanes_at` but returns lane numbers (positions in ``lane_ids``), a new array."""
         n = _locate_kernel(
-            float(x), float(y), self._grid, self._surf_ptr, self._surf_segs, self._fl, self._it,
-            self._buf_lane, self._buf_s, self._buf_lat,
+            float(x),
+            float(y),
+            self._grid,
+            self._surf_ptr,
+            self._surf_segs,
+            self._fl,
+            self._it,
+            self._buf_lane,
+            self._buf_s,
+            self._buf_lat,
         )
         return self._buf_lane[:n].copy()
 
@@ -466,31 +573,42 @@ class LaneIndex:
             heading: optional heading, radians.
 
         Returns:
-            The lane id with the smallest distance (scanning every lane only when no lane passes
-            within ``near_margin`` of the point).
+            The lane id with the smallest distance. The search visits grid cells in rings around
+            the point and stops as soon as no unvisited lane can be closer.
         """
-        x, y = float(x), float(y)
-        for everything in (False, True):
-            n = self._near(x, y, everything)
-            if n == 0:
-                continue
-            d = self._buf_d[:n].copy()
-            if heading is not None:
-                for k in range(n):
-                    lane = self.lanes[self._buf_lane[k]]
-                    d[k] += abs(_wrap(heading - lane.heading_at(float(self._buf_s[k]))))
-            k = int(np.argmin(d))
-            if everything or d[k] <= self.near_margin:
-                return self.lane_ids[self._buf_lane[k]]
-        raise ValueError("the town has no lanes")
+        ln = _closest_kernel(
+            float(x),
+            float(y),
+            0.0 if heading is None else float(heading),
+            heading is not None,
+            self._grid,
+            self._near_ptr,
+            self._near_segs,
+            self._fl,
+            self._it,
+            self.lengths,
+            self.near_margin,
+        )
+        if ln < 0:
+            raise ValueError("the town has no lanes")
+        return self.lane_ids[ln]
 
     def lane_coordinates(self, lane_id: LaneId, x: float, y: float) -> tuple[float, float]:
         """Lane coordinates (s, lat) of a point w.r.t. one lane, metres (ends extended straight)."""
         n = self.number[lane_id]
         rows = self._lane_rows(n)
         _near_kernel(
-            float(x), float(y), 0, len(rows), rows, self._fl, self._it,
-            self._buf_lane, self._buf_s, self._buf_lat, self._buf_d,
+            float(x),
+            float(y),
+            0,
+            len(rows),
+            rows,
+            self._fl,
+            self._it,
+            self._buf_lane,
+            self._buf_s,
+            self._buf_lat,
+            self._buf_d,
         )
         return float(self._buf_s[0]), float(self._buf_lat[0])
 
@@ -571,8 +689,12 @@ class Town:
         if bounds is None:
             pts = [p.polygon for p in self.surfaces] + [c for c in self.lane_index.centrelines]
             allp = np.concatenate(pts)
-            bounds = (float(allp[:, 0].min()), float(allp[:, 1].min()),
-                      float(allp[:, 0].max()), float(allp[:, 1].max()))
+            bounds = (
+                float(allp[:, 0].min()),
+                float(allp[:, 1].min()),
+                float(allp[:, 0].max()),
+                float(allp[:, 1].max()),
+            )
         self.bounds = bounds
         self.routes: dict[str, Route] = {}
 
@@ -621,5 +743,7 @@ class Town:
         return out
 
     def __repr__(self) -> str:
-        return (f"Town({self.name!r}, lanes={len(self.lane_ids)}, junction_lanes={len(self.junction_lanes)}, "
-                f"routes={sorted(self.routes)})")
+        return (
+            f"Town({self.name!r}, lanes={len(self.lane_ids)}, junction_lanes={len(self.junction_lanes)}, "
+            f"routes={sorted(self.routes)})"
+        )

@@ -9,12 +9,21 @@ import numpy as np
 from town_gym.town import Town
 
 SURFACE_COLOURS = {
-    "road": "#5a5a5e", "sidewalk": "#b9b4a8", "curb": "#8f8a80", "grass": "#7da861", "median": "#9a9a8e",
-    "water": "#5b8fc9", "plaza": "#cfc8b6",
+    "road": "#5a5a5e",
+    "sidewalk": "#b9b4a8",
+    "curb": "#8f8a80",
+    "grass": "#7da861",
+    "median": "#9a9a8e",
+    "water": "#5b8fc9",
+    "plaza": "#cfc8b6",
 }
 STRUCTURE_COLOURS = {
-    "building": "#c9896b", "barrier": "#e0e0e0", "tunnel_wall": "#6d4c41", "pole": "#202020",
-    "pillar": "#303030", "wall": "#8d6e63",
+    "building": "#c9896b",
+    "barrier": "#e0e0e0",
+    "tunnel_wall": "#6d4c41",
+    "pole": "#202020",
+    "pillar": "#303030",
+    "wall": "#8d6e63",
 }
 MARKING_STYLES = {
     "broken_white": dict(color="white", lw=0.5, ls=(0, (3, 4))),
@@ -25,8 +34,15 @@ MARKING_STYLES = {
 ROUTE_COLOURS = ("#e41a1c", "#377eb8", "#4daf4a", "#984ea3", "#ff7f00", "#a6d854")
 
 
-def plot_town_map(town: Town, path: str | Path | None = None, *, routes: bool = True, dpi: int = 150,
-                  size_in: float = 10.0, extent: tuple[float, float, float, float] | None = None):
+def plot_town_map(
+    town: Town,
+    path: str | Path | None = None,
+    *,
+    routes: bool = True,
+    dpi: int = 150,
+    size_in: float = 10.0,
+    extent: tuple[float, float, float, float] | None = None,
+):
     """Draw the town: ground, buildings and walls, ceilings, markings and the routes R0-R5.
 
     Args:
@@ -62,15 +78,26 @@ def plot_town_map(town: Town, path: str | Path | None = None, *, routes: bool = 
         else:
             runs.append((s.kind, [s.polygon]))
     for kind, polys in runs:
-        ax.add_collection(PolyCollection(polys, facecolors=SURFACE_COLOURS.get(kind, "#999999"),
-                                         edgecolors="none", zorder=1))
+        ax.add_collection(
+            PolyCollection(
+                polys, facecolors=SURFACE_COLOURS.get(kind, "#999999"), edgecolors="none", zorder=1
+            )
+        )
     for m_kind, style in MARKING_STYLES.items():
         lines = [m.points for m in town.markings if m.kind == m_kind]
         if lines:
             ax.add_collection(LineCollection(lines, zorder=2, **style))
     if town.ceilings:
-        ax.add_collection(PolyCollection([c.polygon for c in town.ceilings], facecolors="#303030",
-                                         alpha=0.35, edgecolors="#202020", lw=0.4, zorder=4))
+        ax.add_collection(
+            PolyCollection(
+                [c.polygon for c in town.ceilings],
+                facecolors="#303030",
+                alpha=0.35,
+                edgecolors="#202020",
+                lw=0.4,
+                zorder=4,
+            )
+        )
     for kind, colour in STRUCTURE_COLOURS.items():
         sts = [s for s in town.structures if s.kind == kind]
         if not sts:
@@ -82,30 +109,48 @@ def plot_town_map(town: Town, path: str | Path | None = None, *, routes: bool = 
             faces = [tuple(base * f) for f in shade]
         else:
             faces = colour
-        ax.add_collection(PolyCollection([s.polygon for s in sts], facecolors=faces, edgecolors="#3b3b3b",
-                                         lw=0.2, zorder=3))
+        ax.add_collection(
+            PolyCollection([s.polygon for s in sts], facecolors=faces, edgecolors="#3b3b3b", lw=0.2, zorder=3)
+        )
     if routes:
         for k, (name, r) in enumerate(sorted(town.routes.items())):
             c = ROUTE_COLOURS[k % len(ROUTE_COLOURS)]
             ax.plot(r.path[:, 0], r.path[:, 1], color=c, lw=2.2, alpha=0.9, zorder=5, solid_capstyle="round")
             ax.plot(*r.goal, "o", color=c, ms=6, mec="black", mew=0.6, zorder=6)
             x, y, hd = r.start
-            ax.annotate("", xy=(x + 8 * np.cos(hd), y + 8 * np.sin(hd)), xytext=(x, y), zorder=6,
-                        arrowprops=dict(arrowstyle="-|>", color=c, lw=1.5))
+            ax.annotate(
+                "",
+                xy=(x + 8 * np.cos(hd), y + 8 * np.sin(hd)),
+                xytext=(x, y),
+                zorder=6,
+                arrowprops=dict(arrowstyle="-|>", color=c, lw=1.5),
+            )
             # label beside the start, on the left of the start heading, staggered by route
             lx = x - (6 + 4 * (k % 2)) * np.sin(hd)
             ly = y + (6 + 4 * (k % 2)) * np.cos(hd)
-            ax.text(lx, ly, name, color="black", fontsize=8, fontweight="bold", zorder=7,
-                    ha="center", va="center",
-                    bbox=dict(boxstyle="round,pad=0.15", fc=c, ec="black", lw=0.4, alpha=0.9))
+            ax.text(
+                lx,
+                ly,
+                name,
+                color="black",
+                fontsize=8,
+                fontweight="bold",
+                zorder=7,
+                ha="center",
+                va="center",
+                bbox=dict(boxstyle="round,pad=0.15", fc=c, ec="black", lw=0.4, alpha=0.9),
+            )
     ax.set_xlim(xmin - pad, xmax + pad)
     ax.set_ylim(ymin - pad, ymax + pad)  # y grows upwards: north up
     ax.set_aspect("equal")
     ax.set_xlabel("x east (m)")
     ax.set_ylabel("y north (m)")
     n_lanes = len(town.lane_ids)
-    ax.set_title(f"{town.name}: {n_lanes} lanes ({len(town.junction_lanes)} in junctions), "
-                 f"{sum(s.kind == 'building' for s in town.structures)} buildings", fontsize=9)
+    ax.set_title(
+        f"{town.name}: {n_lanes} lanes ({len(town.junction_lanes)} in junctions), "
+        f"{sum(s.kind == 'building' for s in town.structures)} buildings",
+        fontsize=9,
+    )
     fig.tight_layout()
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)

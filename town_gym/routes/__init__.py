@@ -50,8 +50,10 @@ def load_routes(town: Town, table: Mapping[str, Mapping] | None = None) -> dict[
     missing = [r for r in ROUTE_NAMES if r not in table]
     extra = [r for r in table if r not in ROUTE_NAMES]
     if missing or extra:
-        raise ValueError(f"{town.name} route table must have exactly {', '.join(ROUTE_NAMES)}; "
-                         f"missing {missing}, unexpected {extra}")
+        raise ValueError(
+            f"{town.name} route table must have exactly {', '.join(ROUTE_NAMES)}; "
+            f"missing {missing}, unexpected {extra}"
+        )
     return {name: build_route(town, name, table[name]) for name in ROUTE_NAMES}
 
 
@@ -79,7 +81,8 @@ def build_route(town: Town, name: str, spec: Mapping) -> Route:
                 f"{where}: lanes do not connect between lane {k} {lanes[k]!r} (ends at "
                 f"({end[0]:.2f}, {end[1]:.2f})) and lane {k + 1} {lanes[k + 1]!r} (starts at "
                 f"({start[0]:.2f}, {start[1]:.2f})): {gap:.2f} m apart, headings differ by "
-                f"{math.degrees(turn):.1f} deg (at most {CONNECT_TOL} m and 5 deg)")
+                f"{math.degrees(turn):.1f} deg (at most {CONNECT_TOL} m and 5 deg)"
+            )
     try:
         sx, sy, sh_deg = (float(v) for v in spec["start"])
         gx, gy = (float(v) for v in spec["goal"])
@@ -88,16 +91,22 @@ def build_route(town: Town, name: str, spec: Mapping) -> Route:
     first, last = town.lane(lanes[0]), town.lane(lanes[-1])
     s0, lat0 = first.local_coordinates(np.array([sx, sy]))
     if not (MIN_START_S <= s0 <= first.length) or abs(lat0) > first.width_at(s0) / 2:
-        raise ValueError(f"{where}: start ({sx:.2f}, {sy:.2f}) is not on the first lane {lanes[0]!r} at least "
-                         f"{MIN_START_S} m after its start (s={s0:.2f} m, lat={lat0:.2f} m)")
+        raise ValueError(
+            f"{where}: start ({sx:.2f}, {sy:.2f}) is not on the first lane {lanes[0]!r} at least "
+            f"{MIN_START_S} m after its start (s={s0:.2f} m, lat={lat0:.2f} m)"
+        )
     dh = abs(_wrap(math.radians(sh_deg) - first.heading_at(s0)))
     if dh > math.radians(15):
-        raise ValueError(f"{where}: start heading {sh_deg:.1f} deg is {math.degrees(dh):.1f} deg off the lane "
-                         f"direction (at most 15 deg)")
+        raise ValueError(
+            f"{where}: start heading {sh_deg:.1f} deg is {math.degrees(dh):.1f} deg off the lane "
+            f"direction (at most 15 deg)"
+        )
     s1, lat1 = last.local_coordinates(np.array([gx, gy]))
     if not (0.0 <= s1 <= last.length - MIN_GOAL_MARGIN) or abs(lat1) > last.width_at(s1) / 2:
-        raise ValueError(f"{where}: goal ({gx:.2f}, {gy:.2f}) is not on the last lane {lanes[-1]!r} at least "
-                         f"{MIN_GOAL_MARGIN} m before its end (s={s1:.2f} m of {last.length:.2f}, lat={lat1:.2f})")
+        raise ValueError(
+            f"{where}: goal ({gx:.2f}, {gy:.2f}) is not on the last lane {lanes[-1]!r} at least "
+            f"{MIN_GOAL_MARGIN} m before its end (s={s1:.2f} m of {last.length:.2f}, lat={lat1:.2f})"
+        )
     if len(lanes) == 1 and s1 <= s0:
         raise ValueError(f"{where}: goal lies behind the start on the single lane")
     pts, heads, owner = [], [], []
@@ -126,9 +135,18 @@ def build_route(town: Town, name: str, spec: Mapping) -> Route:
         raise ValueError(f"{where}: give at least one tag")
     for arr in (path, s, heading):
         arr.setflags(write=False)
-    return Route(name=name, town=town.name, lanes=tuple(lanes), start=(sx, sy, math.radians(sh_deg)),
-                 goal=(gx, gy), path=path, s=s, heading=heading, tags=tags,
-                 lane_of_point=np.concatenate(owner))
+    return Route(
+        name=name,
+        town=town.name,
+        lanes=tuple(lanes),
+        start=(sx, sy, math.radians(sh_deg)),
+        goal=(gx, gy),
+        path=path,
+        s=s,
+        heading=heading,
+        tags=tags,
+        lane_of_point=np.concatenate(owner),
+    )
 
 
 def _wrap(a: float) -> float:

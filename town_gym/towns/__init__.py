@@ -54,5 +54,12 @@ def get_town(name: str) -> Town:
     return _cached(check_town_name(name))
 
 
-__all__ = ["DOMAIN_LABELS", "HELDOUT_TOWNS", "SOURCE_TOWNS", "TOWN_NAMES", "build_town", "check_town_name",
-           "get_town"]
+__all__ = [
+    "DOMAIN_LABELS",
+    "HELDOUT_TOWNS",
+    "SOURCE_TOWNS",
+    "TOWN_NAMES",
+    "build_town",
+    "check_town_name",
+    "get_town",
+]

@@ -41,7 +41,9 @@ def wrap(a: float) -> float:
     return -((-a + math.pi) % (2.0 * math.pi) - math.pi)
 
 
-def arc_lane(center, radius: float, phi_start: float, phi_end: float, width: float = LANE_WIDTH) -> CircularLane:
+def arc_lane(
+    center, radius: float, phi_start: float, phi_end: float, width: float = LANE_WIDTH
+) -> CircularLane:
     """A highway-env ``CircularLane`` from polar angles in our y-up frame.
 
     highway-env's ``clockwise`` flag is named for its y-down drawing: ``clockwise=True`` makes the
@@ -88,10 +90,12 @@ class Piece:
         """Point at arc length ``t`` along the piece, shifted ``off`` metres to its left."""
         h = self.heading
         if self.curvature == 0.0:
-            return np.array([
-                self.x + t * math.cos(h) - off * math.sin(h),
-                self.y + t * math.sin(h) + off * math.cos(h),
-            ])
+            return np.array(
+                [
+                    self.x + t * math.cos(h) - off * math.sin(h),
+                    self.y + t * math.sin(h) + off * math.cos(h),
+                ]
+            )
         hh = h + self.curvature * t
         r = 1.0 / self.curvature
         cx, cy = self.x - r * math.sin(h), self.y + r * math.cos(h)
@@ -101,7 +105,9 @@ class Piece:
         """Heading at arc length ``t``, radians."""
         return self.heading + self.curvature * t
 
-    def sample(self, off: float = 0.0, t0: float = 0.0, t1: float | None = None, ds: float = 1.0) -> np.ndarray:
+    def sample(
+        self, off: float = 0.0, t0: float = 0.0, t1: float | None = None, ds: float = 1.0
+    ) -> np.ndarray:
         """(N, 2) samples between ``t0`` and ``t1`` at offset ``off`` (two points for a line)."""
         t1 = self.length if t1 is None else t1
         n = 2 if self.curvature == 0.0 else max(2, int(math.ceil(abs(t1 - t0) / ds)) + 1)
@@ -365,8 +371,17 @@ class TownBuilder:
         self.ring_lanes: dict[str, dict[str, list[LaneId]]] = {}
 
     # ---- roads -----------------------------------------------------------------------------
-    def road(self, name: str, pen: Pen, n_fwd: int, n_bwd: int, *, attach_a: tuple[Road, str] | None = None,
-             attach_b: tuple[Road, str] | None = None, **kw) -> Road:
+    def road(
+        self,
+        name: str,
+        pen: Pen,
+        n_fwd: int,
+        n_bwd: int,
+        *,
+        attach_a: tuple[Road, str] | None = None,
+        attach_b: tuple[Road, str] | None = None,
+        **kw,
+    ) -> Road:
         """Add a road along the pen's pieces (see :class:`Road` for the keyword options).
 
         ``attach_a`` / ``attach_b`` = (other road, its end) join this road's end A / B to an end of
@@ -438,10 +453,13 @@ class TownBuilder:
     def _road_scenery(self, road: Road) -> None:
         w_half = 0.5 * LANE_WIDTH
         for s0, s1 in road.painted_ranges():
-            self.road_surfaces.append(Surface("road", ccw(strip(road, road.right_edge, road.left_edge, s0, s1))))
+            self.road_surfaces.append(
+                Surface("road", ccw(strip(road, road.right_edge, road.left_edge, s0, s1)))
+            )
             if road.median > 0:
                 self.road_surfaces.append(
-                    Surface("median", ccw(strip(road, -road.median / 2, road.median / 2, s0, s1))))
+                    Surface("median", ccw(strip(road, -road.median / 2, road.median / 2, s0, s1)))
+                )
             # markings: lane lines of both directions
             for i in range(road.n_fwd - 1):
                 self.markings.append(Marking("broken_white", road.sample(road.off_fwd(i) - w_half, s0, s1)))
@@ -462,13 +480,17 @@ class TownBuilder:
             for side, edge in ((-1, road.right_edge), (1, road.left_edge)):
                 if road.sidewalk:
                     self.side_surfaces.append(
-                        Surface("sidewalk", ccw(strip(road, edge, edge + side * (SIDEWALK + CURB), s0, s1))))
+                        Surface("sidewalk", ccw(strip(road, edge, edge + side * (SIDEWALK + CURB), s0, s1)))
+                    )
                     self.curbs.append(Surface("curb", ccw(strip(road, edge, edge + side * CURB, s0, s1))))
                 if road.barrier and side in road.barrier_sides:
                     t0, t1 = road.barrier_trim.get(side, (0.0, 0.0))
                     for a, bb in _minus(max(s0, t0), min(s1, road.length - t1), road.barrier_gaps):
-                        self.structures.append(Structure(
-                            "barrier", ccw(strip(road, edge + side * 0.4, edge + side * 0.9, a, bb)), 0.9))
+                        self.structures.append(
+                            Structure(
+                                "barrier", ccw(strip(road, edge + side * 0.4, edge + side * 0.9, a, bb)), 0.9
+                            )
+                        )
                 if road.sidewalk and road.lights:
                     self._lights(road, edge + side * (CURB + 0.5), s0, s1)
             if road.median_barrier and road.median > 0:
@@ -483,8 +505,17 @@ class TownBuilder:
             p = road.point(float(s), off)
             self.structures.append(Structure("pole", box(p[0], p[1], 0.3, 0.3, road.heading(float(s))), 6.0))
 
-    def wall(self, road: Road, s0: float, s1: float, kind: str = "wall", height: float = 1.0,
-             gap: float = 0.3, thickness: float = 0.4, sides: tuple[int, ...] = (-1, 1)) -> None:
+    def wall(
+        self,
+        road: Road,
+        s0: float,
+        s1: float,
+        kind: str = "wall",
+        height: float = 1.0,
+        gap: float = 0.3,
+        thickness: float = 0.4,
+        sides: tuple[int, ...] = (-1, 1),
+    ) -> None:
         """Walls along a road's edges between arc lengths (bridge parapets, tunnel walls)."""
         for side in sides:
             edge = road.right_edge if side < 0 else road.left_edge
@@ -551,11 +582,20 @@ class TownBuilder:
         self.connectors[key] = ids
         return ids
 
-    def junction(self, name: str, legs: list[tuple[Road, str]], *, forbid: tuple = (),
-                 turns: tuple[str, ...] = ("through", "left", "right"), stop_lines: bool = True,
-                 sidewalk: bool | None = None, through_lanes: str = "all",
-                 uturns: tuple[tuple[int, int, int], ...] = (), surface: bool = True,
-                 max_turn_deg: float = 160.0) -> None:
+    def junction(
+        self,
+        name: str,
+        legs: list[tuple[Road, str]],
+        *,
+        forbid: tuple = (),
+        turns: tuple[str, ...] = ("through", "left", "right"),
+        stop_lines: bool = True,
+        sidewalk: bool | None = None,
+        through_lanes: str = "all",
+        uturns: tuple[tuple[int, int, int], ...] = (),
+        surface: bool = True,
+        max_turn_deg: float = 160.0,
+    ) -> None:
         """Join road ends with connector lanes and paint the junction area.
 
         Args:
@@ -582,8 +622,18 @@ class TownBuilder:
                 plus, minus = road.point(t, road.left_edge), road.point(t, road.right_edge)
             else:
                 plus, minus = road.point(t, road.right_edge), road.point(t, road.left_edge)
-            info.append(dict(road=road, end=end, ref=ref, u=wrap(u), plus=plus, minus=minus,
-                             lin=self.lanes_in(road, end), lout=self.lanes_out(road, end)))
+            info.append(
+                dict(
+                    road=road,
+                    end=end,
+                    ref=ref,
+                    u=wrap(u),
+                    plus=plus,
+                    minus=minus,
+                    lin=self.lanes_in(road, end),
+                    lout=self.lanes_out(road, end),
+                )
+            )
         forbid = {tuple(f) for f in forbid}
         for ia, la in enumerate(info):
             for ib, lb in enumerate(info):
@@ -613,8 +663,10 @@ class TownBuilder:
             return
         # surface: polygon through the mouth corners with rounded corners between legs
         centroid = np.mean([a["ref"] for a in info], axis=0)
-        order = sorted(range(len(info)),
-                       key=lambda k: math.atan2(*(info[k]["ref"] - centroid)[::-1]) if len(info) > 2 else info[k]["u"])
+        order = sorted(
+            range(len(info)),
+            key=lambda k: math.atan2(*(info[k]["ref"] - centroid)[::-1]) if len(info) > 2 else info[k]["u"],
+        )
         poly = []
         for n, k in enumerate(order):
             a = info[k]
@@ -640,8 +692,9 @@ class TownBuilder:
                     o0, o1 = -road.median / 2, road.right_edge
                 else:
                     o0, o1 = road.median / 2, road.left_edge
-                self.markings.append(Marking("stop_line", np.array([road.point(t, o0), road.point(t, o1)]),
-                                             width=0.4))
+                self.markings.append(
+                    Marking("stop_line", np.array([road.point(t, o0), road.point(t, o1)]), width=0.4)
+                )
 
     def _corner_walk(self, corner: np.ndarray) -> None:
         d = np.gradient(corner, axis=0)
@@ -653,8 +706,15 @@ class TownBuilder:
         self.curbs.append(Surface("curb", ccw(np.concatenate([corner, curb[::-1]]))))
 
     # ---- roundabout ------------------------------------------------------------------------
-    def roundabout(self, name: str, center: tuple[float, float], radius: float,
-                   legs: list[tuple[Road, str]], n_ring: int = 2, gap_deg: float = 14.0) -> None:
+    def roundabout(
+        self,
+        name: str,
+        center: tuple[float, float],
+        radius: float,
+        legs: list[tuple[Road, str]],
+        n_ring: int = 2,
+        gap_deg: float = 14.0,
+    ) -> None:
         """A one-way counter-clockwise roundabout joining road ends.
 
         Args:
@@ -692,7 +752,7 @@ class TownBuilder:
                 self.junction_lanes.append(lid)
                 ring_ids.setdefault(node, []).append(lid)
         self.ring_lanes[name] = ring_ids
-        for phi, node, kind, k in nodes:
+        for _phi, node, kind, k in nodes:
             road, end = legs[k]
             if kind == "entry":
                 lins = self.lanes_in(road, end)
@@ -702,12 +762,18 @@ class TownBuilder:
                 louts = self.lanes_out(road, end)
                 for i, lout in enumerate(louts[-n_ring:]):
                     ring_i = i + max(0, n_ring - len(louts))
-                    arriving = [lid for lids in ring_ids.values() for lid in lids
-                                if lid[1] == node and lid[2] == ring_i]
+                    arriving = [
+                        lid
+                        for lids in ring_ids.values()
+                        for lid in lids
+                        if lid[1] == node and lid[2] == ring_i
+                    ]
                     self.connect(arriving[0], lout)
         r_out = radius + n_ring * LANE_WIDTH
         # surfaces: outer disc of road (under the legs), island with curb and grass
-        ring = np.array([c + r_out * np.array([math.cos(a), math.sin(a)]) for a in np.linspace(0, 2 * math.pi, 97)[:-1]])
+        ring = np.array(
+            [c + r_out * np.array([math.cos(a), math.sin(a)]) for a in np.linspace(0, 2 * math.pi, 97)[:-1]]
+        )
         poly = []
         for k in order:
             road, end = legs[k]
@@ -722,6 +788,7 @@ class TownBuilder:
         hull = convex_hull(pts)
         self.road_surfaces.append(Surface("road", hull))
         self.junction_polys.append(hull)
+
         # sidewalks along the hull between consecutive legs (from one leg's left corner to the
         # next leg's right corner, counter-clockwise)
         def hull_index(p):
@@ -735,23 +802,48 @@ class TownBuilder:
                 idx.append((idx[-1] + 1) % len(hull))
             chain = hull[idx]
             if len(chain) >= 2:
-                dense = np.concatenate([np.linspace(chain[i], chain[i + 1], 4)[:-1] for i in range(len(chain) - 1)]
-                                       + [chain[-1:]])
+                dense = np.concatenate(
+                    [np.linspace(chain[i], chain[i + 1], 4)[:-1] for i in range(len(chain) - 1)]
+                    + [chain[-1:]]
+                )
                 self._corner_walk(dense)
-        island = np.array([c + radius * np.array([math.cos(a), math.sin(a)]) for a in np.linspace(0, 2 * math.pi, 73)[:-1]])
-        island_in = np.array([c + (radius - CURB) * np.array([math.cos(a), math.sin(a)])
-                              for a in np.linspace(0, 2 * math.pi, 73)[:-1]])
+        island = np.array(
+            [c + radius * np.array([math.cos(a), math.sin(a)]) for a in np.linspace(0, 2 * math.pi, 73)[:-1]]
+        )
+        island_in = np.array(
+            [
+                c + (radius - CURB) * np.array([math.cos(a), math.sin(a)])
+                for a in np.linspace(0, 2 * math.pi, 73)[:-1]
+            ]
+        )
         self.curbs.append(Surface("curb", island))
         self.curbs.append(Surface("grass", island_in))  # painted after (on top of) the curb disc
         # solid monument in the middle
-        self.structures.append(Structure("wall", np.array(
-            [c + min(4.0, radius / 3) * np.array([math.cos(a), math.sin(a)]) for a in np.linspace(0, 2 * math.pi, 17)[:-1]]),
-            3.0))
+        self.structures.append(
+            Structure(
+                "wall",
+                np.array(
+                    [
+                        c + min(4.0, radius / 3) * np.array([math.cos(a), math.sin(a)])
+                        for a in np.linspace(0, 2 * math.pi, 17)[:-1]
+                    ]
+                ),
+                3.0,
+            )
+        )
 
     # ---- buildings -------------------------------------------------------------------------
-    def fill_buildings(self, region: tuple[float, float, float, float], *, margin: float = 1.5,
-                       max_size: float = 40.0, min_size: float = 8.0, heights: tuple[float, float] = (8.0, 35.0),
-                       res: float = 1.0, density: float = 1.0) -> None:
+    def fill_buildings(
+        self,
+        region: tuple[float, float, float, float],
+        *,
+        margin: float = 1.5,
+        max_size: float = 40.0,
+        min_size: float = 8.0,
+        heights: tuple[float, float] = (8.0, 35.0),
+        res: float = 1.0,
+        density: float = 1.0,
+    ) -> None:
         """Fill free ground inside ``region`` (xmin, ymin, xmax, ymax) with rectangular buildings.
 
         Free means: outside every road, sidewalk, median, water surface, junction and structure,
@@ -761,7 +853,9 @@ class TownBuilder:
         x0, y0, x1, y1 = region
         nx, ny = int(math.ceil((x1 - x0) / res)), int(math.ceil((y1 - y0) / res))
         occ = np.zeros((ny, nx), dtype=bool)
-        polys = [s.polygon for s in self.road_surfaces + self.side_surfaces + self.ground if s.kind != "grass"]
+        polys = [
+            s.polygon for s in self.road_surfaces + self.side_surfaces + self.ground if s.kind != "grass"
+        ]
         polys += [s.polygon for s in self.structures]
         polys += [ch.polygon for ch in self.ceilings]
         for poly in polys:
@@ -788,8 +882,14 @@ class TownBuilder:
             if free(ax, ay, bx, by):
                 if rng.random() <= density:
                     inset = 0.5
-                    poly = np.array([[ax + inset, ay + inset], [bx - inset, ay + inset],
-                                     [bx - inset, by - inset], [ax + inset, by - inset]])
+                    poly = np.array(
+                        [
+                            [ax + inset, ay + inset],
+                            [bx - inset, ay + inset],
+                            [bx - inset, by - inset],
+                            [ax + inset, by - inset],
+                        ]
+                    )
                     self.structures.append(Structure("building", poly, float(rng.uniform(*heights))))
                 return
             if w >= h:
@@ -811,8 +911,17 @@ class TownBuilder:
     def build(self, domain_label: int | None, description: str) -> Town:
         """The finished town (routes are attached by :func:`town_gym.towns.get_town`)."""
         surfaces = self.ground + self.road_surfaces + self.side_surfaces + self.curbs
-        return Town(self.name, domain_label, self.net, surfaces, self.markings, self.structures,
-                    self.ceilings, self.junction_lanes, description=description)
+        return Town(
+            self.name,
+            domain_label,
+            self.net,
+            surfaces,
+            self.markings,
+            self.structures,
+            self.ceilings,
+            self.junction_lanes,
+            description=description,
+        )
 
 
 # --------------------------------------------------------------------------------------------
@@ -883,10 +992,11 @@ def connector_pieces(p0: np.ndarray, h0: float, p1: np.ndarray, h1: float) -> li
 
 
 def corner_curve(pa: np.ndarray, ua: float, pb: np.ndarray, ub: float, n: int = 12) -> np.ndarray:
-    """Rounded curb between the left edge of one leg (at ``pa``, outward ``ua``) and the right edge
-    of the next leg counter-clockwise (at ``pb``, outward ``ub``): a rational quadratic Bezier
-    (a circular arc when the two tangent lengths are equal), or a straight line when the edges do
-    not converge.
+    """Rounded curb between two neighbouring junction legs.
+
+    From the left edge of one leg (at ``pa``, outward direction ``ua``) to the right edge of the next
+    leg counter-clockwise (at ``pb``, outward ``ub``): a rational quadratic Bezier (a circular arc
+    when the two tangent lengths are equal), or a straight line when the edges do not converge.
     """
     da = np.array([-math.cos(ua), -math.sin(ua)])  # along edge a towards the junction
     db = np.array([math.cos(ub), math.sin(ub)])  # along edge b away from it

@@ -41,13 +41,35 @@ def build() -> Town:
     # west lobe counter-clockwise. D1 is split where the exit slip road's auxiliary lane starts,
     # D2 where the entrance slip road's auxiliary lane starts.
     trim = 16.0  # metres of barrier left out where a slip road runs beside the carriageway
-    d1a = b.road("d1a", Pen(-A, -A, 45).line(HALF_DIAG + T_RAMP), 4, 4, barrier_gaps=[cross],
-                 barrier_trim={1: (0.0, trim)}, **hw_kw)
-    d1b = b.continue_road(d1a, "d1b", Pen(T_RAMP / math.sqrt(2), T_RAMP / math.sqrt(2), 45)
-                          .line(HALF_DIAG - T_RAMP), 4, 5, **hw_kw)
+    d1a = b.road(
+        "d1a",
+        Pen(-A, -A, 45).line(HALF_DIAG + T_RAMP),
+        4,
+        4,
+        barrier_gaps=[cross],
+        barrier_trim={1: (0.0, trim)},
+        **hw_kw,
+    )
+    d1b = b.continue_road(
+        d1a,
+        "d1b",
+        Pen(T_RAMP / math.sqrt(2), T_RAMP / math.sqrt(2), 45).line(HALF_DIAG - T_RAMP),
+        4,
+        5,
+        **hw_kw,
+    )
     east = b.continue_road(d1b, "le", Pen(A, A, 45).arc(R_LOBE, -270), 4, 4, **hw_kw)
-    d2a = b.continue_road(east, "d2a", Pen(A, -A, 135).line(HALF_DIAG + T_RAMP), 4, 4,
-                          barrier_gaps=[cross], barrier_trim={-1: (0.0, trim)}, no_surface=[ground], **hw_kw)
+    d2a = b.continue_road(
+        east,
+        "d2a",
+        Pen(A, -A, 135).line(HALF_DIAG + T_RAMP),
+        4,
+        4,
+        barrier_gaps=[cross],
+        barrier_trim={-1: (0.0, trim)},
+        no_surface=[ground],
+        **hw_kw,
+    )
     t = T_RAMP / math.sqrt(2)
     d2b = b.continue_road(d2a, "d2b", Pen(-t, t, 135).line(HALF_DIAG - T_RAMP), 5, 4, **hw_kw)
     b.road("lw", Pen(-A, A, 135).arc(R_LOBE, 270), 4, 4, attach_a=(d2b, "B"), attach_b=(d1a, "A"), **hw_kw)
@@ -100,12 +122,22 @@ def build() -> Town:
             if r == 0 and c == 2:
                 legs += [(ex, "B"), (en, "A")]
             b.junction(f"J{c}{r}", legs)
-    b.fill_buildings((XS[0] - 40, YS[0] - 30, XS[-1] + 40, YS[-1] + 40), heights=(5.0, 14.0), max_size=24.0,
-                     min_size=7.0)
+    b.fill_buildings(
+        (XS[0] - 40, YS[0] - 30, XS[-1] + 40, YS[-1] + 40), heights=(5.0, 14.0), max_size=24.0, min_size=7.0
+    )
+    # farms and warehouses scattered inside the lobes
+    b.fill_buildings(
+        (-A - R_LOBE + HW_H, -R_LOBE + HW_H, A + R_LOBE - HW_H, R_LOBE - HW_H),
+        heights=(4.0, 12.0),
+        max_size=30.0,
+        min_size=12.0,
+        margin=6.0,
+        density=0.12,
+    )
     return b.build(None, __doc__.splitlines()[0])
 
 
 def _arc_top(y_exit: float) -> float:
-    """y where the slip roads' 135 deg arcs meet their straight northern parts, metres."""
+    """Y where the slip roads' 135 deg arcs meet their straight northern parts, metres."""
     c45 = 1.0 / math.sqrt(2.0)
     return y_exit + R_RAMP * c45

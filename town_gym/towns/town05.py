@@ -40,7 +40,9 @@ def build() -> Town:
         segs = [(xs[c] + mouth, xs[c + 1] - mouth, c + 1) for c in range(3)]
         if r == 1:
             ring_mouth = HW_AVENUE + CORNER
-            segs = [(-RING_X + ring_mouth, xs[0] - mouth, 0)] + segs + [(xs[3] + mouth, RING_X - ring_mouth, 4)]
+            segs = (
+                [(-RING_X + ring_mouth, xs[0] - mouth, 0)] + segs + [(xs[3] + mouth, RING_X - ring_mouth, 4)]
+            )
         for x0, x1, c in segs:
             road = b.road(f"r{r}{c}", Pen(x0, y, 0).to_x(x1), n, n)
             rows[(r, c)] = road
@@ -63,23 +65,52 @@ def build() -> Town:
     m_av = HW_AVENUE + CORNER
     m_st = HW_STREET + CORNER
     ring = {}
-    ring["NE"] = b.road("ringNE", Pen(RING_X, m_av, 90).to_y(RING_Y - RING_R).arc(RING_R, 90)
-                        .to_x(X[2] + m_st), 3, 3, sidewalk=False, barrier=True)
-    ring["N"] = b.road("ringN", Pen(X[2] - m_st, RING_Y, 180).to_x(X[1] + m_st), 3, 3,
-                       sidewalk=False, barrier=True)
-    ring["NW"] = b.road("ringNW", Pen(X[1] - m_st, RING_Y, 180).to_x(-RING_X + RING_R).arc(RING_R, 90)
-                        .to_y(m_av), 3, 3, sidewalk=False, barrier=True)
-    ring["SW"] = b.road("ringSW", Pen(-RING_X, -m_av, 270).to_y(-RING_Y + RING_R).arc(RING_R, 90)
-                        .to_x(X[1] - m_st), 3, 3, sidewalk=False, barrier=True)
-    ring["S"] = b.road("ringS", Pen(X[1] + m_st, -RING_Y, 0).to_x(X[2] - m_st), 3, 3,
-                       sidewalk=False, barrier=True)
-    ring["SE"] = b.road("ringSE", Pen(X[2] + m_st, -RING_Y, 0).to_x(RING_X - RING_R).arc(RING_R, 90)
-                        .to_y(-m_av), 3, 3, sidewalk=False, barrier=True)
+    ring["NE"] = b.road(
+        "ringNE",
+        Pen(RING_X, m_av, 90).to_y(RING_Y - RING_R).arc(RING_R, 90).to_x(X[2] + m_st),
+        3,
+        3,
+        sidewalk=False,
+        barrier=True,
+    )
+    ring["N"] = b.road(
+        "ringN", Pen(X[2] - m_st, RING_Y, 180).to_x(X[1] + m_st), 3, 3, sidewalk=False, barrier=True
+    )
+    ring["NW"] = b.road(
+        "ringNW",
+        Pen(X[1] - m_st, RING_Y, 180).to_x(-RING_X + RING_R).arc(RING_R, 90).to_y(m_av),
+        3,
+        3,
+        sidewalk=False,
+        barrier=True,
+    )
+    ring["SW"] = b.road(
+        "ringSW",
+        Pen(-RING_X, -m_av, 270).to_y(-RING_Y + RING_R).arc(RING_R, 90).to_x(X[1] - m_st),
+        3,
+        3,
+        sidewalk=False,
+        barrier=True,
+    )
+    ring["S"] = b.road(
+        "ringS", Pen(X[1] + m_st, -RING_Y, 0).to_x(X[2] - m_st), 3, 3, sidewalk=False, barrier=True
+    )
+    ring["SE"] = b.road(
+        "ringSE",
+        Pen(X[2] + m_st, -RING_Y, 0).to_x(RING_X - RING_R).arc(RING_R, 90).to_y(-m_av),
+        3,
+        3,
+        sidewalk=False,
+        barrier=True,
+    )
     for key in ("NE", "SE"):
         road = ring[key]
         # the ring's straight along y = +-RING_Y crosses the canal: bridge walls
-        s_c = (RING_Y - RING_R - m_av) + RING_R * 1.5707963267948966 + (RING_X - RING_R - CANAL[1]) if key == "NE" \
+        s_c = (
+            (RING_Y - RING_R - m_av) + RING_R * 1.5707963267948966 + (RING_X - RING_R - CANAL[1])
+            if key == "NE"
             else (CANAL[0] - X[2] - m_st)
+        )
         b.wall(road, s_c - 2, s_c + (CANAL[1] - CANAL[0]) + 2, gap=1.0, height=1.1)
     # grid junctions
     for c in range(4):

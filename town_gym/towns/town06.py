@@ -45,15 +45,30 @@ def build() -> Town:
     xn_out = 100.0
     xn_out_t = xn_out + R_RAMP - 0.5 * LANE_WIDTH
     trim = 16.0  # metres of highway edge without barrier where a ramp merges or leaves
-    hn0 = b.road("hn0", Pen(-XE, YH, 0).to_x(xn_in), 4, 4, median=MED_H, barrier_trim={-1: (0, trim)}, **hw_kw)
+    hn0 = b.road(
+        "hn0", Pen(-XE, YH, 0).to_x(xn_in), 4, 4, median=MED_H, barrier_trim={-1: (0, trim)}, **hw_kw
+    )
     hn1 = b.continue_road(hn0, "hn1", Pen(xn_in, YH, 0).to_x(xn_out), 5, 4, median=MED_H, **hw_kw)
-    b.continue_road(hn1, "hn2", Pen(xn_out, YH, 0).to_x(XE), 4, 4, median=MED_H, barrier_trim={-1: (trim, 0)},
-                    **hw_kw)
+    b.continue_road(
+        hn1, "hn2", Pen(xn_out, YH, 0).to_x(XE), 4, 4, median=MED_H, barrier_trim={-1: (trim, 0)}, **hw_kw
+    )
     y_mouth_n = YC + HW2 + CORNER
-    ramp_n_in = b.road("rnin", Pen(xn_in_t - 0.5 * LANE_WIDTH, y_mouth_n, 90).to_y(ref_n - R_RAMP)
-                       .arc(R_RAMP, -90), 1, 0, fwd_to=b.node_fwd_end(hn0), **ramp_kw)
-    ramp_n_out = b.road("rnout", Pen(xn_out, ref_n, 0).arc(R_RAMP, -90).to_y(y_mouth_n), 1, 0,
-                        fwd_from=b.node_fwd_end(hn1), **ramp_kw)
+    ramp_n_in = b.road(
+        "rnin",
+        Pen(xn_in_t - 0.5 * LANE_WIDTH, y_mouth_n, 90).to_y(ref_n - R_RAMP).arc(R_RAMP, -90),
+        1,
+        0,
+        fwd_to=b.node_fwd_end(hn0),
+        **ramp_kw,
+    )
+    ramp_n_out = b.road(
+        "rnout",
+        Pen(xn_out, ref_n, 0).arc(R_RAMP, -90).to_y(y_mouth_n),
+        1,
+        0,
+        fwd_from=b.node_fwd_end(hn1),
+        **ramp_kw,
+    )
 
     # ---- south highway: westbound 6th lane from the entrance (XS_IN) to the exit drop (XS_OUT)
     lane5_s = -YH + MED_H / 2 + 5.5 * LANE_WIDTH  # westbound lane 5 centre
@@ -62,15 +77,30 @@ def build() -> Town:
     xs_in = xs_in_t + 0.5 * LANE_WIDTH - R_RAMP
     xs_out = -200.0
     xs_out_t = xs_out - R_RAMP + 0.5 * LANE_WIDTH
-    hs0 = b.road("hs0", Pen(-XE, -YH, 0).to_x(xs_out), 5, 5, median=MED_H, barrier_trim={1: (0, trim)}, **hw_kw)
+    hs0 = b.road(
+        "hs0", Pen(-XE, -YH, 0).to_x(xs_out), 5, 5, median=MED_H, barrier_trim={1: (0, trim)}, **hw_kw
+    )
     hs1 = b.continue_road(hs0, "hs1", Pen(xs_out, -YH, 0).to_x(xs_in), 5, 6, median=MED_H, **hw_kw)
-    b.continue_road(hs1, "hs2", Pen(xs_in, -YH, 0).to_x(XE), 5, 5, median=MED_H, barrier_trim={1: (trim, 0)},
-                    **hw_kw)
+    b.continue_road(
+        hs1, "hs2", Pen(xs_in, -YH, 0).to_x(XE), 5, 5, median=MED_H, barrier_trim={1: (trim, 0)}, **hw_kw
+    )
     y_mouth_s = -YC - HW2 - CORNER
-    ramp_s_in = b.road("rsin", Pen(xs_in_t + 0.5 * LANE_WIDTH, y_mouth_s, 270).to_y(ref_s + R_RAMP)
-                       .arc(R_RAMP, -90), 1, 0, fwd_to=b.node_bwd_start(hs1), **ramp_kw)
-    ramp_s_out = b.road("rsout", Pen(xs_out, ref_s, 180).arc(R_RAMP, -90).to_y(y_mouth_s), 1, 0,
-                        fwd_from=b.node_bwd_start(hs0), **ramp_kw)
+    ramp_s_in = b.road(
+        "rsin",
+        Pen(xs_in_t + 0.5 * LANE_WIDTH, y_mouth_s, 270).to_y(ref_s + R_RAMP).arc(R_RAMP, -90),
+        1,
+        0,
+        fwd_to=b.node_bwd_start(hs1),
+        **ramp_kw,
+    )
+    ramp_s_out = b.road(
+        "rsout",
+        Pen(xs_out, ref_s, 180).arc(R_RAMP, -90).to_y(y_mouth_s),
+        1,
+        0,
+        fwd_from=b.node_bwd_start(hs0),
+        **ramp_kw,
+    )
 
     # ---- collectors (y = +-YC), split at their T junctions; forward = eastbound
     def collector(prefix, y, tees):
