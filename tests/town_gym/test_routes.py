@@ -110,3 +110,31 @@ def test_bad_entries_raise_clear_errors(town):
     del table["R5"]
     with pytest.raises(ValueError, match="missing"):
         load_routes(town, table)
+
+
+def _densify(poly, step=0.5):
+    pts = []
+    for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
+        n = max(1, int(np.ceil(np.hypot(*(b - a)) / step)))
+        pts.append(a + (b - a) * np.linspace(0, 1, n, endpoint=False)[:, None])
+    return np.concatenate(pts)
+
+
+def test_routes_clear_of_solid_structures(town):
+    """A 2.1 m wide car on the reference path never touches a wall, barrier, pole or building."""
+    from scipy.spatial import cKDTree
+
+    edges = [_densify(s.polygon) for s in town.structures if s.solid]
+    edges = np.concatenate(edges)
+    for r in town.routes.values():
+        d, _ = cKDTree(r.path).query(edges)
+        assert d.min() > 1.05 + 0.4, (r.name, d.min())
+
+
+def test_start_has_room_behind_and_goal_before_lane_end(town):
+    for r in town.routes.values():
+        first, last = town.lane(r.lanes[0]), town.lane(r.lanes[-1])
+        s0, _ = first.local_coordinates(np.array(r.start[:2]))
+        s1, _ = last.local_coordinates(np.array(r.goal))
+        assert s0 >= 2.0
+        assert last.length - s1 >= 10.0
