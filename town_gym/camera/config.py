@@ -34,8 +34,9 @@ class CameraConfig:
             the render time.
         mip_bias: added to the mip level chosen from the ground footprint of a ray, in octaves
             (positive: blurrier, negative: sharper and more aliasing).
-        max_distance: farthest distance at which vertical structures are drawn, m (horizontal).
-            Ground is drawn to the horizon.
+        max_distance: farthest distance at which vertical structures are drawn, m (horizontal);
+            they fade into the haze colour over its last 30 %. Ground is drawn to the horizon.
+            At 128 px a 20 m facade 150 m away is 6 px tall; farther costs time for little.
         haze_distance: distance at which the colour is half way to the haze colour, m; 0 turns
             haze off. ClearNoon has very little haze: the default is large.
         raster_resolution: ground raster resolution, m per texel (level 0 of the mip pyramid).
@@ -58,7 +59,7 @@ class CameraConfig:
     height: int = 128
     supersample: int = 1
     mip_bias: float = 0.0
-    max_distance: float = 250.0
+    max_distance: float = 150.0
     haze_distance: float = 1500.0
     raster_resolution: float = 0.1
     randomize_style: bool = False

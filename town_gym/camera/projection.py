@@ -168,3 +168,31 @@ def ground_lookup(cfg: CameraConfig, supersample: int | None = None) -> tuple[np
     gu = hit(0.5, 0.0) - hit(-0.5, 0.0)
     gv = hit(0.0, 0.5) - hit(0.0, -0.5)
     return g, np.maximum(np.hypot(gu[..., 0], gu[..., 1]), np.hypot(gv[..., 0], gv[..., 1]))
+
+
+def footprint_axes(cfg: CameraConfig, supersample: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Ground footprint of every (sub)pixel as its major-axis vector and minor-axis length.
+
+    Returns:
+        ``(major, minor)``: ``(Hn, Wn, 2)`` the longer of the footprint's two edge vectors in the
+        vehicle frame (m) and ``(Hn, Wn)`` the length of the shorter one (m); NaN above the horizon.
+    """
+    n = cfg.supersample if supersample is None else supersample
+    fwd, lvec, uvec = camera_axes(cfg)
+
+    def hit(du: float, dv: float) -> np.ndarray:
+        us = (np.arange(cfg.width * n) + 0.5 + du) / n
+        vs = (np.arange(cfg.height * n) + 0.5 + dv) / n
+        uu, vv = np.meshgrid(us, vs)
+        left = -(uu - cfg.width / 2.0) / cfg.focal
+        up = -(vv - cfg.height / 2.0) / cfg.focal
+        d = fwd[None, None, :] + left[..., None] * lvec[None, None, :] + up[..., None] * uvec[None, None, :]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(d[..., 2] < 0.0, cfg.z / -d[..., 2], np.nan)
+        return np.stack([t * d[..., 0], t * d[..., 1]], axis=-1)
+
+    gu = hit(0.5, 0.0) - hit(-0.5, 0.0)
+    gv = hit(0.0, 0.5) - hit(0.0, -0.5)
+    lu, lv = np.hypot(gu[..., 0], gu[..., 1]), np.hypot(gv[..., 0], gv[..., 1])
+    major = np.where((lu >= lv)[..., None], gu, gv)
+    return major, np.minimum(lu, lv)

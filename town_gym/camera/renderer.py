@@ -4,8 +4,9 @@ Nothing is redrawn from the town's polygons per frame:
 
 * **Ground.** Every (sub)pixel ray's ground intersection is fixed in the camera frame (the ground
   is flat), so it is computed once (:func:`town_gym.camera.projection.ground_lookup`), moved by the
-  ego pose and gathered from the raster. The mip level comes from the ray's ground footprint
-  (its longer side), so thin and distant markings fade instead of breaking up or shimmering.
+  ego pose and gathered from the raster with two taps along the major axis of the pixel's ground
+  footprint, each from the mip level of half that axis (a two-tap anisotropic filter), so thin and
+  distant markings fade instead of breaking up or shimmering, without blurring across the view.
 * **Vertical structures** (facades, barriers, tunnel walls, poles; other vehicles as boxes) are
   ray cast exactly per (sub)pixel: the front-facing edges near the camera are found through a
   uniform grid, binned to the image columns whose rays can cross them and sorted by distance; a
@@ -26,7 +27,7 @@ import numba
 import numpy as np
 
 from town_gym.camera.config import CameraConfig
-from town_gym.camera.projection import ground_lookup, pixel_rays
+from town_gym.camera.projection import footprint_axes, pixel_rays
 from town_gym.camera.raster import TownRaster
 from town_gym.camera.style import Style
 
@@ -321,25 +322,36 @@ def _render_camera(out, ss, rays, sky, col_lo, col_hi,
                 r, g, b = sky[ii, jj, 0], sky[ii, jj, 1], sky[ii, jj, 2]
             elif kind == _GROUND:
                 lv = int(rays[ii, jj, 7])
-                fx = (cam_x + rays[ii, jj, 4] * cy - rays[ii, jj, 5] * sy - rx0) * rinv[lv]
-                fy = (cam_y + rays[ii, jj, 4] * sy + rays[ii, jj, 5] * cy - ry0) * rinv[lv]
-                c1, c2, w = 0, 0, 1.0
-                if fx >= 0.0 and fy >= 0.0:
-                    jx = int(fx)
-                    iy = int(fy)
-                    if jx < rw[lv] and iy < rh[lv]:
-                        if lv == 0:
-                            c1 = rdata[iy * rw[0] + jx]
-                            c2 = c1
-                        else:
-                            q3 = roff[lv] + (iy * rw[lv] + jx) * 3
-                            c1 = rdata[q3]
-                            c2 = rdata[q3 + 1]
-                            w = rdata[q3 + 2] * (1.0 / 255.0)
-                w2 = 1.0 - w
-                r = w * pal[c1, 0] + w2 * pal[c2, 0]
-                g = w * pal[c1, 1] + w2 * pal[c2, 1]
-                b = w * pal[c1, 2] + w2 * pal[c2, 2]
+                inv = rinv[lv]
+                gx0 = cam_x + rays[ii, jj, 4] * cy - rays[ii, jj, 5] * sy
+                gy0 = cam_y + rays[ii, jj, 4] * sy + rays[ii, jj, 5] * cy
+                tx = rays[ii, jj, 8] * cy - rays[ii, jj, 9] * sy
+                ty = rays[ii, jj, 8] * sy + rays[ii, jj, 9] * cy
+                r = 0.0
+                g = 0.0
+                b = 0.0
+                for tap in range(2):
+                    sgn = 1.0 if tap == 0 else -1.0
+                    fx = (gx0 + sgn * tx - rx0) * inv
+                    fy = (gy0 + sgn * ty - ry0) * inv
+                    c1, c2, w = 0, 0, 1.0
+                    if fx >= 0.0 and fy >= 0.0:
+                        jx = int(fx)
+                        iy = int(fy)
+                        if jx < rw[lv] and iy < rh[lv]:
+                            if lv == 0:
+                                c1 = rdata[iy * rw[0] + jx]
+                                c2 = c1
+                            else:
+                                q3 = roff[lv] + (iy * rw[lv] + jx) * 3
+                                c1 = rdata[q3]
+                                c2 = rdata[q3 + 1]
+                                w = rdata[q3 + 2] * (1.0 / 255.0)
+                    w *= 0.5
+                    w2 = 0.5 - w
+                    r += w * pal[c1, 0] + w2 * pal[c2, 0]
+                    g += w * pal[c1, 1] + w2 * pal[c2, 1]
+                    b += w * pal[c1, 2] + w2 * pal[c2, 2]
                 hzf = rays[ii, jj, 6]
                 r += (haze_col[0] - r) * hzf
                 g += (haze_col[1] - g) * hzf
@@ -365,9 +377,15 @@ def _render_camera(out, ss, rays, sky, col_lo, col_hi,
                         light *= 0.45  # side windows
                     ci = vk % veh_cols.shape[0]
                     r, g, b = veh_cols[ci, 0] * light, veh_cols[ci, 1] * light, veh_cols[ci, 2] * light
+                hzf = 0.0
                 if haze_d > 0.0:
                     r3 = best * math.sqrt(1.0 + s * s)
                     hzf = r3 / (r3 + haze_d)
+                # structures fade into the haze over the last 30 % of max_distance: no pop-in
+                fade = (best - 0.7 * max_dist) / (0.3 * max_dist)
+                if fade > hzf:
+                    hzf = fade if fade < 1.0 else 1.0
+                if hzf > 0.0:
                     r += (haze_col[0] - r) * hzf
                     g += (haze_col[1] - g) * hzf
                     b += (haze_col[2] - b) * hzf
@@ -582,9 +600,12 @@ class CameraRenderer:
         self.gxv = np.ascontiguousarray(np.where(finite, self.tg * self.hf, 0.0))
         self.gyv = np.ascontiguousarray(np.where(finite, self.tg * self.hl, 0.0))
         self.rinv = 1.0 / (raster.resolution * 2.0 ** np.arange(raster.levels))
-        _, foot = ground_lookup(cfg, n)
+        # two taps along the footprint's major axis, each at the level of half of it
+        major, minor = footprint_axes(cfg, n)
+        half = np.maximum(0.5 * np.hypot(major[..., 0], major[..., 1]), minor)
         with np.errstate(invalid="ignore", divide="ignore"):
-            lv = np.floor(np.log2(np.maximum(foot, 1e-9) / raster.resolution) + cfg.mip_bias + 0.5)
+            lv = np.floor(np.log2(np.maximum(half, 1e-9) / raster.resolution) + cfg.mip_bias + 0.5)
+        tap = np.where(np.isfinite(major), 0.25 * major, 0.0)
         lv = np.where(np.isfinite(lv), lv, raster.levels - 1)
         self.lvl = np.clip(lv, 0, raster.levels - 1).astype(np.int64)
         r3 = np.where(finite, self.tg, 0.0) * np.sqrt(1.0 + self.slope**2)
@@ -598,7 +619,7 @@ class CameraRenderer:
         # one packed float32 record per (sub)pixel keeps the per-frame memory traffic low
         self.rays = np.ascontiguousarray(np.stack(
             [self.hf, self.hl, self.slope, np.where(finite, self.tg, 1e30), self.gxv, self.gyv, self.hazeg,
-             self.lvl], axis=-1).astype(np.float32))
+             self.lvl, tap[..., 0], tap[..., 1]], axis=-1).astype(np.float32))
         m = self.hl / self.hf
         self.col_lo = np.ascontiguousarray(m.min(axis=0))
         self.col_hi = np.ascontiguousarray(m.max(axis=0))
