@@ -17,6 +17,8 @@ divided among the processes mapping them; the raster memory map is shared betwee
   step like ours. highway-env draws nothing when ``SDL_VIDEODRIVER=dummy`` (its viewer disables
   itself and the observation is all zeros), so this run uses SDL's ``offscreen`` driver with
   ``offscreen_rendering=True``; the script checks that the frames are not blank.
+- highway-env on our towns: the same image observation with highway-env's own road drawing and
+  lane bookkeeping on a town's ``RoadNetwork`` (what using highway-env for these maps would cost).
 - Raster: time to build a town's raster (paint + mip pyramid + write) in an empty cache folder,
   and to load it again (memory map).
 
@@ -119,6 +121,51 @@ def job_highway(steps: int, native: bool = False) -> dict:
     return out
 
 
+def job_highway_town(town_name: str, steps: int) -> dict:
+    """highway-env's own GrayscaleObservation and lane bookkeeping on one of our towns' road networks."""
+    os.environ["SDL_VIDEODRIVER"] = "offscreen"
+    os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+    from highway_env.envs.highway_env import HighwayEnv
+    from highway_env.road.road import Road
+
+    from town_gym.towns import get_town
+
+    town = get_town(town_name)
+    start = town.routes["R0"].start
+
+    class TownHighwayEnv(HighwayEnv):
+        def _create_road(self) -> None:
+            self.road = Road(network=town.network, np_random=self.np_random, record_history=False)
+
+        def _create_vehicles(self) -> None:
+            ego = self.action_type.vehicle_class(self.road, np.array(start[:2]), start[2], 5.0)
+            self.controlled_vehicles = [ego]
+            self.road.vehicles.append(ego)
+
+    config = HighwayEnv.default_config()
+    config.update({
+        "observation": {"type": "GrayscaleObservation", "observation_shape": (128, 128), "stack_size": 1,
+                        "weights": [0.2989, 0.5870, 0.1140], "scaling": 1.75},
+        "vehicles_count": 0, "offscreen_rendering": True, "duration": 10_000,
+        "policy_frequency": 20, "simulation_frequency": 20, "offroad_terminal": False,
+    })
+    env = TownHighwayEnv(config=config)
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    obs, *_ = env.step(1)
+    n_lanes = sum(len(v) for to in town.network.graph.values() for v in to.values())
+    t0, c0 = time.perf_counter(), time.process_time()
+    for _ in range(steps):
+        obs, r, te, tr, _ = env.step(int(rng.integers(env.action_space.n)))
+        if te or tr:
+            env.reset()
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return {"env": f"highway-env GrayscaleObservation 128x128 on {town_name}'s network ({n_lanes} lanes)",
+            "steps": steps, "steps_per_s": steps / wall, "steps_per_cpu_s": steps / cpu,
+            "obs_std": float(np.asarray(obs).std()), "blank": bool(np.asarray(obs).max() == 0),
+            "sdl_videodriver": "offscreen", **_memory()}
+
+
 def job_highway_dummy() -> dict:
     os.environ["SDL_VIDEODRIVER"] = "dummy"
     import gymnasium as gym
@@ -171,6 +218,8 @@ def main() -> None:
             out = job_town(rest[0], int(rest[1]), rest[2], int(rest[3]))
         elif kind == "highway":
             out = job_highway(int(rest[0]), rest[1] == "native")
+        elif kind == "highway_town":
+            out = job_highway_town(rest[0], int(rest[1]))
         elif kind == "highway_dummy":
             out = job_highway_dummy()
         else:
@@ -218,6 +267,14 @@ def main() -> None:
         if cam_rates:
             print(f"  camera env / this: {min(cam_rates) / h['steps_per_s']:.1f}x (slowest town) to "
                   f"{max(cam_rates) / h['steps_per_s']:.1f}x (fastest town)")
+    for t, rate in zip(towns, cam_rates):
+        h = _run(["highway_town", t, str(max(a.highway_steps // 10, 20))])
+        if "error" in h:
+            print(f"highway-env on {t}: {h['error']}")
+            continue
+        print(f"{h['env']}: {h['steps_per_s']:.1f} steps/s ({h['steps_per_cpu_s']:.1f}), frame std "
+              f"{h['obs_std']:.1f}, blank={h['blank']}, RSS {h.get('rss_mb', 0):.0f} MB; "
+              f"camera env / this: {rate / h['steps_per_s']:.0f}x")
 
 
 if __name__ == "__main__":
