@@ -253,7 +253,7 @@ class DreamerV3(BaseAlgorithm):
         first = torch.as_tensor(np.asarray(is_first, dtype=bool), device=self.device)
         post, _ = wm.rssm.obs_step(prev, prev_action, embed, first, sample=not deterministic)
         dist = ac.actor.dist(wm.ac_feature(post))
-        sample = ac.actor.mode(dist) if deterministic else dist.sample()
+        sample = ac.actor.mode(dist) if deterministic else ac.actor.sample(dist)
         vec = ac.actor.to_vector(sample)
         if not ac.actor.discrete:
             vec = vec.clamp(-1.0, 1.0)

@@ -10,7 +10,7 @@ from gymnasium import spaces
 from torch import nn
 
 from .config import DreamerConfig
-from .nets import MLP, TwoHot, unimix_logits
+from .nets import MLP, TwoHot, sample_index, unimix_logits
 from .rssm import State
 
 __all__ = ["lambda_returns", "ReturnNorm", "Actor", "Critic", "ActorCritic"]
@@ -106,6 +106,12 @@ class Actor(nn.Module):
             return nn.functional.one_hot(sample, self.act_dim).float()
         return sample
 
+    def sample(self, dist: torch.distributions.Distribution, reparam: bool = False) -> torch.Tensor:
+        """Draw an action (index for Discrete; ``rsample`` for Box when ``reparam``)."""
+        if self.discrete:
+            return sample_index(dist.probs)
+        return dist.rsample() if reparam else dist.sample()
+
     def mode(self, dist: torch.distributions.Distribution) -> torch.Tensor:
         """Most likely action (index for Discrete, mean for Box)."""
         if self.discrete:
@@ -159,14 +165,13 @@ class ActorCritic(nn.Module):
             feat = wm.ac_feature(state)
             feats.append(feat)
             dist = self.actor.dist(feat.detach())
-            if self.backprop and not self.actor.discrete:
-                sample = dist.rsample()
-            else:
-                sample = dist.sample()
+            sample = self.actor.sample(dist, reparam=self.backprop)
             samples.append(sample)
             if t == horizon:
                 break
             vec = self.actor.to_vector(sample)
+            if not self.actor.discrete:  # as DreamerV3: scale actions beyond [-1, 1] back into it
+                vec = vec / torch.clamp(vec.abs(), min=1.0).detach()
             if self.backprop and self.actor.discrete:
                 probs = dist.probs
                 vec = vec + probs - probs.detach()

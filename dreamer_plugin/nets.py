@@ -19,6 +19,7 @@ __all__ = [
     "ChannelLayerNorm",
     "unimix_logits",
     "sample_onehot",
+    "sample_index",
     "categorical_kl",
 ]
 
@@ -93,15 +94,22 @@ def unimix_logits(logits: torch.Tensor, unimix: float) -> torch.Tensor:
     return torch.log(probs)
 
 
+@torch.no_grad()
+def sample_index(probs: torch.Tensor) -> torch.Tensor:
+    """Sample class indices from probabilities (..., K) by inverse CDF.
+
+    One uniform number per draw; on CPU this is several times faster than ``torch.multinomial``
+    (which draws K exponentials per row).
+    """
+    cdf = probs.cumsum(-1)
+    u = torch.rand(probs.shape[:-1] + (1,), device=probs.device, dtype=probs.dtype) * cdf[..., -1:]
+    return (cdf < u).sum(-1).clamp(max=probs.shape[-1] - 1)
+
+
 def sample_onehot(logits: torch.Tensor) -> torch.Tensor:
     """One-hot sample of a categorical with straight-through gradients (sample + p - sg(p))."""
     probs = torch.softmax(logits, -1)
-    # inverse-CDF sampling: one uniform per variable (cheaper on CPU than torch.multinomial)
-    with torch.no_grad():
-        cdf = probs.cumsum(-1)
-        u = torch.rand(probs.shape[:-1] + (1,), device=probs.device, dtype=probs.dtype) * cdf[..., -1:]
-        idx = (cdf < u).sum(-1).clamp(max=probs.shape[-1] - 1)
-    onehot = F.one_hot(idx, probs.shape[-1]).to(probs.dtype)
+    onehot = F.one_hot(sample_index(probs), probs.shape[-1]).to(probs.dtype)
     return onehot + probs - probs.detach()
 
 
@@ -137,6 +145,7 @@ class MLP(nn.Module):
             nn.init.zeros_(self.head.bias)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Apply the layers to (..., inp) inputs."""
         x = self.body(x)
         return x if self.head is None else self.head(x)
 
@@ -156,6 +165,7 @@ class LayerNormGRUCell(nn.Module):
         self.norm = nn.LayerNorm(3 * size, eps=1e-3)
 
     def forward(self, x: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+        """One step: input (B, inp), state (B, size) -> new state (B, size)."""
         parts = self.norm(self.linear(torch.cat([x, h], -1)))
         reset, cand, update = parts.split(self.size, -1)
         reset = torch.sigmoid(reset)
@@ -172,6 +182,7 @@ class ChannelLayerNorm(nn.Module):
         self.norm = nn.LayerNorm(channels, eps=1e-3)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Normalise (N, C, H, W) over C."""
         return self.norm(x.permute(0, 2, 3, 1)).permute(0, 3, 1, 2)
 
 

@@ -135,7 +135,8 @@ class Replay:
             meta = json.loads(str(f["meta"]))
             if meta["n_envs"] != self.n_envs or set(meta["fields"]) != set(self.fields):
                 raise ValueError(
-                    f"Replay at {path} has {meta['n_envs']} env(s) and fields {sorted(meta['fields'])}; this agent "
+                    f"Replay at {path} has {meta['n_envs']} env(s) and fields {sorted(meta['fields'])}; "
+                    f"this agent "
                     f"has {self.n_envs} env(s) and fields {sorted(self.fields)}"
                 )
             for k in self.fields:

@@ -1,4 +1,4 @@
-"""Recurrent state-space model of DreamerV3: LayerNorm GRU deterministic state, categorical stochastic state."""
+"""Recurrent state-space model of DreamerV3: LayerNorm GRU deterministic state, categorical stochastic one."""
 
 from __future__ import annotations
 
