@@ -52,6 +52,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from highway_env.road.lane import CircularLane, StraightLane
 
 GOAL_RADIUS = 2.0  # m
 OFF_ROAD_SECONDS = 1.0  # s
@@ -188,6 +189,34 @@ def _segments_cross(ax: float, ay: float, bx: float, by: float,
     return False
 
 
+def _segment_hits_box(x0: float, y0: float, x1: float, y1: float, hl: float, hw: float) -> bool:
+    """Whether a segment, in the box's frame, meets the closed box ``|x| <= hl, |y| <= hw``.
+
+    Liang-Barsky clipping of the segment against the four slabs.
+    """
+    dx = x1 - x0
+    dy = y1 - y0
+    t0 = 0.0
+    t1 = 1.0
+    for p, q in ((-dx, x0 + hl), (dx, hl - x0), (-dy, y0 + hw), (dy, hw - y0)):
+        if p == 0.0:
+            if q < 0.0:
+                return False
+        else:
+            r = q / p
+            if p < 0.0:
+                if r > t1:
+                    return False
+                if r > t0:
+                    t0 = r
+            else:
+                if r < t0:
+                    return False
+                if r < t1:
+                    t1 = r
+    return True
+
+
 def box_polygon_overlap(
     cx: float, cy: float, yaw: float, length: float, width: float,
     corners: Sequence[Point], poly: Sequence[Point],
@@ -263,8 +292,9 @@ class StructureIndex:
     2. otherwise a structure overlaps the box only if it contains the box entirely; a box corner
        is inside a structure when its cell lies inside it, or when the segment from the cell's
        reference point to the corner crosses that structure's edges an odd number of times if
-       the reference point is outside (even if inside); all those edges are in the cell. (The cells' reference points
-       sit off-centre so that they never fall on the round-numbered vertices of built geometry.)
+       the reference point is outside (even if inside); all those edges are in the cell. (The
+       cells' reference points sit off-centre so that they never fall on the round-numbered
+       vertices of built geometry.)
 
     The cost depends on the number of edges near the car, never on the size or number of the
     structures in the town. It agrees with :func:`box_polygon_overlap` (exact) on every polygon.
@@ -297,9 +327,13 @@ class StructureIndex:
             for i in range(n):
                 x0, y0 = float(poly[i, 0]), float(poly[i, 1])
                 x1, y1 = float(poly[(i + 1) % n, 0]), float(poly[(i + 1) % n, 1])
+                # unit normal and offset of the edge's line, for a cheap distance rejection
+                el = math.hypot(x1 - x0, y1 - y0)
+                nx, ny = ((y0 - y1) / el, (x1 - x0) / el) if el > 0.0 else (0.0, 0.0)
+                nd = nx * x0 + ny * y0
                 for ix in range(math.floor(min(x0, x1) / c), math.floor(max(x0, x1) / c) + 1):
                     for iy in range(math.floor(min(y0, y1) / c), math.floor(max(y0, y1) / c) + 1):
-                        edges.setdefault((ix, iy), []).append((x0, y0, x1, y1, k))
+                        edges.setdefault((ix, iy), []).append((x0, y0, x1, y1, k, nx, ny, nd))
                         mine.add((ix, iy))
             cells = sorted(mine)
             centres = (np.array(cells, dtype=np.float64) + _REF) * c
@@ -308,7 +342,8 @@ class StructureIndex:
             # cells without edges inside the polygon's bounding box: wholly inside or outside
             gx0, gy0 = math.floor(poly[:, 0].min() / c), math.floor(poly[:, 1].min() / c)
             gx1, gy1 = math.floor(poly[:, 0].max() / c), math.floor(poly[:, 1].max() / c)
-            rest = [(ix, iy) for ix in range(gx0, gx1 + 1) for iy in range(gy0, gy1 + 1) if (ix, iy) not in mine]
+            rest = [(ix, iy) for ix in range(gx0, gx1 + 1) for iy in range(gy0, gy1 + 1)
+                    if (ix, iy) not in mine]
             if rest:
                 centres = (np.array(rest, dtype=np.float64) + 0.5) * c
                 for cell_key, inside in zip(rest, _points_in_polygon(centres, poly), strict=True):
@@ -361,28 +396,23 @@ class StructureIndex:
         s = math.sin(yaw)
         hl = 0.5 * length
         hw = 0.5 * width
+        reach = math.hypot(hl, hw) + 1e-9
         if near is not None:
-            sides = ((ax, ay, bx, by), (bx, by, qx, qy), (qx, qy, dx, dy), (dx, dy, ax, ay))
             for cell in near:
-                for x0, y0, x1, y1, k in cell:
+                for x0, y0, x1, y1, k, nx, ny, nd in cell:
                     if found is not None and k in found:
+                        continue
+                    if abs(nx * cx + ny * cy - nd) > reach:  # the edge's line misses the box's circle
                         continue
                     if (max(x0, x1) < xmin or min(x0, x1) > xmax or max(y0, y1) < ymin
                             or min(y0, y1) > ymax):
                         continue
-                    hit = False
-                    for px, py in ((x0, y0), (x1, y1)):
-                        ex = px - cx
-                        ey = py - cy
-                        if abs(ex * c + ey * s) <= hl and abs(-ex * s + ey * c) <= hw:
-                            hit = True
-                            break
-                    if not hit:
-                        for sx0, sy0, sx1, sy1 in sides:
-                            if _segments_cross(sx0, sy0, sx1, sy1, x0, y0, x1, y1):
-                                hit = True
-                                break
-                    if hit:
+                    ex = x0 - cx
+                    ey = y0 - cy
+                    fx = x1 - cx
+                    fy = y1 - cy
+                    if _segment_hits_box(ex * c + ey * s, -ex * s + ey * c, fx * c + fy * s, -fx * s + fy * c,
+                                         hl, hw):
                         if found is None:
                             found = set()
                         found.add(k)
@@ -397,7 +427,11 @@ class StructureIndex:
             mx = (cell_key[0] + _REF[0]) * self.cell
             my = (cell_key[1] + _REF[1]) * self.cell
             crossings: dict[int, int] = {}
-            for x0, y0, x1, y1, k in self._edges[cell_key]:
+            sx0, sx1 = (mx, ax) if mx < ax else (ax, mx)
+            sy0, sy1 = (my, ay) if my < ay else (ay, my)
+            for x0, y0, x1, y1, k, _, _, _ in self._edges[cell_key]:
+                if (max(x0, x1) < sx0 or min(x0, x1) > sx1 or max(y0, y1) < sy0 or min(y0, y1) > sy1):
+                    continue
                 if _segments_cross(mx, my, ax, ay, x0, y0, x1, y1):
                     crossings[k] = crossings.get(k, 0) + 1
             for k, centre_in in inside.items():
@@ -449,9 +483,9 @@ class LaneState:
 class LaneMonitor:
     """Computes off-road, wrong-lane and lane-invasion events for one town (see module docstring).
 
-    All lane queries go through the town's spatial lane index (``Town.locate`` and
-    ``Town.lane_coordinates``); the bounding-box corners are only looked up when a first-order
-    estimate puts them within ``_EDGE_MARGIN`` of the current lane's side edges.
+    All lane queries go through the town's spatial lane index (``Town.locate``) or a closed form
+    for one known lane; the bounding-box corners are only looked up when a first-order estimate
+    puts them within ``_EDGE_MARGIN`` of the current lane's side edges.
 
     Args:
         town: the :class:`town_gym.town.Town`.
@@ -464,12 +498,39 @@ class LaneMonitor:
         self._invaded: frozenset = frozenset()
         self._lanes: dict = {}
         self._neighbours_in_sequence: dict = {}
+        self._geometry: dict = {}
 
     def _lane(self, lane_id):
         lane = self._lanes.get(lane_id)
         if lane is None:
             lane = self._lanes[lane_id] = self.town.lane(lane_id)
         return lane
+
+    def _lateral(self, lane_id, x: float, y: float) -> float:
+        """Lateral coordinate of a point w.r.t. a lane, m (closed form for straight and circular lanes).
+
+        Identical to highway-env's ``local_coordinates(...)[1]`` for ``StraightLane`` (the line
+        extended beyond the ends) and ``CircularLane`` (the circle continued); other lane types go
+        through the town's lane index.
+        """
+        geo = self._geometry.get(lane_id)
+        if geo is None:
+            lane = self._lane(lane_id)
+            if type(lane) is StraightLane:
+                geo = (0, float(lane.start[0]), float(lane.start[1]), float(lane.direction_lateral[0]),
+                       float(lane.direction_lateral[1]))
+            elif type(lane) is CircularLane:
+                geo = (1, float(lane.center[0]), float(lane.center[1]), float(lane.radius),
+                       float(lane.direction))
+            else:
+                geo = (2, 0.0, 0.0, 0.0, 0.0)
+            self._geometry[lane_id] = geo
+        kind, a, b, c, d = geo
+        if kind == 0:
+            return (x - a) * c + (y - b) * d
+        if kind == 1:
+            return d * (c - math.hypot(x - a, y - b))
+        return self.town.lane_coordinates(lane_id, x, y)[1]
 
     def _in_sequence(self, a, b) -> bool:
         """Whether lane b continues lane a or the reverse (sharing an end, not a side marking)."""
@@ -536,8 +597,7 @@ class LaneMonitor:
             if corners is None:
                 corners = ego.corners()
             cx, cy = corners[k]
-            _, clat = self.town.lane_coordinates(lane_id, cx, cy)
-            if abs(clat) <= hw_lane:
+            if abs(self._lateral(lane_id, cx, cy)) <= hw_lane:
                 continue
             for other, _, _ in self.town.locate(cx, cy):
                 if other == lane_id or other in self.junction or self._in_sequence(lane_id, other):

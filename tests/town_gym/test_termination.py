@@ -3,9 +3,11 @@ import math
 import numpy as np
 import pytest
 
+from town_gym.config import available_towns
 from town_gym.dynamics import EgoState
 from town_gym.termination import (
     MODES,
+    LaneMonitor,
     StructureIndex,
     TerminationTracker,
     box_polygon_overlap,
@@ -165,3 +167,18 @@ def test_structure_index_agrees_with_exact_overlap():
     assert idx.overlapping(inside.x, inside.y, inside.yaw, 4.0, 2.0, inside.corners()) == [1]
     around = box(90.15, 30.15, 0.0)  # the pole wholly inside the box
     assert idx.overlapping(around.x, around.y, 0.0, 4.0, 2.0, around.corners()) == [3]
+
+
+@pytest.mark.parametrize("town_name", available_towns())
+def test_lane_monitor_lateral_matches_highway_env(town_name):
+    from town_gym.towns import get_town
+
+    town = get_town(town_name)
+    mon = LaneMonitor(town)
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        lane_id = town.lane_ids[int(rng.integers(len(town.lane_ids)))]
+        lane = town.lane(lane_id)
+        x, y = lane.position(rng.uniform(0, lane.length), rng.uniform(-3.0, 3.0))
+        want = lane.local_coordinates(np.array([x, y]))[1]
+        assert mon._lateral(lane_id, float(x), float(y)) == pytest.approx(want, abs=1e-9)
