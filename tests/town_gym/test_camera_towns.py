@@ -60,3 +60,31 @@ def test_dict_observation_space_and_determinism():
     assert np.array_equal(a.observe(ea), b.observe(eb))
     d = DictObservation(make_config(towns="Town05"))
     assert set(d.space().spaces) == {"camera", "state"}
+
+
+def _follow(env, route):
+    from town_gym.follower import RouteFollower
+
+    obs, _ = env.reset(seed=0, options={"route": route})
+    follower = RouteFollower()
+    blank = 0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(follower.act(env.unwrapped))
+        blank += int(obs.std() < 5)
+        if terminated or truncated:
+            return info["episode"], blank
+
+
+@pytest.mark.parametrize("name", TOWNS)
+def test_follower_completes_routes_with_camera_on(name):
+    import gymnasium as gym
+
+    import town_gym  # noqa: F401
+
+    built_town(name)
+    env = gym.make(f"TownGym/{name}-v0", observation="camera")
+    assert env.observation_space.shape == (128, 128, 3)
+    for route in ("R0", "R1", "R2", "R3", "R4", "R5"):
+        ep, blank = _follow(env, route)
+        assert ep["termination"] == "goal" and ep["success"], (name, route, ep)
+        assert blank == 0
