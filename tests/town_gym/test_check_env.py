@@ -96,3 +96,33 @@ def test_render_rgb_array_and_observation_registry():
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     env.close()
+
+
+_ROLLOUT = """
+import hashlib, numpy as np, gymnasium as gym, town_gym
+h = hashlib.sha256()
+env = gym.make("TownGym/Town05-v0")
+obs, info = env.reset(seed=11)
+rng = np.random.default_rng(11)
+for _ in range(1500):
+    obs, r, te, tr, info = env.step(int(rng.integers(147)))
+    h.update(obs.tobytes()); h.update(np.float64(r).tobytes())
+    if te or tr:
+        obs, info = env.reset(); h.update(info["route"].encode())
+print(h.hexdigest())
+"""
+
+
+@pytest.mark.skipif("Town05" not in BUILT, reason="Town05 is not built yet")
+def test_same_seed_identical_across_processes_and_hash_seeds():
+    import os
+    import subprocess
+    import sys
+
+    digests = set()
+    for hash_seed in ("1", "2"):
+        env = {**os.environ, "PYTHONHASHSEED": hash_seed}
+        out = subprocess.run([sys.executable, "-c", _ROLLOUT], env=env, capture_output=True, text=True,
+                             check=True)
+        digests.add(out.stdout.strip())
+    assert len(digests) == 1
