@@ -456,6 +456,7 @@ class LaneIndex:
         self._buf_lat = np.zeros(cap)
         self._buf_d = np.zeros(cap)
         self._all = np.arange(len(fl), dtype=np.int64)
+        self._lane_ptr = np.searchsorted(self._it[:, _LANE], np.arange(len(self.lane_ids) + 1))
 
     def _bucket(self, margin: float) -> tuple[np.ndarray, np.ndarray]:
         """CSR table cell -> segment numbers whose box (grown by half width + margin) meets the cell."""
@@ -613,8 +614,6 @@ class LaneIndex:
         return float(self._buf_s[0]), float(self._buf_lat[0])
 
     def _lane_rows(self, n: int) -> np.ndarray:
-        if not hasattr(self, "_lane_ptr"):
-            self._lane_ptr = np.searchsorted(self._it[:, _LANE], np.arange(len(self.lane_ids) + 1))
         return self._all[self._lane_ptr[n] : self._lane_ptr[n + 1]]
 
 
@@ -687,7 +686,8 @@ class Town:
             raise ValueError(f"{name}: junction lanes not in the network: {sorted(unknown)[:5]}")
         self.lane_index = LaneIndex(ids, lanes)
         if bounds is None:
-            pts = [p.polygon for p in self.surfaces] + [c for c in self.lane_index.centrelines]
+            pts = [p.polygon for p in self.surfaces] + [p.polygon for p in self.structures]
+            pts += list(self.lane_index.centrelines)
             allp = np.concatenate(pts)
             bounds = (
                 float(allp[:, 0].min()),

@@ -12,6 +12,16 @@ highway-env ``(from_node, to_node, index)`` triples:
 - junction connectors run from an incoming lane's end node to an outgoing lane's start node; a
   connector made of several pieces gets private middle nodes ``"<in>~<out>.<n>.<m>"``.
 
+Lane classes: every lane is a highway-env ``StraightLane`` or ``CircularLane`` (roads are built
+from straight and circular pieces, lane offsets of an arc are concentric arcs, connectors are
+arc + straight combinations, S-shaped lane shifts are two arcs), so lane geometry is exact and the
+lane index can project onto it analytically. We deviate from the design sketch's use of
+``SineLane`` / ``PolyLane`` here on purpose: a sine lane's lateral offset is not a constant-width
+lane, and ``PolyLane*`` lanes approximate headings per 1 m sample and project slowly.
+``PolyLaneFixedWidth`` remains the fallback of :func:`connector_pieces` for a shape no arc fits
+(none of the four towns needs it). Arcs longer than 90 deg are split, because highway-env's
+``CircularLane.local_coordinates`` wraps the phase to +-180 deg around its start.
+
 A *junction* joins road ends and creates connector lanes (straights for through movements, arcs for
 turns, radius >= 8 m by construction of the junction size), records them as junction lanes, and
 adds the junction's road surface, rounded corner curbs and sidewalks and stop lines.
