@@ -126,3 +126,13 @@ def test_same_seed_identical_across_processes_and_hash_seeds():
                              check=True)
         digests.add(out.stdout.strip())
     assert len(digests) == 1
+
+
+@pytest.mark.skipif("Town05" not in BUILT, reason="Town05 is not built yet")
+@pytest.mark.parametrize("module", ["town_gym.env", "town_gym.actions", "town_gym.follower"])
+def test_docstring_examples_run(module):
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(module))
+    assert result.failed == 0 and result.attempted > 0
