@@ -20,7 +20,10 @@ and ``|lateral| <= width / 2`` in the lane's coordinates, as returned by ``Town.
   therefore counts one event (the pair ``{old, new}`` stays the same while the car straddles the
   line). Crossing the double yellow line into the opposite direction counts too. Corners over the
   outer road edge (no lane there) are not invasions (the off-road indicator covers leaving the
-  road), and nothing is counted while the ego's lane or the invaded lane is a junction lane
+  road), a corner past the *end* of the current lane on the lane that continues it is no
+  invasion either (a lane's successor or predecessor shares no side marking with it; the
+  corner's lateral offset is measured against the current lane extended beyond its ends), and
+  nothing is counted while the ego's lane or the invaded lane is a junction lane
   (``Town.junction_lanes``), as CARLA's junctions carry no markings.
 - **goal**: the ego centre is within ``GOAL_RADIUS`` (2.0 m) of the route's goal point.
 - **past-goal overshoot**: the ego's progress along the reference path exceeds the goal's arc
