@@ -296,7 +296,10 @@ class TownDrivingEnv(gym.Env):
     ``towns``, ``route``, ``observation``, ``max_steps``, ``dt``, ``traffic`` (False only),
     ``ego`` (dict or ``EgoParams``), ``camera`` (dict or ``CameraConfig``), plus ``render_mode``.
     ``reset(seed=..., options={"town": "Town05", "route": "R2"})`` fixes the episode's town
-    (which must be in the pool) and route.
+    (which must be in the pool) and route. The registered ids also carry
+    ``max_episode_steps=2000`` (Gymnasium's ``TimeLimit``, which truncates without setting
+    ``info["termination"]``); for a horizon above 2000 pass both ``max_steps=N`` and
+    ``max_episode_steps=N`` to ``gym.make``.
 
     Registered ids: ``TownGym/Town03-v0`` ... ``TownGym/Town06-v0`` (one town each),
     ``TownGym/SourceTowns-v0`` (Town05, Town06) and ``TownGym/HeldOutTowns-v0`` (Town03, Town04).
