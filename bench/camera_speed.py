@@ -76,8 +76,14 @@ def job_town(town: str, steps: int, observation: str, supersample: int) -> dict:
             env.reset()
             episodes += 1
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    out = {"town": town, "observation": observation, "steps": steps, "episodes": episodes,
-           "steps_per_s": steps / wall, "steps_per_cpu_s": steps / cpu}
+    out = {
+        "town": town,
+        "observation": observation,
+        "steps": steps,
+        "episodes": episodes,
+        "steps_per_s": steps / wall,
+        "steps_per_cpu_s": steps / cpu,
+    }
     if observation == "camera":
         out["obs_std"] = float(np.asarray(obs).std())
     out.update(_memory())
@@ -91,9 +97,16 @@ def job_highway(steps: int, native: bool = False) -> dict:
     import highway_env  # noqa: F401
 
     config = {
-        "observation": {"type": "GrayscaleObservation", "observation_shape": (128, 128), "stack_size": 1,
-                        "weights": [0.2989, 0.5870, 0.1140], "scaling": 1.75},
-        "vehicles_count": 0, "offscreen_rendering": True, "duration": 10_000,
+        "observation": {
+            "type": "GrayscaleObservation",
+            "observation_shape": (128, 128),
+            "stack_size": 1,
+            "weights": [0.2989, 0.5870, 0.1140],
+            "scaling": 1.75,
+        },
+        "vehicles_count": 0,
+        "offscreen_rendering": True,
+        "duration": 10_000,
     }
     if not native:  # one step = one 0.05 s simulation step, as ours
         config.update({"policy_frequency": 20, "simulation_frequency": 20})
@@ -113,10 +126,16 @@ def job_highway(steps: int, native: bool = False) -> dict:
             env.reset()
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     freq = "its defaults: policy 1 Hz, simulation 15 Hz" if native else "policy = simulation = 20 Hz"
-    out = {"env": f"highway-v0 GrayscaleObservation 128x128, ego only, {freq}", "steps": steps,
-           "steps_per_s": steps / wall, "steps_per_cpu_s": steps / cpu, "obs_shape": list(np.asarray(obs).shape),
-           "obs_std": float(np.asarray(obs).std()), "blank": bool(max(stds) == 0.0),
-           "sdl_videodriver": os.environ["SDL_VIDEODRIVER"]}
+    out = {
+        "env": f"highway-v0 GrayscaleObservation 128x128, ego only, {freq}",
+        "steps": steps,
+        "steps_per_s": steps / wall,
+        "steps_per_cpu_s": steps / cpu,
+        "obs_shape": list(np.asarray(obs).shape),
+        "obs_std": float(np.asarray(obs).std()),
+        "blank": bool(max(stds) == 0.0),
+        "sdl_videodriver": os.environ["SDL_VIDEODRIVER"],
+    }
     out.update(_memory())
     return out
 
@@ -143,12 +162,23 @@ def job_highway_town(town_name: str, steps: int) -> dict:
             self.road.vehicles.append(ego)
 
     config = HighwayEnv.default_config()
-    config.update({
-        "observation": {"type": "GrayscaleObservation", "observation_shape": (128, 128), "stack_size": 1,
-                        "weights": [0.2989, 0.5870, 0.1140], "scaling": 1.75},
-        "vehicles_count": 0, "offscreen_rendering": True, "duration": 10_000,
-        "policy_frequency": 20, "simulation_frequency": 20, "offroad_terminal": False,
-    })
+    config.update(
+        {
+            "observation": {
+                "type": "GrayscaleObservation",
+                "observation_shape": (128, 128),
+                "stack_size": 1,
+                "weights": [0.2989, 0.5870, 0.1140],
+                "scaling": 1.75,
+            },
+            "vehicles_count": 0,
+            "offscreen_rendering": True,
+            "duration": 10_000,
+            "policy_frequency": 20,
+            "simulation_frequency": 20,
+            "offroad_terminal": False,
+        }
+    )
     env = TownHighwayEnv(config=config)
     obs, _ = env.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -160,10 +190,16 @@ def job_highway_town(town_name: str, steps: int) -> dict:
         if te or tr:
             env.reset()
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    return {"env": f"highway-env GrayscaleObservation 128x128 on {town_name}'s network ({n_lanes} lanes)",
-            "steps": steps, "steps_per_s": steps / wall, "steps_per_cpu_s": steps / cpu,
-            "obs_std": float(np.asarray(obs).std()), "blank": bool(np.asarray(obs).max() == 0),
-            "sdl_videodriver": "offscreen", **_memory()}
+    return {
+        "env": f"highway-env GrayscaleObservation 128x128 on {town_name}'s network ({n_lanes} lanes)",
+        "steps": steps,
+        "steps_per_s": steps / wall,
+        "steps_per_cpu_s": steps / cpu,
+        "obs_std": float(np.asarray(obs).std()),
+        "blank": bool(np.asarray(obs).max() == 0),
+        "sdl_videodriver": "offscreen",
+        **_memory(),
+    }
 
 
 def job_highway_dummy() -> dict:
@@ -171,13 +207,24 @@ def job_highway_dummy() -> dict:
     import gymnasium as gym
     import highway_env  # noqa: F401
 
-    config = {"observation": {"type": "GrayscaleObservation", "observation_shape": (128, 128), "stack_size": 1,
-                              "weights": [0.2989, 0.5870, 0.1140]}, "vehicles_count": 0,
-              "offscreen_rendering": True}
+    config = {
+        "observation": {
+            "type": "GrayscaleObservation",
+            "observation_shape": (128, 128),
+            "stack_size": 1,
+            "weights": [0.2989, 0.5870, 0.1140],
+        },
+        "vehicles_count": 0,
+        "offscreen_rendering": True,
+    }
     env = gym.make("highway-v0", config=config)
     obs, _ = env.reset(seed=0)
     obs, *_ = env.step(1)
-    return {"sdl_videodriver": "dummy", "obs_std": float(np.asarray(obs).std()), "blank": bool(np.asarray(obs).max() == 0)}
+    return {
+        "sdl_videodriver": "dummy",
+        "obs_std": float(np.asarray(obs).std()),
+        "blank": bool(np.asarray(obs).max() == 0),
+    }
 
 
 def job_raster(town: str) -> dict:
@@ -193,14 +240,24 @@ def job_raster(town: str) -> dict:
         r2 = load_or_build_raster(t, RasterParams(), directory=d)
         load = time.perf_counter() - t0
         size = os.path.getsize(r2.path) / 2**20
-    return {"town": town, "build_s": build, "load_s": load, "raster_mb": size,
-            "level0": [int(r.widths[0]), int(r.heights[0])], "levels": int(r.levels)}
+    return {
+        "town": town,
+        "build_s": build,
+        "load_s": load,
+        "raster_mb": size,
+        "level0": [int(r.widths[0]), int(r.heights[0])],
+        "levels": int(r.levels),
+    }
 
 
 def _run(args: list[str]) -> dict:
-    res = subprocess.run([sys.executable, __file__, "--job", *args], capture_output=True, text=True, check=False)
+    res = subprocess.run(
+        [sys.executable, __file__, "--job", *args], capture_output=True, text=True, check=False
+    )
     if res.returncode != 0:
-        return {"error": res.stderr.strip().splitlines()[-1] if res.stderr.strip() else f"exit {res.returncode}"}
+        return {
+            "error": res.stderr.strip().splitlines()[-1] if res.stderr.strip() else f"exit {res.returncode}"
+        }
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
@@ -228,20 +285,28 @@ def main() -> None:
         return
     import importlib.util
 
-    towns = a.towns or [t for t in ("Town03", "Town04", "Town05", "Town06")
-                        if importlib.util.find_spec(f"town_gym.towns.{t.lower()}") is not None]
-    print(f"camera 128x128, supersample {a.supersample}; {a.steps} steps per town; load average "
-          f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (timings noisy when other jobs run)")
+    towns = a.towns or [
+        t
+        for t in ("Town03", "Town04", "Town05", "Town06")
+        if importlib.util.find_spec(f"town_gym.towns.{t.lower()}") is not None
+    ]
+    print(
+        f"camera 128x128, supersample {a.supersample}; {a.steps} steps per town; load average "
+        f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (timings noisy when other jobs run)"
+    )
     print("\nraster (0.1 m/texel, mip levels to 12.8 m):")
     for t in towns:
         r = _run(["raster", t])
         if "error" in r:
             print(f"  {t}: {r['error']}")
             continue
-        print(f"  {t}: level 0 {r['level0'][0]}x{r['level0'][1]}, {r['levels']} levels, {r['raster_mb']:.0f} MB; "
-              f"build {r['build_s']:.2f} s, load {r['load_s'] * 1000:.1f} ms")
+        print(
+            f"  {t}: level 0 {r['level0'][0]}x{r['level0'][1]}, {r['levels']} levels, "
+            f"{r['raster_mb']:.0f} MB; "
+            f"build {r['build_s']:.2f} s, load {r['load_s'] * 1000:.1f} ms"
+        )
     print("\nenv steps/s, one process (wall clock; per CPU second in brackets):")
-    cam_rates = []
+    cam_by_town: dict[str, float] = {}
     for t in towns:
         for obs in ("state", "camera"):
             r = _run(["town", t, str(a.steps), obs, str(a.supersample)])
@@ -249,32 +314,42 @@ def main() -> None:
                 print(f"  {t} {obs}: {r['error']}")
                 continue
             if obs == "camera":
-                cam_rates.append(r["steps_per_s"])
+                cam_by_town[t] = r["steps_per_s"]
             extra = f", frame std {r['obs_std']:.1f}" if "obs_std" in r else ""
-            print(f"  {t:7s} {obs:7s} {r['steps_per_s']:7.0f} ({r['steps_per_cpu_s']:7.0f})  "
-                  f"RSS {r.get('rss_mb', 0):.0f} MB, PSS {r.get('pss_mb', 0):.0f} MB{extra}")
+            print(
+                f"  {t:7s} {obs:7s} {r['steps_per_s']:7.0f} ({r['steps_per_cpu_s']:7.0f})  "
+                f"RSS {r.get('rss_mb', 0):.0f} MB, PSS {r.get('pss_mb', 0):.0f} MB{extra}"
+            )
     d = _run(["highway_dummy"])
-    print(f"\nhighway-env under SDL_VIDEODRIVER=dummy: frame std {d.get('obs_std', float('nan')):.1f}, "
-          f"blank={d.get('blank')}")
+    print(
+        f"\nhighway-env under SDL_VIDEODRIVER=dummy: frame std {d.get('obs_std', float('nan')):.1f}, "
+        f"blank={d.get('blank')}"
+    )
     for mode in ("matched", "native"):
         h = _run(["highway", str(a.highway_steps), mode])
         if "error" in h:
             print(f"highway-env: {h['error']}")
             continue
-        print(f"{h['env']} (SDL_VIDEODRIVER={h['sdl_videodriver']}): {h['steps_per_s']:.0f} steps/s "
-              f"({h['steps_per_cpu_s']:.0f}), frame std {h['obs_std']:.1f}, blank={h['blank']}, "
-              f"RSS {h.get('rss_mb', 0):.0f} MB")
-        if cam_rates:
-            print(f"  camera env / this: {min(cam_rates) / h['steps_per_s']:.1f}x (slowest town) to "
-                  f"{max(cam_rates) / h['steps_per_s']:.1f}x (fastest town)")
-    for t, rate in zip(towns, cam_rates):
+        print(
+            f"{h['env']} (SDL_VIDEODRIVER={h['sdl_videodriver']}): {h['steps_per_s']:.0f} steps/s "
+            f"({h['steps_per_cpu_s']:.0f}), frame std {h['obs_std']:.1f}, blank={h['blank']}, "
+            f"RSS {h.get('rss_mb', 0):.0f} MB"
+        )
+        if cam_by_town:
+            print(
+                f"  camera env / this: {min(cam_by_town.values()) / h['steps_per_s']:.1f}x (slowest town) to "
+                f"{max(cam_by_town.values()) / h['steps_per_s']:.1f}x (fastest town)"
+            )
+    for t, rate in cam_by_town.items():
         h = _run(["highway_town", t, str(max(a.highway_steps // 10, 20))])
         if "error" in h:
             print(f"highway-env on {t}: {h['error']}")
             continue
-        print(f"{h['env']}: {h['steps_per_s']:.1f} steps/s ({h['steps_per_cpu_s']:.1f}), frame std "
-              f"{h['obs_std']:.1f}, blank={h['blank']}, RSS {h.get('rss_mb', 0):.0f} MB; "
-              f"camera env / this: {rate / h['steps_per_s']:.0f}x")
+        print(
+            f"{h['env']}: {h['steps_per_s']:.1f} steps/s ({h['steps_per_cpu_s']:.1f}), frame std "
+            f"{h['obs_std']:.1f}, blank={h['blank']}, RSS {h.get('rss_mb', 0):.0f} MB; "
+            f"camera env / this: {rate / h['steps_per_s']:.0f}x"
+        )
 
 
 if __name__ == "__main__":

@@ -26,15 +26,17 @@ JUNCTION_TAGS = ("junction", "roundabout", "michigan", "ramp", "turn", "five_leg
 
 def pick_route(town):
     """The route with a junction and the sharpest curve (ties: the lower name)."""
+
     def score(route):
         dh = np.abs(np.diff(np.unwrap(route.heading)))
         has_junction = any(lane in town.junction_lanes for lane in route.lanes)
         return (has_junction, float(dh.max() / 0.5 if len(dh) else 0.0) > 0.02, -int(route.name[1:]))
+
     return max(town.routes.values(), key=score)
 
 
 def view_indices(town, route, lead: float = 12.0) -> dict[str, int]:
-    """Path indices of the three views: start, ``lead`` m before the first junction, before the sharpest curve."""
+    """Path indices of the views: start, ``lead`` m before the first junction, the sharpest curve."""
     s = np.asarray(route.s)
     lop = np.asarray(route.lane_of_point)
     junction = None
@@ -72,8 +74,9 @@ def main() -> None:
         row = []
         for where, i in view_indices(town, route).items():
             x, y = route.path[i]
-            env.ego = types.SimpleNamespace(x=float(x), y=float(y), yaw=float(route.heading[i]), length=4.72,
-                                            width=2.09)
+            env.ego = types.SimpleNamespace(
+                x=float(x), y=float(y), yaw=float(route.heading[i]), length=4.72, width=2.09
+            )
             img = cam.observe(env)
             row.append(img)
             path = out / f"camera_{name}_{where}.png"
@@ -88,7 +91,10 @@ def main() -> None:
             y = 4 + r * (128 * s + 18)
             draw.text((4, y), f"{label}: start, junction, curve", fill=(0, 0, 0))
             for c, img in enumerate(imgs):
-                sheet.paste(Image.fromarray(img).resize((128 * s, 128 * s), Image.NEAREST), (4 + c * (128 * s + 4), y + 14))
+                sheet.paste(
+                    Image.fromarray(img).resize((128 * s, 128 * s), Image.NEAREST),
+                    (4 + c * (128 * s + 4), y + 14),
+                )
         sheet.save(out / "camera_views.png")
         print(out / "camera_views.png")
 

@@ -60,8 +60,17 @@ class EnvRenderer:
             self._assets = TownAssets(cam_cfg)
         raster, scene = self._assets.get(env.town)
         style = episode_style(replace(cam_cfg, randomize_style=False), env.town.name, None)
-        chase_cfg = replace(cam_cfg, x=-9.0, y=0.0, z=4.2, pitch_deg=-14.0, hfov_deg=80.0, width=_CHASE[0],
-                            height=_CHASE[1], supersample=1)
+        chase_cfg = replace(
+            cam_cfg,
+            x=-9.0,
+            y=0.0,
+            z=4.2,
+            pitch_deg=-14.0,
+            hfov_deg=80.0,
+            width=_CHASE[0],
+            height=_CHASE[1],
+            supersample=1,
+        )
         agent_cfg = replace(cam_cfg, supersample=max(cam_cfg.supersample, 1))
         self._views = (
             CameraRenderer(env.town, raster, chase_cfg, style, scene),
@@ -82,9 +91,12 @@ class EnvRenderer:
         self._last_step, self._last_return = steps, ret
         ended = getattr(env, "_needs_reset", False) and steps > 0
         term = getattr(env, "termination", None) or ("ended" if ended else "running")
-        return (f"{env.town.name} {env.route.name}  t {steps * env.dt:5.1f} s  speed {ego.speed * 3.6:5.1f} km/h  "
-                f"progress {ps.progress:6.1f}/{length:.0f} m  reward {self._last_reward:+6.3f}  "
-                f"return {ret:+7.2f}  {term}")
+        return (
+            f"{env.town.name} {env.route.name}  t {steps * env.dt:5.1f} s  "
+            f"speed {ego.speed * 3.6:5.1f} km/h  "
+            f"progress {ps.progress:6.1f}/{length:.0f} m  reward {self._last_reward:+6.3f}  "
+            f"return {ret:+7.2f}  {term}"
+        )
 
     def frame(self, env: Any) -> np.ndarray:
         """Compose the current frame, ``(360, 640, 3)`` uint8."""
@@ -99,8 +111,10 @@ class EnvRenderer:
         frame = np.zeros((FRAME_HEIGHT, FRAME_WIDTH, 3), dtype=np.uint8)
         frame[: _CHASE[1], : _CHASE[0]] = chase.render(ego.x, ego.y, ego.yaw, np.concatenate([me, others]))
         cam = agent.render(ego.x, ego.y, ego.yaw, others)
-        frame[:_SIDE, _CHASE[0]:] = _resize(cam, _SIDE, _SIDE)
-        frame[_SIDE: _CHASE[1], _CHASE[0]:] = top.render(ego.x, ego.y, ego.yaw, ego.length, ego.width, others)
+        frame[:_SIDE, _CHASE[0] :] = _resize(cam, _SIDE, _SIDE)
+        frame[_SIDE : _CHASE[1], _CHASE[0] :] = top.render(
+            ego.x, ego.y, ego.yaw, ego.length, ego.width, others
+        )
         img = Image.fromarray(frame)
         draw = ImageDraw.Draw(img)
         draw.rectangle([0, _CHASE[1], FRAME_WIDTH, FRAME_HEIGHT], fill=(20, 20, 24))

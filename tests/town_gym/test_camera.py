@@ -1,4 +1,4 @@
-"""Camera geometry, raster cache, styles and determinism on small towns built from the contract dataclasses."""
+"""Camera geometry, raster cache, styles and determinism on small towns built from the dataclasses."""
 
 import math
 import os
@@ -24,20 +24,42 @@ def rect(x0, y0, x1, y1):
     return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=float)
 
 
-def make_town(structures=(), ceilings=(), length=800.0, name="StraightTown", marking_width=0.15, markings=True):
+def make_town(
+    structures=(), ceilings=(), length=800.0, name="StraightTown", marking_width=0.15, markings=True
+):
     """A long straight two-lane-per-direction road running east from x = -50."""
     net = RoadNetwork()
     for i in range(2):
-        net.add_lane("a", "b", StraightLane([-50, -LANE / 2 - LANE * i], [length, -LANE / 2 - LANE * i], width=LANE))
-        net.add_lane("b", "a", StraightLane([length, LANE / 2 + LANE * i], [-50, LANE / 2 + LANE * i], width=LANE))
-    surfaces = [Surface("grass", rect(-60, -80, length + 10, 80)), Surface("road", rect(-50, -7, length, 7)),
-                Surface("sidewalk", rect(-50, 7, length, 10)), Surface("sidewalk", rect(-50, -10, length, -7))]
-    markings = [Marking("double_yellow", np.array([[-50, 0.0], [length, 0.0]]), 0.3),
-                Marking("solid_white", np.array([[-50, 2 * LANE], [length, 2 * LANE]]), marking_width),
-                Marking("solid_white", np.array([[-50, -2 * LANE], [length, -2 * LANE]]), marking_width)]
+        net.add_lane(
+            "a", "b", StraightLane([-50, -LANE / 2 - LANE * i], [length, -LANE / 2 - LANE * i], width=LANE)
+        )
+        net.add_lane(
+            "b", "a", StraightLane([length, LANE / 2 + LANE * i], [-50, LANE / 2 + LANE * i], width=LANE)
+        )
+    surfaces = [
+        Surface("grass", rect(-60, -80, length + 10, 80)),
+        Surface("road", rect(-50, -7, length, 7)),
+        Surface("sidewalk", rect(-50, 7, length, 10)),
+        Surface("sidewalk", rect(-50, -10, length, -7)),
+    ]
+    markings = [
+        Marking("double_yellow", np.array([[-50, 0.0], [length, 0.0]]), 0.3),
+        Marking("solid_white", np.array([[-50, 2 * LANE], [length, 2 * LANE]]), marking_width),
+        Marking("solid_white", np.array([[-50, -2 * LANE], [length, -2 * LANE]]), marking_width),
+    ]
     if not markings:
         markings = []
-    return Town(name, None, net, surfaces, markings, structures, ceilings, [], bounds=(-60.0, -80.0, length + 10, 80.0))
+    return Town(
+        name,
+        None,
+        net,
+        surfaces,
+        markings,
+        structures,
+        ceilings,
+        [],
+        bounds=(-60.0, -80.0, length + 10, 80.0),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +80,14 @@ def is_sky(cam, img):
 
 def test_config_defaults_and_unknown_keys():
     cfg = CameraConfig()
-    assert (cfg.x, cfg.z, cfg.pitch_deg, cfg.hfov_deg, cfg.width, cfg.height) == (1.5, 1.6, -5.0, 110.0, 128, 128)
+    assert (cfg.x, cfg.z, cfg.pitch_deg, cfg.hfov_deg, cfg.width, cfg.height) == (
+        1.5,
+        1.6,
+        -5.0,
+        110.0,
+        128,
+        128,
+    )
     assert cfg.focal == pytest.approx(64 / math.tan(math.radians(55)))
     with pytest.raises(ValueError, match="valid keys"):
         make_camera_config(fov=90)
@@ -159,9 +188,13 @@ def test_wall_height_in_perspective():
 
 
 def test_ceiling_and_vehicle_visible():
-    town = make_town(structures=[Structure("tunnel_wall", rect(40, 7, 120, 8), 6.0),
-                                 Structure("tunnel_wall", rect(40, -8, 120, -7), 6.0)],
-                     ceilings=[Ceiling(rect(40, -8, 120, 8), 5.5)])
+    town = make_town(
+        structures=[
+            Structure("tunnel_wall", rect(40, 7, 120, 8), 6.0),
+            Structure("tunnel_wall", rect(40, -8, 120, -7), 6.0),
+        ],
+        ceilings=[Ceiling(rect(40, -8, 120, 8), 5.5)],
+    )
     raster = load_or_build_raster(town, cache=False)
     img, cam = render(town, raster, pose=(60.0, EGO_Y, 0.0))
     assert not is_sky(cam, img)[:20].any()  # inside the tunnel the roof hides the sky
@@ -194,7 +227,7 @@ def test_styles_differ_between_towns(plain):
     pals = {n: town_style(n).palette() for n in names}
     frames = {n: render(town, raster, style=town_style(n))[0].astype(int) for n in names}
     for i, a in enumerate(names):
-        for b in names[i + 1:]:
+        for b in names[i + 1 :]:
             assert np.abs(pals[a] - pals[b]).sum() > 100
             assert np.abs(frames[a] - frames[b]).mean() > 3
 
@@ -203,7 +236,9 @@ def test_supersampling_and_mip_keep_far_markings_stable(plain):
     town, raster = plain
     cfg = CameraConfig()
     far = slice(int(horizon_row(cfg)) + 1, int(horizon_row(cfg)) + 8)
-    frames = [render(town, raster, cfg, pose=(x, EGO_Y, 0.0))[0][far].astype(float) for x in np.arange(0, 3, 0.25)]
+    frames = [
+        render(town, raster, cfg, pose=(x, EGO_Y, 0.0))[0][far].astype(float) for x in np.arange(0, 3, 0.25)
+    ]
     flicker = np.mean([np.abs(frames[k + 1] - frames[k]).mean() for k in range(len(frames) - 1)])
     assert flicker < 4.0  # the far field barely changes when the car moves a few centimetres
     img2, _ = render(town, raster, replace(cfg, supersample=2))
@@ -227,7 +262,9 @@ def test_raster_cache_round_trip(tmp_path, monkeypatch):
     other = make_town(structures=[Structure("building", rect(20, 10, 41, 30), 15.0)])
     assert load_or_build_raster(other, params).key != built.key
     assert loaded.classes_at(np.array([30.0, 0.0]), np.array([20.0, -5.0])).tolist() == [
-        CLASS_INDEX["building"], CLASS_INDEX["road"]]
+        CLASS_INDEX["building"],
+        CLASS_INDEX["road"],
+    ]
 
 
 def test_birdview_orientation(plain):

@@ -31,8 +31,14 @@ def test_town_renders_along_every_route(name):
     assert set(town.routes) == {"R0", "R1", "R2", "R3", "R4", "R5"}
     for route in town.routes.values():
         for i in np.linspace(0, len(route.path) - 1, 8).astype(int):
-            env.ego = types.SimpleNamespace(x=float(route.path[i, 0]), y=float(route.path[i, 1]),
-                                            yaw=float(route.heading[i]), length=4.72, width=2.09, speed=0.0)
+            env.ego = types.SimpleNamespace(
+                x=float(route.path[i, 0]),
+                y=float(route.path[i, 1]),
+                yaw=float(route.heading[i]),
+                length=4.72,
+                width=2.09,
+                speed=0.0,
+            )
             img = cam.observe(env)
             assert img.shape == (128, 128, 3) and img.dtype == np.uint8
             assert img.std() > 8, (route.name, i)  # not blank
@@ -51,8 +57,9 @@ def test_dict_observation_space_and_determinism():
     cfg = make_config(towns="Town05", camera={"randomize_style": True})
     a, b = CameraObservation(cfg), CameraObservation(cfg)
     route = town.routes["R0"]
-    ego = types.SimpleNamespace(x=float(route.start[0]), y=float(route.start[1]), yaw=float(route.start[2]),
-                                length=4.72, width=2.09)
+    ego = types.SimpleNamespace(
+        x=float(route.start[0]), y=float(route.start[1]), yaw=float(route.start[2]), length=4.72, width=2.09
+    )
     ea = types.SimpleNamespace(town=town, vehicles=(), np_random=np.random.default_rng(7), ego=ego)
     eb = types.SimpleNamespace(town=town, vehicles=(), np_random=np.random.default_rng(7), ego=ego)
     a.reset(ea)

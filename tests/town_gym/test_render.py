@@ -33,8 +33,12 @@ def test_record_video_writes_a_file(tmp_path):
     import gymnasium as gym
     from gymnasium.wrappers import RecordVideo
 
-    env = RecordVideo(TownDrivingEnv(towns="Town05", render_mode="rgb_array"), str(tmp_path),
-                      episode_trigger=lambda k: k == 0, disable_logger=True)
+    env = RecordVideo(
+        TownDrivingEnv(towns="Town05", render_mode="rgb_array"),
+        str(tmp_path),
+        episode_trigger=lambda k: k == 0,
+        disable_logger=True,
+    )
     env.reset(seed=0, options={"route": "R0"})
     for _ in range(30):
         env.step(10 + 3 * 21 + 18)

@@ -125,7 +125,9 @@ class BirdviewObservation:
 
     def __init__(self, config: EnvConfig) -> None:
         self.cfg: CameraConfig = config.camera
-        self._space = gym.spaces.Box(0, 255, (self.cfg.birdview_height, self.cfg.birdview_width, 3), dtype=np.uint8)
+        self._space = gym.spaces.Box(
+            0, 255, (self.cfg.birdview_height, self.cfg.birdview_width, 3), dtype=np.uint8
+        )
         self._assets = TownAssets(self.cfg)
         self.renderer: BirdviewRenderer | None = None
 

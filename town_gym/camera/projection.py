@@ -115,7 +115,7 @@ def ground_row(distance: float | np.ndarray, cfg: CameraConfig) -> float | np.nd
 
 
 def horizon_row(cfg: CameraConfig) -> float:
-    """Image row (continuous) of the horizon: ``H/2 + f * tan(pitch)`` (above the centre when looking down)."""
+    """Image row (continuous) of the horizon: ``H/2 + f * tan(pitch)`` (above the centre looking down)."""
     return cfg.height / 2.0 + cfg.focal * math.tan(math.radians(cfg.pitch_deg))
 
 

@@ -31,8 +31,19 @@ import numpy as np
 
 RASTER_VERSION = 2
 
-_SURFACES = ("road", "sidewalk", "curb", "grass", "plaza", "median", "shoulder", "parking", "water",
-             "bridge", "other_surface")
+_SURFACES = (
+    "road",
+    "sidewalk",
+    "curb",
+    "grass",
+    "plaza",
+    "median",
+    "shoulder",
+    "parking",
+    "water",
+    "bridge",
+    "other_surface",
+)
 _MARKINGS = ("broken_white", "solid_white", "double_yellow", "stop_line", "crosswalk")
 _STRUCTURES = ("building", "barrier", "tunnel_wall", "pole", "pillar", "wall", "other_structure")
 GROUND_CLASSES: tuple[str, ...] = ("offroad",) + _SURFACES + _MARKINGS + _STRUCTURES
@@ -130,7 +141,12 @@ def geometry_key(town: Any, params: RasterParams) -> str:
     """Hash of everything the raster depends on: the town's ground geometry and ``params``."""
     h = hashlib.sha256()
     h.update(f"v{RASTER_VERSION}|{params}|{town.name}|{tuple(float(b) for b in town.bounds)}".encode())
-    for group, items in (("S", town.surfaces), ("M", town.markings), ("T", town.structures), ("C", town.ceilings)):
+    for group, items in (
+        ("S", town.surfaces),
+        ("M", town.markings),
+        ("T", town.structures),
+        ("C", town.ceilings),
+    ):
         h.update(group.encode())
         for it in items:
             pts = it.polygon if hasattr(it, "polygon") else it.points
@@ -282,8 +298,15 @@ def paint_level0(town: Any, params: RasterParams) -> tuple[np.ndarray, float, fl
     h = int(math.ceil((ymax - ymin + 2 * params.margin) / res))
     img = np.zeros((h, w), dtype=np.uint8)
     for s in town.surfaces:
-        _fill_polygon(img, x0, y0, res, np.ascontiguousarray(s.polygon, dtype=np.float64),
-                      _class_of(s.kind, "other_surface"), False)
+        _fill_polygon(
+            img,
+            x0,
+            y0,
+            res,
+            np.ascontiguousarray(s.polygon, dtype=np.float64),
+            _class_of(s.kind, "other_surface"),
+            False,
+        )
     # a line thinner than 1.2 texels would break into dashes where it runs diagonally
     min_half = 0.6 * res
     for m in town.markings:
@@ -294,15 +317,32 @@ def paint_level0(town: Any, params: RasterParams) -> tuple[np.ndarray, float, fl
         if m.kind == "double_yellow":
             line = width / 3.0
             for off in (-line, line):
-                _draw_polyline(img, x0, y0, res, np.ascontiguousarray(_offset_polyline(pts, off)),
-                               max(line / 2.0, min_half), CLASS_INDEX["double_yellow"], 1.0, 0.0)
+                _draw_polyline(
+                    img,
+                    x0,
+                    y0,
+                    res,
+                    np.ascontiguousarray(_offset_polyline(pts, off)),
+                    max(line / 2.0, min_half),
+                    CLASS_INDEX["double_yellow"],
+                    1.0,
+                    0.0,
+                )
         else:
             on, off = (params.dash_length, params.gap_length) if m.kind == "broken_white" else (1.0, 0.0)
-            _draw_polyline(img, x0, y0, res, pts, max(width / 2.0, min_half), _class_of(m.kind, "solid_white"),
-                           on, off)
+            _draw_polyline(
+                img, x0, y0, res, pts, max(width / 2.0, min_half), _class_of(m.kind, "solid_white"), on, off
+            )
     for st in town.structures:
-        _fill_polygon(img, x0, y0, res, np.ascontiguousarray(st.polygon, dtype=np.float64),
-                      _class_of(st.kind, "other_structure"), False)
+        _fill_polygon(
+            img,
+            x0,
+            y0,
+            res,
+            np.ascontiguousarray(st.polygon, dtype=np.float64),
+            _class_of(st.kind, "other_structure"),
+            False,
+        )
     for c in town.ceilings:
         _fill_polygon(img, x0, y0, res, np.ascontiguousarray(c.polygon, dtype=np.float64), 0, True)
     return img, x0, y0
@@ -328,17 +368,31 @@ def build_raster_data(town: Any, params: RasterParams) -> tuple[np.ndarray, dict
         block *= 2
     offsets = np.cumsum([0] + [len(c) for c in chunks[:-1]]).tolist()
     data = np.concatenate(chunks)
-    meta = {"version": RASTER_VERSION, "x0": x0, "y0": y0, "resolution": params.resolution,
-            "widths": widths, "heights": heights, "offsets": offsets, "town": town.name}
+    meta = {
+        "version": RASTER_VERSION,
+        "x0": x0,
+        "y0": y0,
+        "resolution": params.resolution,
+        "widths": widths,
+        "heights": heights,
+        "offsets": offsets,
+        "town": town.name,
+    }
     return data, meta
 
 
 def _from_parts(data: np.ndarray, meta: dict, key: str, path: Path | None) -> TownRaster:
-    return TownRaster(data=data, x0=float(meta["x0"]), y0=float(meta["y0"]),
-                      resolution=float(meta["resolution"]),
-                      widths=np.asarray(meta["widths"], dtype=np.int64),
-                      heights=np.asarray(meta["heights"], dtype=np.int64),
-                      offsets=np.asarray(meta["offsets"], dtype=np.int64), key=key, path=path)
+    return TownRaster(
+        data=data,
+        x0=float(meta["x0"]),
+        y0=float(meta["y0"]),
+        resolution=float(meta["resolution"]),
+        widths=np.asarray(meta["widths"], dtype=np.int64),
+        heights=np.asarray(meta["heights"], dtype=np.int64),
+        offsets=np.asarray(meta["offsets"], dtype=np.int64),
+        key=key,
+        path=path,
+    )
 
 
 def load_or_build_raster(
@@ -375,7 +429,10 @@ def load_or_build_raster(
     data, meta = build_raster_data(town, params)
     folder.mkdir(parents=True, exist_ok=True)
     meta["built_at"] = time.time()
-    for target, writer in ((npy, lambda f: np.save(f, data)), (js, lambda f: f.write(json.dumps(meta).encode()))):
+    for target, writer in (
+        (npy, lambda f: np.save(f, data)),
+        (js, lambda f: f.write(json.dumps(meta).encode())),
+    ):
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=target.name, suffix=".tmp")
         try:
             with os.fdopen(fd, "wb") as f:

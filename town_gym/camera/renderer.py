@@ -58,14 +58,59 @@ def _pip(px, py, verts, v0, nv):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, fastmath=True, error_model="numpy")
-def _render_camera(out, ss, rays, sky, col_lo, col_hi,
-                   cam_x, cam_y, cam_z, yaw, max_dist, haze_d, haze_col,
-                   rdata, rx0, ry0, rinv, rw, rh, roff, pal,
-                   edges, e_struct, e_along, e_light, s_height, s_color, s_windows, s_vstart, s_vcount, verts,
-                   top_light, win_col, floor_h, win_pitch,
-                   grid_x0, grid_y0, grid_cell, grid_nx, grid_ny, grid_start, grid_edges,
-                   c_vstart, c_vcount, c_verts, c_h, c_bbox, ceil_col,
-                   veh, veh_cols, veh_h):  # pragma: no cover - compiled
+def _render_camera(
+    out,
+    ss,
+    rays,
+    sky,
+    col_lo,
+    col_hi,
+    cam_x,
+    cam_y,
+    cam_z,
+    yaw,
+    max_dist,
+    haze_d,
+    haze_col,
+    rdata,
+    rx0,
+    ry0,
+    rinv,
+    rw,
+    rh,
+    roff,
+    pal,
+    edges,
+    e_struct,
+    e_along,
+    e_light,
+    s_height,
+    s_color,
+    s_windows,
+    s_vstart,
+    s_vcount,
+    verts,
+    top_light,
+    win_col,
+    floor_h,
+    win_pitch,
+    grid_x0,
+    grid_y0,
+    grid_cell,
+    grid_nx,
+    grid_ny,
+    grid_start,
+    grid_edges,
+    c_vstart,
+    c_vcount,
+    c_verts,
+    c_h,
+    c_bbox,
+    ceil_col,
+    veh,
+    veh_cols,
+    veh_h,
+):  # pragma: no cover - compiled
     hs, ws = rays.shape[0], rays.shape[1]
     cy, sy = math.cos(yaw), math.sin(yaw)
     n_edges = edges.shape[0]
@@ -233,7 +278,6 @@ def _render_camera(out, ss, rays, sky, col_lo, col_hi,
         oj = 0
         sub = 0
         for jj in range(ws):
-
             f = rays[ii, jj, 0]
             lft = rays[ii, jj, 1]
             s = rays[ii, jj, 2]
@@ -413,8 +457,9 @@ def _render_camera(out, ss, rays, sky, col_lo, col_hi,
 
 
 @numba.njit(cache=True)
-def _render_birdview(out, ego_x, ego_y, ego_yaw, mpp, ego_row, lvl, rdata, rx0, ry0, rinv, rw, rh, roff, pal,
-                     boxes, box_cols):  # pragma: no cover - compiled
+def _render_birdview(
+    out, ego_x, ego_y, ego_yaw, mpp, ego_row, lvl, rdata, rx0, ry0, rinv, rw, rh, roff, pal, boxes, box_cols
+):  # pragma: no cover - compiled
     h, w = out.shape[0], out.shape[1]
     c, s = math.cos(ego_yaw), math.sin(ego_yaw)
     for i in range(h):
@@ -554,10 +599,11 @@ class SceneGeometry:
         self.c_h = np.asarray(ch, dtype=np.float64)
         self.c_bbox = np.asarray(cb, dtype=np.float64).reshape(-1, 4)
 
-
     def colors(self, style: Style) -> tuple[np.ndarray, np.ndarray]:
         """Per-structure facade colours ``(S, 3)`` and per-edge face brightness ``(E,)`` under a style."""
-        s_color = np.asarray([style.structure_color(k, i) for k, i in self.s_kinds], dtype=np.float32).reshape(-1, 3)
+        s_color = np.asarray(
+            [style.structure_color(k, i) for k, i in self.s_kinds], dtype=np.float32
+        ).reshape(-1, 3)
         sun = style.sun()
         sh = sun[:2] / max(float(np.hypot(sun[0], sun[1])), 1e-9)
         e_light = style.ambient + (1.0 - style.ambient) * np.maximum(0.0, self.e_normal @ sh)
@@ -578,8 +624,14 @@ class CameraRenderer:
         scene: the town's packed structure geometry, if already built (it is shared between styles).
     """
 
-    def __init__(self, town: Any, raster: TownRaster, cfg: CameraConfig, style: Style,
-                 scene: SceneGeometry | None = None) -> None:
+    def __init__(
+        self,
+        town: Any,
+        raster: TownRaster,
+        cfg: CameraConfig,
+        style: Style,
+        scene: SceneGeometry | None = None,
+    ) -> None:
         self.cfg = cfg
         self.town = town
         self.raster = raster
@@ -617,9 +669,23 @@ class CameraRenderer:
         hor = np.asarray(style.sky_horizon, dtype=np.float32)
         self.sky = np.ascontiguousarray(np.round(hor + (zen - hor) * tsky).astype(np.uint8))
         # one packed float32 record per (sub)pixel keeps the per-frame memory traffic low
-        self.rays = np.ascontiguousarray(np.stack(
-            [self.hf, self.hl, self.slope, np.where(finite, self.tg, 1e30), self.gxv, self.gyv, self.hazeg,
-             self.lvl, tap[..., 0], tap[..., 1]], axis=-1).astype(np.float32))
+        self.rays = np.ascontiguousarray(
+            np.stack(
+                [
+                    self.hf,
+                    self.hl,
+                    self.slope,
+                    np.where(finite, self.tg, 1e30),
+                    self.gxv,
+                    self.gyv,
+                    self.hazeg,
+                    self.lvl,
+                    tap[..., 0],
+                    tap[..., 1],
+                ],
+                axis=-1,
+            ).astype(np.float32)
+        )
         m = self.hl / self.hf
         self.col_lo = np.ascontiguousarray(m.min(axis=0))
         self.col_hi = np.ascontiguousarray(m.max(axis=0))
@@ -636,8 +702,14 @@ class CameraRenderer:
         c, s = math.cos(yaw), math.sin(yaw)
         return x + c * self.cfg.x - s * self.cfg.y, y + s * self.cfg.x + c * self.cfg.y
 
-    def render(self, x: float, y: float, yaw: float, vehicles: np.ndarray | None = None,
-               out: np.ndarray | None = None) -> np.ndarray:
+    def render(
+        self,
+        x: float,
+        y: float,
+        yaw: float,
+        vehicles: np.ndarray | None = None,
+        out: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Render one frame.
 
         Args:
@@ -653,18 +725,66 @@ class CameraRenderer:
         cfg = self.cfg
         if out is None:
             out = np.empty((cfg.height, cfg.width, 3), dtype=np.uint8)
-        veh = self._no_vehicles if vehicles is None or len(vehicles) == 0 else np.ascontiguousarray(
-            vehicles, dtype=np.float64).reshape(-1, 5)
+        veh = (
+            self._no_vehicles
+            if vehicles is None or len(vehicles) == 0
+            else np.ascontiguousarray(vehicles, dtype=np.float64).reshape(-1, 5)
+        )
         cx, cy = self.camera_pose(x, y, yaw)
         r, sc = self.raster, self.scene
-        _render_camera(out, cfg.supersample, self.rays, self.sky, self.col_lo, self.col_hi, cx, cy, cfg.z, float(yaw), cfg.max_distance,
-                       cfg.haze_distance, self.haze_col, r.data, r.x0, r.y0, self.rinv, r.widths,
-                       r.heights, r.offsets, self.pal, sc.edges, sc.e_struct, sc.e_along, self.e_light,
-                       sc.s_height, self.s_color, sc.s_windows, sc.s_vstart, sc.s_vcount, sc.verts,
-                       self.top_light, self.win_col, self.style.floor_height, self.style.window_spacing,
-                       sc.grid_x0, sc.grid_y0, _GRID_CELL, sc.grid_nx, sc.grid_ny, sc.grid_start,
-                       sc.grid_edges, sc.c_vstart, sc.c_vcount, sc.c_verts, sc.c_h, sc.c_bbox, self.ceil_col,
-                       veh, self.veh_cols, VEHICLE_HEIGHT)
+        _render_camera(
+            out,
+            cfg.supersample,
+            self.rays,
+            self.sky,
+            self.col_lo,
+            self.col_hi,
+            cx,
+            cy,
+            cfg.z,
+            float(yaw),
+            cfg.max_distance,
+            cfg.haze_distance,
+            self.haze_col,
+            r.data,
+            r.x0,
+            r.y0,
+            self.rinv,
+            r.widths,
+            r.heights,
+            r.offsets,
+            self.pal,
+            sc.edges,
+            sc.e_struct,
+            sc.e_along,
+            self.e_light,
+            sc.s_height,
+            self.s_color,
+            sc.s_windows,
+            sc.s_vstart,
+            sc.s_vcount,
+            sc.verts,
+            self.top_light,
+            self.win_col,
+            self.style.floor_height,
+            self.style.window_spacing,
+            sc.grid_x0,
+            sc.grid_y0,
+            _GRID_CELL,
+            sc.grid_nx,
+            sc.grid_ny,
+            sc.grid_start,
+            sc.grid_edges,
+            sc.c_vstart,
+            sc.c_vcount,
+            sc.c_verts,
+            sc.c_h,
+            sc.c_bbox,
+            self.ceil_col,
+            veh,
+            self.veh_cols,
+            VEHICLE_HEIGHT,
+        )
         return out
 
 
@@ -683,21 +803,38 @@ class BirdviewRenderer:
         resolution: m per pixel (default ``cfg.birdview_resolution``).
     """
 
-    def __init__(self, raster: TownRaster, cfg: CameraConfig, style: Style, width: int | None = None,
-                 height: int | None = None, resolution: float | None = None) -> None:
+    def __init__(
+        self,
+        raster: TownRaster,
+        cfg: CameraConfig,
+        style: Style,
+        width: int | None = None,
+        height: int | None = None,
+        resolution: float | None = None,
+    ) -> None:
         self.raster = raster
         self.width = int(width or cfg.birdview_width)
         self.height = int(height or cfg.birdview_height)
         self.mpp = float(resolution or cfg.birdview_resolution)
         self.ego_row = cfg.birdview_ego_row * self.height
-        self.lvl = int(np.clip(math.floor(math.log2(self.mpp / raster.resolution) + 0.5), 0, raster.levels - 1))
+        self.lvl = int(
+            np.clip(math.floor(math.log2(self.mpp / raster.resolution) + 0.5), 0, raster.levels - 1)
+        )
         self.pal = style.palette()
         self.rinv = 1.0 / (raster.resolution * 2.0 ** np.arange(raster.levels))
         self.ego_color = np.array([[40, 200, 60]], dtype=np.float32)
         self.veh_cols = np.asarray(style.vehicle_colors, dtype=np.float32).reshape(-1, 3)
 
-    def render(self, x: float, y: float, yaw: float, length: float, width: float,
-               vehicles: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
+    def render(
+        self,
+        x: float,
+        y: float,
+        yaw: float,
+        length: float,
+        width: float,
+        vehicles: np.ndarray | None = None,
+        out: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Render the view around a car at ``(x, y, yaw)`` (m, rad) of the given size (m).
 
         Other vehicles are given as in :meth:`CameraRenderer.render`. Returns ``(H, W, 3)`` uint8.
@@ -706,11 +843,36 @@ class BirdviewRenderer:
             out = np.empty((self.height, self.width, 3), dtype=np.uint8)
         r = self.raster
         ego = np.array([[x, y, yaw, length, width]], dtype=np.float64)
-        _render_birdview(out, float(x), float(y), float(yaw), self.mpp, self.ego_row, self.lvl, r.data, r.x0,
-                         r.y0, self.rinv, r.widths, r.heights, r.offsets, self.pal, ego, self.ego_color)
+        _render_birdview(
+            out,
+            float(x),
+            float(y),
+            float(yaw),
+            self.mpp,
+            self.ego_row,
+            self.lvl,
+            r.data,
+            r.x0,
+            r.y0,
+            self.rinv,
+            r.widths,
+            r.heights,
+            r.offsets,
+            self.pal,
+            ego,
+            self.ego_color,
+        )
         if vehicles is not None and len(vehicles):
-            _render_birdview_boxes(out, float(x), float(y), float(yaw), self.mpp, self.ego_row,
-                                   np.ascontiguousarray(vehicles, dtype=np.float64).reshape(-1, 5), self.veh_cols)
+            _render_birdview_boxes(
+                out,
+                float(x),
+                float(y),
+                float(yaw),
+                self.mpp,
+                self.ego_row,
+                np.ascontiguousarray(vehicles, dtype=np.float64).reshape(-1, 5),
+                self.veh_cols,
+            )
         return out
 
 

@@ -52,7 +52,13 @@ class Style:
     sky_horizon: RGB = (185, 210, 235)
     haze_color: RGB = (190, 205, 220)
     ceiling_color: RGB = (55, 55, 58)
-    vehicle_colors: tuple[RGB, ...] = ((180, 30, 30), (30, 60, 160), (220, 220, 220), (30, 30, 30), (200, 160, 40))
+    vehicle_colors: tuple[RGB, ...] = (
+        (180, 30, 30),
+        (30, 60, 160),
+        (220, 220, 220),
+        (30, 30, 30),
+        (200, 160, 40),
+    )
     sun_azimuth_deg: float = 135.0
     sun_elevation_deg: float = 65.0
     ambient: float = 0.55
@@ -95,13 +101,30 @@ class Style:
 
 def _ground(**over: RGB) -> tuple[tuple[str, RGB], ...]:
     base: dict[str, RGB] = {
-        "offroad": (112, 118, 86), "road": (72, 72, 76), "sidewalk": (160, 156, 150), "curb": (196, 192, 184),
-        "grass": (84, 126, 60), "plaza": (176, 166, 150), "median": (120, 132, 90), "shoulder": (92, 92, 94),
-        "parking": (86, 86, 90), "water": (60, 96, 130), "bridge": (120, 118, 116), "other_surface": (128, 124, 118),
-        "broken_white": (235, 235, 230), "solid_white": (235, 235, 230), "double_yellow": (230, 190, 40),
-        "stop_line": (240, 240, 235), "crosswalk": (235, 235, 230),
-        "building": (150, 140, 130), "barrier": (190, 190, 185), "tunnel_wall": (140, 138, 130),
-        "pole": (90, 90, 95), "pillar": (170, 168, 160), "wall": (165, 150, 130), "other_structure": (140, 140, 140),
+        "offroad": (112, 118, 86),
+        "road": (72, 72, 76),
+        "sidewalk": (160, 156, 150),
+        "curb": (196, 192, 184),
+        "grass": (84, 126, 60),
+        "plaza": (176, 166, 150),
+        "median": (120, 132, 90),
+        "shoulder": (92, 92, 94),
+        "parking": (86, 86, 90),
+        "water": (60, 96, 130),
+        "bridge": (120, 118, 116),
+        "other_surface": (128, 124, 118),
+        "broken_white": (235, 235, 230),
+        "solid_white": (235, 235, 230),
+        "double_yellow": (230, 190, 40),
+        "stop_line": (240, 240, 235),
+        "crosswalk": (235, 235, 230),
+        "building": (150, 140, 130),
+        "barrier": (190, 190, 185),
+        "tunnel_wall": (140, 138, 130),
+        "pole": (90, 90, 95),
+        "pillar": (170, 168, 160),
+        "wall": (165, 150, 130),
+        "other_structure": (140, 140, 140),
     }
     base.update(over)
     missing = set(GROUND_CLASSES) - set(base)
@@ -111,9 +134,15 @@ def _ground(**over: RGB) -> tuple[tuple[str, RGB], ...]:
 
 
 def _structures(**over: RGB) -> tuple[tuple[str, RGB], ...]:
-    base: dict[str, RGB] = {"building": (170, 150, 130), "barrier": (200, 198, 190), "tunnel_wall": (150, 146, 136),
-                            "pole": (95, 95, 100), "pillar": (180, 176, 168), "wall": (175, 160, 140),
-                            "other_structure": (150, 150, 150)}
+    base: dict[str, RGB] = {
+        "building": (170, 150, 130),
+        "barrier": (200, 198, 190),
+        "tunnel_wall": (150, 146, 136),
+        "pole": (95, 95, 100),
+        "pillar": (180, 176, 168),
+        "wall": (175, 160, 140),
+        "other_structure": (150, 150, 150),
+    }
     base.update(over)
     return tuple(base.items())
 
@@ -122,37 +151,65 @@ STYLES: dict[str, Style] = {
     # Town03: dense downtown, warm stone and terracotta facades, grey-blue asphalt, packed earth.
     "Town03": Style(
         name="Town03",
-        ground=_ground(road=(70, 72, 78), sidewalk=(168, 158, 146), offroad=(126, 112, 90), grass=(92, 124, 58)),
+        ground=_ground(
+            road=(70, 72, 78), sidewalk=(168, 158, 146), offroad=(126, 112, 90), grass=(92, 124, 58)
+        ),
         structures=_structures(wall=(180, 150, 120)),
         building_colors=((196, 160, 124), (176, 112, 86), (210, 196, 170), (150, 136, 120)),
-        window_color=(64, 84, 104), sky_zenith=(66, 124, 210), sky_horizon=(186, 208, 232),
+        window_color=(64, 84, 104),
+        sky_zenith=(66, 124, 210),
+        sky_horizon=(186, 208, 232),
     ),
     # Town04: mountain highway, light concrete barriers, lush green verges, pale houses.
     "Town04": Style(
         name="Town04",
-        ground=_ground(road=(96, 96, 100), offroad=(78, 118, 62), grass=(70, 136, 58), shoulder=(110, 110, 112),
-                       median=(96, 140, 70), sidewalk=(180, 178, 170)),
+        ground=_ground(
+            road=(96, 96, 100),
+            offroad=(78, 118, 62),
+            grass=(70, 136, 58),
+            shoulder=(110, 110, 112),
+            median=(96, 140, 70),
+            sidewalk=(180, 178, 170),
+        ),
         structures=_structures(barrier=(214, 212, 204), pillar=(196, 194, 188), tunnel_wall=(170, 164, 150)),
         building_colors=((226, 224, 214), (206, 196, 176), (188, 190, 196)),
-        window_color=(80, 96, 120), sky_zenith=(56, 120, 220), sky_horizon=(176, 206, 240),
+        window_color=(80, 96, 120),
+        sky_zenith=(56, 120, 220),
+        sky_horizon=(176, 206, 240),
     ),
     # Town05: grid city, dark asphalt, glass and steel blue-grey towers, grey pavements.
     "Town05": Style(
         name="Town05",
-        ground=_ground(road=(58, 60, 64), sidewalk=(146, 148, 152), curb=(184, 186, 188), offroad=(98, 110, 84),
-                       grass=(76, 114, 62), plaza=(150, 150, 154)),
+        ground=_ground(
+            road=(58, 60, 64),
+            sidewalk=(146, 148, 152),
+            curb=(184, 186, 188),
+            offroad=(98, 110, 84),
+            grass=(76, 114, 62),
+            plaza=(150, 150, 154),
+        ),
         structures=_structures(barrier=(176, 178, 180), pillar=(160, 162, 166), wall=(140, 144, 150)),
         building_colors=((112, 130, 150), (150, 158, 168), (96, 104, 116), (178, 180, 184)),
-        window_color=(40, 64, 96), sky_zenith=(74, 134, 216), sky_horizon=(192, 214, 236),
+        window_color=(40, 64, 96),
+        sky_zenith=(74, 134, 216),
+        sky_horizon=(192, 214, 236),
     ),
     # Town06: flat highway land, warm light asphalt, dry sandy terrain, red-brick low buildings.
     "Town06": Style(
         name="Town06",
-        ground=_ground(road=(104, 100, 96), offroad=(172, 156, 114), grass=(132, 142, 82), shoulder=(120, 116, 110),
-                       median=(150, 146, 96), sidewalk=(188, 180, 164)),
+        ground=_ground(
+            road=(104, 100, 96),
+            offroad=(172, 156, 114),
+            grass=(132, 142, 82),
+            shoulder=(120, 116, 110),
+            median=(150, 146, 96),
+            sidewalk=(188, 180, 164),
+        ),
         structures=_structures(barrier=(206, 200, 188), wall=(170, 120, 96)),
         building_colors=((160, 88, 70), (186, 120, 90), (140, 100, 86)),
-        window_color=(72, 80, 90), sky_zenith=(84, 144, 222), sky_horizon=(200, 218, 236),
+        window_color=(72, 80, 90),
+        sky_zenith=(84, 144, 222),
+        sky_horizon=(200, 218, 236),
     ),
 }
 
@@ -161,8 +218,12 @@ def town_style(town_name: str) -> Style:
     """The style of a town; an unknown town gets a neutral style named after it."""
     if town_name in STYLES:
         return STYLES[town_name]
-    return Style(name=town_name, ground=_ground(), structures=_structures(),
-                 building_colors=((170, 150, 130), (150, 150, 156), (190, 180, 160)))
+    return Style(
+        name=town_name,
+        ground=_ground(),
+        structures=_structures(),
+        building_colors=((170, 150, 130), (150, 150, 156), (190, 180, 160)),
+    )
 
 
 def _jit(c: RGB, rng: np.random.Generator, amount: float) -> RGB:
