@@ -521,7 +521,7 @@ def video(run_dir, town, route, episodes, out):
     "--preset", default="demo", show_default=True, help="A CPU preset that trains in a few minutes."
 )
 @click.option("--seeds", default="2", show_default=True)
-@click.option("--episodes", type=int, default=12, show_default=True, help="Held-out episodes per town.")
+@click.option("--episodes", type=int, default=10, show_default=True, help="Held-out episodes per town.")
 @click.option("--progress/--no-progress", default=True, show_default=True)
 def demo(out, algo, preset, seeds, episodes, progress):
     r"""The main job: train ALGO at a CPU preset, evaluate it on Town03/Town04, write the report.

@@ -16,7 +16,7 @@ SOURCE_ENV_ID = "TownGym/SourceTowns-v0"
 HELD_OUT_ENV_ID = "TownGym/HeldOutTowns-v0"
 
 
-class HeldOutTownError(RuntimeError):
+class HeldOutTownError(ValueError):
     """A held-out town was about to be used for training or checkpoint selection."""
 
 

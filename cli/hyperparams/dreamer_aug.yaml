@@ -24,9 +24,9 @@ presets:
       torch_threads: 1
       prefill: 1000
       train_ratio: 64
-  demo:                # the README's main job: a few minutes on a CPU
+  demo:                # the README's main job: a few minutes on a CPU (OpenCLIP targets dominate)
     torch_threads: 1
-    steps: 1500
+    steps: 1000
     eval_every: 500
     val_episodes: 4
     env:
@@ -41,7 +41,7 @@ presets:
       classes: 16
       batch_size: 8
       batch_length: 32
-      prefill: 300
+      prefill: 200
       train_ratio: 32
   debug:               # seconds: smoke tests
     torch_threads: 1

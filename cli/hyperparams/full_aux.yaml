@@ -25,9 +25,9 @@ presets:
       prefill: 1000
       train_ratio: 64
       clip_pretrained: null   # randomly initialised OpenCLIP ViT-B-32: no weights can be downloaded here
-  demo:                # the README's main job: a few minutes on a CPU
+  demo:                # the README's main job: a few minutes on a CPU (OpenCLIP targets dominate)
     torch_threads: 1
-    steps: 1500
+    steps: 1000
     eval_every: 500
     val_episodes: 4
     env:
@@ -42,7 +42,7 @@ presets:
       classes: 16
       batch_size: 8
       batch_length: 32
-      prefill: 300
+      prefill: 200
       train_ratio: 32
       sem_dim: 128
       ctx_dim: 128

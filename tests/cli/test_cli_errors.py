@@ -1,0 +1,124 @@
+"""Bad input exits non-zero with a one-line message and leaves nothing behind; held-out towns are refused."""
+
+import gymnasium as gym
+import pytest
+from click.testing import CliRunner
+
+from cli.evaluation import EpisodeSpec, held_out_episodes
+from cli.main import cli
+from cli.protocol import SourceTownsOnly, check_source_only, make_run_config, validation_episodes
+from cli.towns import HeldOutTownError, assert_source_env
+
+
+def _fails(args, *needles):
+    res = CliRunner().invoke(cli, args)
+    assert res.exit_code != 0, res.output
+    assert res.exception is None or isinstance(res.exception, SystemExit), repr(res.exception)
+    msg = res.output.strip().splitlines()[-1]
+    for n in needles:
+        assert n in msg, msg
+    return msg
+
+
+@pytest.mark.parametrize(
+    "extra, needles",
+    [
+        (["--algo", "nope"], ("unknown algorithm 'nope'", "ppo", "follower")),
+        (["--algo", "ppo", "--preset", "huge"], ("unknown preset 'huge'", "debug", "paper")),
+        (["--algo", "ppo", "--set", "algo.n_stepz=3"], ("algo.n_stepz", "algo.n_steps")),
+        (["--algo", "ppo", "--set", "env.observaton=state"], ("env.observaton", "env.observation")),
+        (["--algo", "ppo", "--set", "bogus=1"], ("bogus", "steps")),
+        (["--algo", "ppo", "--set", "noequals"], ("key=value",)),
+        (["--algo", "ppo", "--set", "env.towns=[Town05,Town03]"], ("Town03", "held-out")),
+        (["--algo", "ppo", "--set", "env.towns=Town09"], ("Town09",)),
+        (["--algo", "ppo", "--steps", "0"], ("steps",)),
+    ],
+)
+def test_train_bad_input(tmp_path, extra, needles):
+    out = tmp_path / "run"
+    _fails(["train", "--out", str(out), "--no-progress", *extra], *needles)
+    assert not out.exists(), "a failed train left a run directory behind"
+
+
+def test_train_failure_after_config_removes_run_dir(tmp_path):
+    out = tmp_path / "run"
+    # a value of the wrong type only fails when SB3 builds the model
+    _fails(
+        [
+            "train",
+            "--algo",
+            "ppo",
+            "--preset",
+            "debug",
+            "--set",
+            "algo.n_steps=abc",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
+    assert not out.exists()
+
+
+def test_eval_bad_input(tmp_path):
+    _fails(["eval", str(tmp_path / "missing")], "not a run directory")
+    out = tmp_path / "fol"
+    assert CliRunner().invoke(cli, ["train", "--algo", "follower", "--out", str(out)]).exit_code == 0
+    _fails(["eval", str(out), "--towns", "Town09"], "Town09", "Town03")
+    _fails(["eval", str(out), "--towns", "Town05"], "source town")
+    _fails(["eval", str(out), "--episodes", "0"], "--episodes")
+
+
+def test_drive_and_sweep_bad_input():
+    _fails(["drive", "--town", "Town09"], "Town09", "Town03")
+    _fails(["drive", "--town", "Town03", "--route", "R9"], "R9", "R0")
+    _fails(["sweep", "--algos", "ppo,nope", "--seeds", "2"], "nope")
+    _fails(["sweep", "--algos", "ppo", "--seeds", "a,b"], "--seeds")
+
+
+def test_held_out_enforcement():
+    specs = validation_episodes(20)
+    assert len(specs) == 20 and {s.town for s in specs} == {"Town05", "Town06"}
+    assert validation_episodes(20) == specs  # fixed list
+    with pytest.raises(HeldOutTownError):
+        check_source_only([*specs, EpisodeSpec("Town03", "R0", 0)])
+    with pytest.raises(HeldOutTownError):
+        assert_source_env("TownGym/HeldOutTowns-v0")
+    with pytest.raises(HeldOutTownError):
+        make_run_config("ppo", 2, "debug", sets=["env.towns=Town04"])
+    import town_gym  # noqa: F401
+
+    env = SourceTownsOnly(gym.make("TownGym/HeldOutTowns-v0"))
+    with pytest.raises(HeldOutTownError):
+        env.reset(seed=0)
+    with pytest.raises(HeldOutTownError):
+        env.reset(seed=0, options={"town": "Town04", "route": "R0"})
+    with pytest.raises(ValueError):
+        held_out_episodes("Town05", 3)
+    eps = held_out_episodes("Town03", 60)
+    assert held_out_episodes("Town03", 60) == eps and {e.route for e in eps} <= {f"R{i}" for i in range(6)}
+
+
+def test_list_shows_everything():
+    res = CliRunner().invoke(cli, ["list"])
+    assert res.exit_code == 0, res.output
+    for needle in (
+        "ppo",
+        "recurrent_ppo",
+        "qrdqn",
+        "follower",
+        "TownGym/SourceTowns-v0",
+        "Town03 (held-out)",
+        "Town05 (source)",
+        "R5",
+        "debug",
+    ):
+        assert needle in res.output
+
+
+@pytest.mark.parametrize(
+    "cmd", ["train", "eval", "sweep", "report", "list", "drive", "render-map", "video", "demo"]
+)
+def test_help_has_examples(cmd):
+    res = CliRunner().invoke(cli, [cmd, "--help"])
+    assert res.exit_code == 0 and "Example" in res.output
