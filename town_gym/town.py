@@ -32,7 +32,7 @@ LaneId = tuple[str, str, int]
 MARKING_KINDS = ("broken_white", "solid_white", "double_yellow", "stop_line")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: identity equality
 class Marking:
     """A painted line on the road surface.
 
@@ -47,7 +47,7 @@ class Marking:
     width: float = 0.15
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: identity equality
 class Surface:
     """A flat ground polygon; surfaces are painted in list order (later ones on top).
 
@@ -60,7 +60,7 @@ class Surface:
     polygon: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: identity equality
 class Structure:
     """A vertical prism: the camera shows it and the car collides with it when ``solid``.
 
@@ -77,7 +77,7 @@ class Structure:
     solid: bool = True
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: identity equality
 class Ceiling:
     """An overhead slab (tunnel roof, overpass deck).
 
@@ -90,7 +90,7 @@ class Ceiling:
     height: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: identity equality
 class Route:
     """A fixed driving task: a connected lane sequence with a dense reference path.
 
@@ -176,7 +176,7 @@ def _locate_kernel(x, y, grid, ptr, segs, fl, it, out_lane, out_s, out_lat):  # 
             dphi = (dphi + math.pi) % (2.0 * math.pi) - math.pi
             sl = fl[j, _DIR] * dphi * fl[j, _R]
             lat = fl[j, _DIR] * (fl[j, _R] - r)
-            if sl >= 0.0 and sl <= fl[j, _SLEN] and abs(lat) <= h:
+            if sl >= -1e-9 and sl <= fl[j, _SLEN] + 1e-9 and abs(lat) <= h:
                 if n < cap:
                     out_lane[n] = ln
                     out_s[n] = fl[j, _S0] + sl
@@ -184,7 +184,7 @@ def _locate_kernel(x, y, grid, ptr, segs, fl, it, out_lane, out_s, out_lat):  # 
                     n += 1
                     found = ln
             continue
-        if t >= 0.0 and t <= fl[j, _LEN] and abs(lat) <= h:
+        if t >= -1e-9 and t <= fl[j, _LEN] + 1e-9 and abs(lat) <= h:
             inside = True
             s = fl[j, _S0] + t * fl[j, _SCALE]
         elif it[j, _FIRST] == 0 and t < 0.0:
@@ -726,6 +726,15 @@ class Town:
     def lane_coordinates(self, lane_id: LaneId, x: float, y: float) -> tuple[float, float]:
         """(s, lat) of a point w.r.t. one lane, metres; lat positive to the lane's left."""
         return self.lane_index.lane_coordinates(tuple(lane_id), x, y)
+
+    def route_lanes_at(self, route: Route, x: float, y: float) -> list[tuple[int, LaneId, float, float]]:
+        """The lanes of a route that contain the point: ``(position in route.lanes, lane_id, s, lat)``.
+
+        An empty list means the point is on none of the route's lanes (it may still be on another
+        lane; see :meth:`locate`).
+        """
+        where = {lid: k for k, lid in enumerate(route.lanes)}
+        return [(where[lid], lid, s, lat) for lid, s, lat in self.locate(x, y) if lid in where]
 
     def is_junction_lane(self, lane_id: LaneId) -> bool:
         """Whether a lane lies inside a junction (no markings, no lane invasion)."""

@@ -180,3 +180,12 @@ def test_no_solid_structure_on_a_lane(town):
             pts += [p.mean(axis=0)] + list(0.5 * (p + np.roll(p, -1, axis=0)))
         for q in pts:
             assert town.lanes_at(q[0], q[1]) == [], (st.kind, q)
+
+
+def test_route_lanes_at_follows_the_path(town):
+    for r in town.routes.values():
+        for i in range(0, len(r.path), 25):
+            hits = town.route_lanes_at(r, *r.path[i])
+            assert r.lane_of_point[i] in [k for k, _, _, _ in hits]
+            for _, _, _, lat in hits:
+                assert abs(lat) < 0.02

@@ -58,7 +58,10 @@ def build() -> Town:
         5,
         **hw_kw,
     )
-    east = b.continue_road(d1b, "le", Pen(A, A, 45).arc(R_LOBE, -270), 4, 4, **hw_kw)
+    # the lobes' outer barriers start 1 m after the joints, clear of the auxiliary lanes' ends
+    east = b.continue_road(
+        d1b, "le", Pen(A, A, 45).arc(R_LOBE, -270), 4, 4, barrier_trim={1: (1.0, 0.0)}, **hw_kw
+    )
     d2a = b.continue_road(
         east,
         "d2a",
@@ -72,7 +75,16 @@ def build() -> Town:
     )
     t = T_RAMP / math.sqrt(2)
     d2b = b.continue_road(d2a, "d2b", Pen(-t, t, 135).line(HALF_DIAG - T_RAMP), 5, 4, **hw_kw)
-    b.road("lw", Pen(-A, A, 135).arc(R_LOBE, 270), 4, 4, attach_a=(d2b, "B"), attach_b=(d1a, "A"), **hw_kw)
+    b.road(
+        "lw",
+        Pen(-A, A, 135).arc(R_LOBE, 270),
+        4,
+        4,
+        attach_a=(d2b, "B"),
+        attach_b=(d1a, "A"),
+        barrier_trim={-1: (1.0, 0.0)},
+        **hw_kw,
+    )
     # overpass deck over D1 and its pillars (outside both roads, under the deck's overhang)
     b.ceiling(d2a, cross[0] - 2.0, cross[1] + 2.0, DECK_H, extra=3.0)
     u1 = np.array([math.cos(math.pi / 4), math.sin(math.pi / 4)])
