@@ -1,0 +1,144 @@
+"""Cost of the paper's auxiliaries: OpenCLIP embeddings/s and the per-update slowdown of sem_adv_aux.
+
+    .venv/bin/python bench/aux_speed.py                    # all of it, all CPU cores
+    .venv/bin/python bench/aux_speed.py --threads 1 --updates 5
+    .venv/bin/python bench/aux_speed.py --skip-updates     # OpenCLIP only
+
+1. OpenCLIP ViT-B-32 image embeddings per second on CPU, batched (batch sizes 1, 16, 64), for
+   128 x 128 uint8 frames through the full target path (PIL conversion, the evaluation
+   preprocessing up to 224 x 224, the image tower, L2 normalisation, float16). The model is the
+   randomly initialised ViT-B-32 (no weights can be downloaded here); the pretrained
+   ``laion2b_s34b_b79k`` model has the same architecture and the same cost.
+2. Milliseconds per gradient update (world model + actor + critic) of ``dreamer_std`` and
+   ``sem_adv_aux`` at the learner's ``debug`` size (replay batch 16 x 64) on 128 x 128 frames,
+   and the ratio. Replay is filled from a synthetic 128 x 128 env that reports town labels and
+   cycles through a few distinct frames, so the OpenCLIP targets are computed once per distinct
+   frame (the update cost does not depend on their values).
+3. The OpenCLIP cost per environment step (one frame per step, embedded in batches of 64) next to
+   the update cost per environment step at the paper's train ratio (512 replayed steps per env
+   step, i.e. 0.5 updates per env step at batch 16 x 64).
+
+Figures are printed, never asserted. Timings on a shared machine are noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+
+
+class SyntheticTownEnv(gym.Env):
+    """128 x 128 RGB frames (a few distinct ones), Discrete(147), town_gym's town infos."""
+
+    def __init__(self, size: int = 128, distinct: int = 16):
+        rng = np.random.default_rng(0)
+        self.frames = rng.integers(0, 256, (2, distinct, size, size, 3), dtype=np.uint8)
+        self.observation_space = spaces.Box(0, 255, (size, size, 3), np.uint8)
+        self.action_space = spaces.Discrete(147)
+
+    def _info(self):
+        return {"town": ("Town05", "Town06")[self.k], "domain_label": self.k}
+
+    def reset(self, seed=None, options=None):
+        super().reset(seed=seed)
+        self.k, self.t = int(self.np_random.integers(2)), 0
+        return self.frames[self.k, 0], self._info()
+
+    def step(self, action):
+        self.t += 1
+        done = self.t >= 200
+        return self.frames[self.k, self.t % self.frames.shape[1]], 0.0, done, False, self._info()
+
+
+def clip_rate(threads: int, seconds: float) -> dict[int, float]:
+    from dreamer_plugin.auxiliary.clip_targets import OpenClipEmbedder
+
+    torch.set_num_threads(threads)
+    embedder = OpenClipEmbedder(pretrained=None, batch_size=64)
+    frames = np.random.default_rng(0).integers(0, 256, (64, 128, 128, 3), dtype=np.uint8)
+    rates = {}
+    for batch in (1, 16, 64):
+        embedder.batch_size = batch
+        embedder.embed(frames[:batch])                       # warm-up
+        done, start = 0, time.perf_counter()
+        while time.perf_counter() - start < seconds or done < batch:
+            embedder.embed(frames[:batch])
+            done += batch
+        rates[batch] = done / (time.perf_counter() - start)
+    return rates
+
+
+def update_ms(name: str, threads: int, updates: int) -> tuple[float, float]:
+    from dreamer_plugin.auxiliary.clip_targets import OpenClipEmbedder
+    from dreamer_plugin.variants import VARIANT_CLASSES
+
+    class OncePerFrame(OpenClipEmbedder):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.memo: dict[bytes, np.ndarray] = {}
+
+        def embed(self, frames):
+            frames = np.asarray(frames)
+            keys = [f.tobytes() for f in frames]
+            new = [i for i, k in enumerate(keys) if k not in self.memo]
+            if new:
+                for i, row in zip(new, super().embed(frames[new]), strict=True):
+                    self.memo[keys[i]] = row
+            return np.stack([self.memo[k] for k in keys])
+
+    model = VARIANT_CLASSES[name]("CnnPolicy", SyntheticTownEnv(), seed=0, preset="debug", prefill=10**9,
+                                  torch_threads=threads, clip_pretrained=None)
+    if model.auxiliaries is not None and model.auxiliaries.clip_key is not None:
+        model.auxiliaries.set_embedder(OncePerFrame(pretrained=None, batch_size=64))
+    model.learn(model.cfg.batch_length * 4)                  # fill replay, no update (prefill)
+    for _ in range(2):
+        model.train_step()                                   # warm-up
+    times = []
+    for _ in range(updates):
+        start = time.perf_counter()
+        model.train_step()
+        times.append(1000.0 * (time.perf_counter() - start))
+    return statistics.median(times), min(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="torch CPU threads")
+    parser.add_argument("--seconds", type=float, default=8.0, help="time per OpenCLIP batch size")
+    parser.add_argument("--updates", type=int, default=8, help="timed updates per variant")
+    parser.add_argument("--skip-updates", action="store_true")
+    args = parser.parse_args()
+    print(f"torch {torch.__version__}, {args.threads} CPU thread(s), {os.cpu_count()} core(s) here")
+    rates = clip_rate(args.threads, args.seconds)
+    print("\nOpenCLIP ViT-B-32, 128x128 uint8 frames -> 512-d float16 unit-norm targets (CPU)")
+    print("| batch | embeddings/s | ms/frame |")
+    print("| --- | --- | --- |")
+    for batch, rate in rates.items():
+        print(f"| {batch} | {rate:.1f} | {1000.0 / rate:.1f} |")
+    if args.skip_updates:
+        return
+    print("\nGradient update at the debug size (batch 16 x 64, 128x128 frames)")
+    print("| variant | median ms/update | min ms/update |")
+    print("| --- | --- | --- |")
+    results = {}
+    for name in ("dreamer_std", "sem_adv_aux"):
+        results[name] = update_ms(name, args.threads, args.updates)
+        print(f"| {name} | {results[name][0]:.0f} | {results[name][1]:.0f} |")
+    std, ours = results["dreamer_std"][0], results["sem_adv_aux"][0]
+    print(f"\nsem_adv_aux / dreamer_std per update: {ours / std:.2f}x ({ours - std:+.0f} ms)")
+    clip_ms = 1000.0 / rates[64]
+    per_step_std, per_step_ours = 0.5 * std, 0.5 * ours + clip_ms
+    print(f"per env step at train ratio 512 (0.5 updates/step): dreamer_std {per_step_std:.0f} ms, "
+          f"sem_adv_aux {per_step_ours:.0f} ms ({0.5 * ours:.0f} update + {clip_ms:.0f} OpenCLIP) "
+          f"= {per_step_ours / per_step_std:.2f}x")
+
+
+if __name__ == "__main__":
+    main()

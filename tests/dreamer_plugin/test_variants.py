@@ -1,0 +1,241 @@
+"""The 11 paper variants: switches against the paper's tables; each trains, saves, loads, evaluates."""
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.evaluation import evaluate_policy
+
+from dreamer_plugin.auxiliary.clip_targets import OpenClipEmbedder
+from dreamer_plugin.config import PRESETS
+from dreamer_plugin.variants import (
+    VARIANT_CLASSES,
+    VARIANTS,
+    AuxDreamer,
+    SemAdvAux,
+    variant_class,
+    variant_overrides,
+)
+
+# tab:variant_summary of the paper, transcribed row by row:
+# variant: A/C input, Sem. proj., Ctx., Sem. roll., Base adv., Sem. adv., Ctx town, RGB aug.
+PAPER_SWITCHES = """
+dreamer_std           f_t No  No  No  No  No  No  No
+dreamer_aug           f_t No  No  No  No  No  No  Yes
+dreamer_dann          f_t No  No  No  Yes No  No  No
+sem_adv_aux           f_t Yes Yes Yes No  Yes No  No
+semsty_noloss         f_t Yes Yes No  No  No  No  No
+sem_rollout_aux       f_t Yes Yes Yes No  No  No  No
+full_aux              f_t Yes Yes Yes No  Yes Yes No
+sem_adv_only          f_t Yes Yes No  No  Yes No  No
+policy_sem_noloss     s_t Yes Yes No  No  No  No  No
+small_grl_sem_policy  s_t Yes Yes Yes No  Yes Yes No
+large_grl_sem_policy  s_t Yes Yes Yes No  Yes Yes No
+"""
+
+# tab:protocol and "Auxiliary branch implementation": lambda_sem 0.3 for the auxiliary rollout
+# variants, 1.0 for the semantic-policy GRL variants, 0 otherwise; lambda_adv 1.0 when adversarial;
+# gamma_max 1.0 (DANN, Sem+Adv-Aux, Sem-Adv-Aux, Full-Aux, Large-GRL), 0.1 (Small-GRL), 0 otherwise;
+# context-side town loss 1.0 for Full-Aux and the semantic-policy GRL variants.
+PAPER_WEIGHTS = {  # lambda_sem, lambda_adv, gamma_max, lambda_ctx_town
+    "dreamer_std": (0.0, 0.0, 0.0, 0.0),
+    "dreamer_aug": (0.0, 0.0, 0.0, 0.0),
+    "dreamer_dann": (0.0, 1.0, 1.0, 0.0),
+    "sem_adv_aux": (0.3, 1.0, 1.0, 0.0),
+    "semsty_noloss": (0.0, 0.0, 0.0, 0.0),
+    "sem_rollout_aux": (0.3, 0.0, 0.0, 0.0),
+    "full_aux": (0.3, 1.0, 1.0, 1.0),
+    "sem_adv_only": (0.0, 1.0, 1.0, 0.0),
+    "policy_sem_noloss": (0.0, 0.0, 0.0, 0.0),
+    "small_grl_sem_policy": (1.0, 1.0, 0.1, 1.0),
+    "large_grl_sem_policy": (1.0, 1.0, 1.0, 1.0),
+}
+
+PAPER_NAMES = {
+    "dreamer_std": "Dreamer-Std", "dreamer_aug": "Dreamer-Aug", "dreamer_dann": "Dreamer-DANN",
+    "sem_adv_aux": "Sem+Adv-Aux (Ours)", "semsty_noloss": "SemSty-NoLoss",
+    "sem_rollout_aux": "Sem-Rollout-Aux",
+    "full_aux": "Full-Aux", "sem_adv_only": "Sem-Adv-Aux", "policy_sem_noloss": "Policy-Sem-NoLoss",
+    "small_grl_sem_policy": "Small-GRL Semantic Policy", "large_grl_sem_policy": "Large-GRL Semantic Policy",
+}
+
+
+def _paper_rows():
+    rows = {}
+    for line in PAPER_SWITCHES.strip().splitlines():
+        name, ac, *flags = line.split()
+        proj, ctx, roll, base, sem, ctown, aug = (f == "Yes" for f in flags)
+        l_sem, l_adv, g_max, l_ctx = PAPER_WEIGHTS[name]
+        rows[name] = dict(ac_input=ac[0], sem_proj=proj, context=ctx, sem_rollout=roll,
+                          adv_input="f" if base else "s" if sem else "none", ctx_town=ctown, augment=aug,
+                          lambda_sem=l_sem, lambda_adv=l_adv, gamma_max=g_max, lambda_ctx_town=l_ctx)
+    return rows
+
+
+PAPER = _paper_rows()
+
+
+def test_there_are_exactly_the_papers_11_variants():
+    assert list(VARIANTS) == list(PAPER) == list(VARIANT_CLASSES)
+    assert {n: v.paper_name for n, v in VARIANTS.items()} == PAPER_NAMES
+    with pytest.raises(ValueError, match="sem_adv_aux"):
+        variant_class("ours")
+
+
+@pytest.mark.parametrize("name", list(PAPER))
+def test_preset_switches_match_the_papers_tables(name):
+    assert variant_overrides(name) == PAPER[name]
+
+
+class TownImageEnv(gym.Env):
+    """A 64 x 64 camera-like env reporting town_gym's town infos (town sets the image brightness)."""
+
+    def __init__(self, size=64):
+        self.observation_space = spaces.Box(0, 255, (size, size, 3), np.uint8)
+        self.action_space = spaces.Discrete(5)
+        self.size = size
+
+    def _obs(self):
+        img = np.full((self.size, self.size, 3), 60 + 100 * self.k, np.uint8)
+        img[:, (2 * self.t) % self.size] = 255
+        return img
+
+    def _info(self):
+        return {"town": ("Town05", "Town06")[self.k], "domain_label": self.k}
+
+    def reset(self, seed=None, options=None):
+        super().reset(seed=seed)
+        self.k, self.t = int(self.np_random.integers(2)), 0
+        self.length = int(self.np_random.integers(15, 35))
+        return self._obs(), self._info()
+
+    def step(self, action):
+        self.t += 1
+        return self._obs(), float(action == 1), self.t >= self.length, False, self._info()
+
+
+# debug size (the learner's CPU preset) with a small replay batch and few updates, so 11 variants fit CI
+DEBUG = dict(preset="debug", batch_size=4, batch_length=16, prefill=64, train_ratio=8, log_every=1,
+             torch_threads=1, clip_pretrained=None, clip_batch_size=64)
+STEPS = 256
+
+
+@pytest.mark.parametrize("name", list(PAPER))
+def test_resolved_config_of_each_class_is_its_preset(name):
+    model = VARIANT_CLASSES[name]("CnnPolicy", TownImageEnv(), seed=0, **DEBUG)
+    cfg = dataclasses.asdict(model.cfg)
+    assert {k: cfg[k] for k in PAPER[name]} == PAPER[name]
+    assert model.cfg.deter == PRESETS["debug"]["deter"] and model.cfg.sem_dim == 512
+    assert model.cfg.horizons == (1, 2, 3, 4, 5)
+    assert model.cfg.ctx_alpha == 0.9 and model.cfg.adv_hidden == 256 and model.cfg.aux_hidden == 512
+    # overrides still apply on top of the preset
+    changed = VARIANT_CLASSES[name]("CnnPolicy", TownImageEnv(), **{**DEBUG, "lambda_adv": 0.5})
+    assert changed.cfg.lambda_adv == 0.5
+    with pytest.raises(TypeError, match="lamda_sem"):
+        VARIANT_CLASSES[name]("CnnPolicy", TownImageEnv(), lamda_sem=0.3)
+
+
+class MemoEmbedder(OpenClipEmbedder):
+    """The random-init ViT-B-32, run once per distinct frame (the small test env repeats its frames)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.memo = {}
+
+    def embed(self, frames):
+        frames = np.asarray(frames)
+        frames = frames[None] if frames.ndim == 3 else frames
+        keys = [f.tobytes() + bytes(str(f.shape), "ascii") for f in frames]
+        new = [i for i, k in enumerate(keys) if k not in self.memo]
+        if new:
+            for i, row in zip(new, super().embed(frames[new]), strict=True):
+                self.memo[keys[i]] = row
+        return np.stack([self.memo[k] for k in keys])
+
+
+@pytest.fixture(scope="module")
+def clip():
+    old = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield MemoEmbedder(pretrained=None, batch_size=64)
+    torch.set_num_threads(old)
+
+
+def _train_save_load_evaluate(cls, env_fn, policy, tmp_path, clip, steps=STEPS, **kw):
+    model = cls(policy, env_fn(), seed=2, **{**DEBUG, **kw})
+    if model.auxiliaries is not None and model.auxiliaries.clip_key is not None:
+        model.auxiliaries.set_embedder(clip)
+    model.learn(steps)
+    assert model.num_timesteps >= steps and model._n_updates > 0
+    metrics = model.last_metrics
+    assert np.isfinite(metrics["loss_model"])
+    cfg = model.cfg
+    if cfg.sem_rollout:
+        assert np.isfinite(metrics["aux/sem"]) and "aux/loss_sem" in metrics
+    if cfg.adversarial:
+        assert 0.0 <= metrics["aux/adv_acc"] <= 1.0 and metrics["aux/gamma"] > 0.0
+        assert "aux/probe_acc" in metrics
+    if cfg.ctx_town:
+        assert "aux/ctx_town_acc" in metrics
+    path = tmp_path / cls.variant
+    model.save(path)
+    loaded = cls.load(path, env=env_fn())
+    assert loaded.cfg == model.cfg and type(loaded) is cls
+    obs = model.get_env().reset()
+    start = np.ones(model.get_env().num_envs, bool)
+    torch.manual_seed(0)
+    a1, _ = model.predict(obs, episode_start=start, deterministic=True)
+    torch.manual_seed(0)
+    a2, _ = loaded.predict(obs, episode_start=start, deterministic=True)
+    assert np.array_equal(a1, a2)
+    mean, _ = evaluate_policy(loaded, loaded.get_env(), n_eval_episodes=2)
+    assert np.isfinite(mean)
+
+
+@pytest.mark.parametrize("name", list(PAPER))
+def test_variant_trains_saves_loads_and_evaluates_on_camera_frames(name, tmp_path, clip):
+    _train_save_load_evaluate(VARIANT_CLASSES[name], TownImageEnv, "CnnPolicy", tmp_path, clip)
+
+
+def _source_towns(observation):
+    try:
+        import town_gym  # noqa: F401
+
+        # short episodes keep the evaluation episodes of an untrained policy short
+        env = gym.make("TownGym/SourceTowns-v0", observation=observation, max_episode_steps=100)
+        env.reset(seed=0)
+        return env
+    except Exception as err:  # the environment is built by another part of the project
+        pytest.skip(f"TownGym/SourceTowns-v0 (observation={observation!r}) is not available: {err}")
+
+
+# On the real environment every OpenCLIP frame is new (about 6-18 frames/s on this 2-core CPU), so
+# the default suite runs the paper's method and one variant per other code path; `pytest -m slow`
+# runs all 11.
+_ON_TOWNS_DEFAULT = ("sem_adv_aux", "dreamer_dann", "policy_sem_noloss", "dreamer_aug")
+
+
+@pytest.mark.parametrize("name", [n if n in _ON_TOWNS_DEFAULT else pytest.param(n, marks=pytest.mark.slow)
+                                  for n in PAPER])
+def test_variant_trains_on_source_towns(name, tmp_path, clip):
+    spec = VARIANTS[name]
+    try:
+        _source_towns("camera").close()
+        observation, policy = "camera", "CnnPolicy"
+    except pytest.skip.Exception:
+        if spec.sem_rollout:
+            pytest.skip(f"{name} needs camera frames for its OpenCLIP targets; TownGym/SourceTowns-v0 has no "
+                        "camera observation yet")
+        _source_towns("state").close()
+        observation, policy = "state", "MlpPolicy"
+    _train_save_load_evaluate(VARIANT_CLASSES[name], lambda: _source_towns(observation), policy, tmp_path,
+                              clip)
+
+
+def test_aux_dreamer_without_switches_is_the_plain_learner():
+    model = AuxDreamer("CnnPolicy", TownImageEnv(), seed=0, **DEBUG)
+    assert model.auxiliaries is None
+    assert SemAdvAux.display_name == "Sem+Adv-Aux (Ours)"
