@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from cli.rundir import atomic_save, atomic_write_csv, atomic_write_text, find_run_dirs, read_csv
+from cli.rundir import RunDir, atomic_save, atomic_write_csv, atomic_write_text, find_run_dirs, read_csv
 
 #: (key in eval/aggregates.json, column title) in the paper's column order.
 METRICS: tuple[tuple[str, str], ...] = (
@@ -499,6 +499,9 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
         _success_chart(out_dir / "success.png", towns, algos, display, ac_input, summary),
         _failure_chart(out_dir / "failure_modes.png", towns, algos, display, failure, modes),
     ]
+    curves = _validation_curves(out_dir / "validation.png", runs, algos, display)
+    if curves is not None:
+        pngs.append(curves)
     md += ["Files: " + ", ".join(p.name for p in (*csvs, *pngs)), ""]
     md_path = out_dir / "report.md"
     atomic_write_text(md_path, "\n".join(md))
@@ -549,6 +552,38 @@ def _success_chart(path, towns, algos, display, ac_input, summary) -> Path:
         handles, labels = ax.get_legend_handles_labels()
         uniq = dict(zip(labels, handles, strict=True))
         ax.legend(uniq.values(), uniq.keys(), fontsize=8)
+    fig.tight_layout()
+    atomic_save(path, lambda tmp: fig.savefig(tmp, dpi=120))
+    plt.close(fig)
+    return path
+
+
+def _validation_curves(path, runs, algos, display) -> Path | None:
+    """Source-town validation success against training steps, one line per run (selection.csv)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    series = []
+    for r in runs:
+        sel = RunDir(r.run_dir).selection_csv
+        if sel.is_file():
+            rows = read_csv(sel)
+            if rows:
+                series.append((r, [int(x["step"]) for x in rows], [float(x["success_pct"]) for x in rows]))
+    if not series:
+        return None
+    fig, ax = plt.subplots(figsize=(7, 4))
+    cmap = plt.get_cmap("tab10")
+    for r, steps, succ in series:
+        ax.plot(steps, succ, marker="o", ms=3, color=cmap(algos.index(r.algo) % 10),
+                label=f"{display[r.algo]} seed {r.seed}")
+    ax.set_xlabel("training steps")
+    ax.set_ylabel("source-town validation success [%]")
+    ax.set_ylim(-2, 102)
+    ax.set_title("Checkpoint selection: source-town validation")
+    ax.legend(fontsize=7)
     fig.tight_layout()
     atomic_save(path, lambda tmp: fig.savefig(tmp, dpi=120))
     plt.close(fig)

@@ -12,18 +12,18 @@ defaults:
     preset: paper      # deter 4096, hidden 1024, stoch 32 x 32
 presets:
   paper: {}
-  cpu:                 # CPU-sized run (tens of minutes on 2 cores)
+  cpu:                 # CPU-sized run (about half an hour on 2 shared cores)
     torch_threads: 1
-    steps: 20000
-    eval_every: 5000
+    steps: 6000
+    eval_every: 1500
     val_episodes: 10
     env:
       camera: {width: 64, height: 64}
     algo:
       preset: debug
       torch_threads: 1
-      prefill: 1000
-      train_ratio: 64
+      prefill: 500
+      train_ratio: 32
       clip_pretrained: null   # randomly initialised OpenCLIP ViT-B-32: no weights can be downloaded here
   demo:                # the README's main job: a few minutes on a CPU (OpenCLIP targets dominate)
     torch_threads: 1
