@@ -307,6 +307,7 @@ def main() -> None:
         )
     print("\nenv steps/s, one process (wall clock; per CPU second in brackets):")
     cam_by_town: dict[str, float] = {}
+    cam_cpu: dict[str, float] = {}
     for t in towns:
         for obs in ("state", "camera"):
             r = _run(["town", t, str(a.steps), obs, str(a.supersample)])
@@ -315,6 +316,7 @@ def main() -> None:
                 continue
             if obs == "camera":
                 cam_by_town[t] = r["steps_per_s"]
+                cam_cpu[t] = r["steps_per_cpu_s"]
             extra = f", frame std {r['obs_std']:.1f}" if "obs_std" in r else ""
             print(
                 f"  {t:7s} {obs:7s} {r['steps_per_s']:7.0f} ({r['steps_per_cpu_s']:7.0f})  "
@@ -337,8 +339,10 @@ def main() -> None:
         )
         if cam_by_town:
             print(
-                f"  camera env / this: {min(cam_by_town.values()) / h['steps_per_s']:.1f}x (slowest town) to "
-                f"{max(cam_by_town.values()) / h['steps_per_s']:.1f}x (fastest town)"
+                f"  camera env / this: {min(cam_by_town.values()) / h['steps_per_s']:.1f}x to "
+                f"{max(cam_by_town.values()) / h['steps_per_s']:.1f}x wall clock, "
+                f"{min(cam_cpu.values()) / h['steps_per_cpu_s']:.1f}x to "
+                f"{max(cam_cpu.values()) / h['steps_per_cpu_s']:.1f}x per CPU second (slowest to fastest)"
             )
     for t, rate in cam_by_town.items():
         h = _run(["highway_town", t, str(max(a.highway_steps // 10, 20))])
@@ -348,7 +352,8 @@ def main() -> None:
         print(
             f"{h['env']}: {h['steps_per_s']:.1f} steps/s ({h['steps_per_cpu_s']:.1f}), frame std "
             f"{h['obs_std']:.1f}, blank={h['blank']}, RSS {h.get('rss_mb', 0):.0f} MB; "
-            f"camera env / this: {rate / h['steps_per_s']:.0f}x"
+            f"camera env / this: {rate / h['steps_per_s']:.0f}x "
+            f"({cam_cpu[t] / h['steps_per_cpu_s']:.0f}x per CPU s)"
         )
 
 
