@@ -10,8 +10,8 @@ Plain data, validated by :func:`town_gym.routes.load_routes`. Lanes are highway-
 ROUTES = {
     "R0": {
         "lanes": [("hs0>0", "hs0>1", 2)],
-        "start": (-450.0, -220.75, 0.0),
-        "goal": (-250.0, -220.75),
+        "start": (-450.0, -250.75, 0.0),
+        "goal": (-250.0, -250.75),
         "tags": ("straight", "highway"),
     },
     "R1": {
@@ -23,8 +23,8 @@ ROUTES = {
             ("rnin>1", "hn0>1", 0),
             ("hn0>1", "hn1>1", 4),
         ],
-        "start": (-205.0, 128.25, 0.0),
-        "goal": (-30.0, 192.25),
+        "start": (-205.0, 148.25, 0.0),
+        "goal": (-30.0, 222.25),
         "tags": ("left_turn", "ramp", "entrance_ramp", "curve"),
     },
     "R2": {
@@ -35,8 +35,8 @@ ROUTES = {
             ("rnout>2", "cn2<0", 0),
             ("cn2<0", "cn2<1", 1),
         ],
-        "start": (20.0, 192.25, 0.0),
-        "goal": (60.0, 135.25),
+        "start": (20.0, 222.25, 0.0),
+        "goal": (60.0, 155.25),
         "tags": ("ramp", "exit_ramp", "curve", "right_turn"),
     },
     "R3": {
@@ -63,7 +63,7 @@ ROUTES = {
             ("cs1<0", "cs1<1", 1),
         ],
         "start": (-46.0, -15.75, 0.0),
-        "goal": (-60.0, -124.75),
+        "goal": (-60.0, -144.75),
         "tags": ("turn_lane", "right_turn"),
     },
     "R5": {
@@ -74,8 +74,8 @@ ROUTES = {
             ("rsin>1", "hs1<0", 0),
             ("hs1<0", "hs0<0", 5),
         ],
-        "start": (40.0, -135.25, 0.0),
-        "goal": (-0.25, -188.75),
+        "start": (40.0, -155.25, 0.0),
+        "goal": (-0.25, -218.75),
         "tags": ("right_turn", "ramp", "entrance_ramp", "curve"),
     },
 }

@@ -1,12 +1,12 @@
 """Town06 (source, domain label 1): long parallel highways with ramps, a Michigan left, turn lanes.
 
-About 1000 x 480 m. Two divided highways run east-west over the whole width: the north one
-(y = 210) with 4 lanes per direction and an auxiliary 5th eastbound lane between an entrance and an
-exit ramp, the south one (y = -210) with 5 lanes per direction and a 6th westbound lane between an
+About 1000 x 540 m. Two divided highways run east-west over the whole width: the north one
+(y = 240) with 4 lanes per direction and an auxiliary 5th eastbound lane between an entrance and an
+exit ramp, the south one (y = -240) with 5 lanes per direction and a 6th westbound lane between an
 entrance ramp and an exit-only drop. Between them lies a small local grid: a divided boulevard
 (y = 0, 14 m median) whose junction with the north-south street at x = 0 bans left turns; drivers
 turn left "Michigan style" by going through, U-turning at a median crossover 50 m on and turning
-right back at the junction from a dedicated right-turn lane. Collector roads at y = +-130 carry
+right back at the junction from a dedicated right-turn lane. Collector roads at y = +-150 carry
 the ramps' T junctions.
 """
 
@@ -17,8 +17,8 @@ from town_gym.towns._build import CORNER_RADIUS as CORNER
 from town_gym.towns._build import LANE_WIDTH, Pen, TownBuilder
 
 XE = 500.0  # highway half length, metres
-YH = 210.0  # highway reference lines, metres
-YC = 130.0  # collector roads, metres
+YH = 240.0  # highway reference lines, metres
+YC = 150.0  # collector roads, metres
 XL = 330.0  # local grid half width, metres
 MED_H = 4.0  # highway median, metres
 MED_B = 14.0  # boulevard median (U-turn radius 12.25 m into the outer lane), metres
