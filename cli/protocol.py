@@ -209,7 +209,7 @@ def make_run_config(
         low = 0 if k == "torch_threads" else 1
         if not isinstance(proto.get(k), (int, float)) or int(proto[k]) < low or int(proto[k]) != proto[k]:
             raise ConfigError(f"{k} must be an integer >= {low}, got {proto.get(k)!r}")
-    env_probe = townsmod.make_env(townsmod.SOURCE_ENV_ID, env_kwargs)
+    env_probe = townsmod.make_env(townsmod.SOURCE_ENV_ID, env_kwargs, training=True)
     try:
         policy = registry.choose_policy(cls, env_probe.observation_space)
     finally:
@@ -389,6 +389,7 @@ class ValidationCallback(BaseCallback):
         for k in ("success_pct", "collisions_per_km", "mean_return", "mean_speed_kmh"):
             self.logger.record(f"val/{k}", float(agg[k]))
         self.logger.record("val/best_step", int(best["step"]))
+        self.logger.dump(step)
         if self.echo:
             self.echo(
                 f"[val] step {step}: success {agg['success_pct']:.1f}% "
@@ -443,7 +444,7 @@ def make_training_env(cfg: RunConfig):
 
     def factory(i: int):
         def _make():
-            env = SourceTownsOnly(townsmod.make_env(cfg.env_id, cfg.env))
+            env = SourceTownsOnly(townsmod.make_env(cfg.env_id, cfg.env, training=True))
             env = Monitor(env)  # episode returns in the logs are the environment's, unscaled
             if cfg.reward_scale != 1.0:
                 env = gym.wrappers.TransformReward(env, lambda r: cfg.reward_scale * r)

@@ -92,24 +92,22 @@ def check_training_env_kwargs(env_kwargs: Mapping[str, Any]) -> None:
         assert_source_town(t, "training")
 
 
-def make_env(env_id: str, env_kwargs: Mapping[str, Any], **extra: Any) -> gym.Env:
-    """``gym.make(env_id, **env_kwargs)``; the town pool is the one of ``env_id``.
+def make_env(env_id: str, env_kwargs: Mapping[str, Any], training: bool = False, **extra: Any) -> gym.Env:
+    """``gym.make(env_id, **env_kwargs, **extra)`` with the run's environment settings.
 
-    ``towns`` in ``env_kwargs`` applies to training only: validation and evaluation envs use
-    their id's pool, so it is dropped for them (``route`` likewise: those lists pick routes).
+    ``towns`` and ``route`` in ``env_kwargs`` narrow the *training* pool only: validation and
+    evaluation environments keep their id's town pool and pick routes from their episode lists,
+    so both are dropped unless ``training``.
     """
     import town_gym  # noqa: F401  (registers the ids)
 
     kwargs = dict(env_kwargs)
-    if env_id != SOURCE_ENV_ID or kwargs.get("towns") is None:
+    if not training:
+        kwargs.pop("towns", None)
+        kwargs.pop("route", None)
+    elif kwargs.get("towns") is None:
         kwargs.pop("towns", None)
     return gym.make(env_id, **kwargs, **extra)
-
-
-def make_training_env_single(env_kwargs: Mapping[str, Any]) -> gym.Env:
-    """One training environment on the source pool (or the subset of source towns configured)."""
-    check_training_env_kwargs(env_kwargs)
-    return make_env(SOURCE_ENV_ID, env_kwargs)
 
 
 def current_town(env: gym.Env, info: Mapping[str, Any]) -> str | None:

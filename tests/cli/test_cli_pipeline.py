@@ -180,3 +180,31 @@ def test_dreamer_variant_through_the_cli(tmp_path):
     _ok(CliRunner().invoke(cli, ["eval", str(out), "--towns", "Town04", "--episodes", "1", "--no-progress"]))
     aggs = json.loads((out / "eval" / "aggregates.json").read_text())
     assert list(aggs) == ["Town04"] and aggs["Town04"]["episodes"] == 1
+
+
+def test_training_on_one_source_town_still_validates_on_both(tmp_path):
+    out = tmp_path / "ppo"
+    res = _ok(
+        CliRunner().invoke(
+            cli,
+            [
+                "train",
+                "--algo",
+                "ppo",
+                "--preset",
+                "debug",
+                "--set",
+                "env.towns=[Town05]",
+                "--set",
+                "val_episodes=4",
+                "--out",
+                str(out),
+                "--no-progress",
+            ],
+        )
+    )
+    assert "4 source-town episodes" in res.output
+    rows = list(csv.DictReader(open(out / "selection.csv")))
+    assert [int(r["episodes"]) for r in rows] == [4, 4]
+    progress = list(csv.DictReader(open(out / "logs" / "progress.csv")))
+    assert any(r.get("val/success_pct") not in (None, "") for r in progress)
