@@ -38,6 +38,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.logger import CSVOutputFormat, JSONOutputFormat, TensorBoardOutputFormat
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 from stable_baselines3.common.utils import safe_mean
 from stable_baselines3.common.utils import set_random_seed as sb3_set_random_seed
@@ -459,6 +460,7 @@ class DreamerV3(BaseAlgorithm):
             total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
         )
         cfg = self.cfg
+        self._write_run_config()
         env: VecEnv = self.env
         n = env.num_envs
         if self.replay_buffer.n_envs != n:
@@ -535,6 +537,20 @@ class DreamerV3(BaseAlgorithm):
                         self._record_metrics(metrics)
         callback.on_training_end()
         return self
+
+    def _write_run_config(self) -> None:
+        """Write the resolved config into the logger's folder (when it has one) as config.json."""
+        files = (CSVOutputFormat, JSONOutputFormat, TensorBoardOutputFormat)
+        folder = self.logger.get_dir()
+        if not folder or not any(isinstance(f, files) for f in self.logger.output_formats):
+            return  # stdout-only logging: no run folder to write into
+        path = Path(folder) / "config.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        data = {"algo": type(self).__name__, "policy": self.policy_name, **config_to_dict(self.cfg)}
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="config.json", suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=2)
+        os.replace(tmp, path)
 
     def dump_logs(self) -> None:
         """Write episode statistics, timing and the latest training metrics to the logger."""

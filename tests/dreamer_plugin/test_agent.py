@@ -222,6 +222,7 @@ def test_learn_with_sb3_callbacks_logger_and_progress_bar(tmp_path):
     assert np.load(tmp_path / "eval" / "evaluations.npz")["results"].shape == (2, 2)
     csv = (tmp_path / "log" / "progress.csv").read_text()
     assert "train/loss_model" in csv and "rollout/ep_rew_mean" in csv
+    assert json.loads((tmp_path / "log" / "config.json").read_text())["deter"] == 32
     assert any(p.name.startswith("events") for p in (tmp_path / "log").iterdir())
     back = DreamerV3.load(tmp_path / "ckpt" / "rl_model_100_steps.zip")
     assert back.num_timesteps == 100
