@@ -596,7 +596,10 @@ class LaneIndex:
 
     def lane_coordinates(self, lane_id: LaneId, x: float, y: float) -> tuple[float, float]:
         """Lane coordinates (s, lat) of a point w.r.t. one lane, metres (ends extended straight)."""
-        n = self.number[lane_id]
+        try:
+            n = self.number[lane_id]
+        except KeyError:
+            raise KeyError(f"no lane {lane_id!r} in this lane index") from None
         rows = self._lane_rows(n)
         _near_kernel(
             float(x),
