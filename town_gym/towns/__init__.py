@@ -1,5 +1,14 @@
 """The four towns: builders, names, the source / held-out split and a per-process cache.
 
+- ``get_town(name)``: the :class:`~town_gym.town.Town` (built once per process, about 0.2-0.6 s),
+  with its six validated routes in ``town.routes``.
+- ``build_town(name)``: a fresh build (no cache).
+- ``TOWN_NAMES``, ``SOURCE_TOWNS`` (Town05, Town06), ``HELDOUT_TOWNS`` (Town03, Town04),
+  ``DOMAIN_LABELS`` (Town05: 0, Town06: 1).
+
+Each ``townNN.py`` module builds its town with the helpers of ``_build.py`` (its docstring
+describes the layout); the route tables live in ``town_gym/routes/townNN.py``.
+
 >>> from town_gym.towns import get_town
 >>> town = get_town("Town05")
 >>> sorted(town.routes)
