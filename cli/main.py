@@ -375,12 +375,16 @@ def report(runs_dir, baselines, out):
 
 
 @cli.command("list", context_settings=CONTEXT)
-def list_cmd():
-    r"""Show algorithms (with presets), environments, towns and routes.
+@click.option(
+    "--routes", "route_details", is_flag=True, help="Also build the towns; show route lengths and tags."
+)
+def list_cmd(route_details):
+    r"""Show algorithms (with presets), environments, observations, towns and routes.
 
     \b
-    Example:
+    Examples:
       town-gym list
+      town-gym list --routes
     """
     import gymnasium as gym
 
@@ -412,6 +416,13 @@ def list_cmd():
     for t in townsmod.all_towns():
         role = "source" if t in townsmod.source_towns() else "held-out"
         click.echo(f"  {t} ({role}): {', '.join(townsmod.routes(t))}")
+        if route_details:
+            from town_gym.towns import get_town
+
+            town = get_town(t)
+            for name in townsmod.routes(t):
+                r = town.routes[name]
+                click.echo(f"    {name}: {r.length:6.1f} m  {', '.join(r.tags)}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -553,6 +564,15 @@ def demo(out, algo, preset, seeds, episodes, progress):
     from cli.report import build_report
 
     files = build_report(out, out / "report", ())
+    import csv
+
+    click.echo("held-out success [%], mean [95% t-interval] across seeds (one seed: no interval):")
+    with open(out / "report" / "success_ci.csv") as f:
+        for row in csv.DictReader(f):
+            click.echo(
+                f"  {row['town']}  {row['method']:30s} {float(row['mean']):5.1f} "
+                f"[{float(row['ci_low_clipped']):.1f}, {float(row['ci_high_clipped']):.1f}]"
+            )
     click.echo(f"demo finished in {time.time() - t0:.0f} s")
     click.echo(f"report (Markdown): {files.markdown}")
     click.echo("tables (CSV): " + ", ".join(str(p) for p in files.csv))

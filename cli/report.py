@@ -577,8 +577,14 @@ def _validation_curves(path, runs, algos, display) -> Path | None:
     fig, ax = plt.subplots(figsize=(7, 4))
     cmap = plt.get_cmap("tab10")
     for r, steps, succ in series:
-        ax.plot(steps, succ, marker="o", ms=3, color=cmap(algos.index(r.algo) % 10),
-                label=f"{display[r.algo]} seed {r.seed}")
+        ax.plot(
+            steps,
+            succ,
+            marker="o",
+            ms=3,
+            color=cmap(algos.index(r.algo) % 10),
+            label=f"{display[r.algo]} seed {r.seed}",
+        )
     ax.set_xlabel("training steps")
     ax.set_ylabel("source-town validation success [%]")
     ax.set_ylim(-2, 102)

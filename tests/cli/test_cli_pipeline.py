@@ -208,3 +208,24 @@ def test_training_on_one_source_town_still_validates_on_both(tmp_path):
     assert [int(r["episodes"]) for r in rows] == [4, 4]
     progress = list(csv.DictReader(open(out / "logs" / "progress.csv")))
     assert any(r.get("val/success_pct") not in (None, "") for r in progress)
+
+
+def test_video_of_selected_checkpoint(runs, tmp_path):
+    res = _ok(
+        CliRunner().invoke(
+            cli,
+            [
+                "video",
+                str(runs / "a2c" / "seed_2"),
+                "--town",
+                "Town03",
+                "--route",
+                "R1",
+                "--out",
+                str(tmp_path),
+            ],
+        )
+    )
+    mp4 = list(tmp_path.glob("*.mp4"))
+    assert len(mp4) == 1 and mp4[0].stat().st_size > 1000 and "Town03" in mp4[0].name
+    assert "wrote" in res.output
