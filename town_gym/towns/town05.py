@@ -5,8 +5,8 @@ About 470 x 400 m. Four north-south streets (x = -150, -50, 50, 150) cross three
 have 2 lanes per direction, the central avenue (y = 0) 3. A ring highway with 3 lanes per
 direction runs around the grid (rounded corners, radius 45 m), walled by barriers on both edges as
 on a viaduct, and meets the avenue and the two middle streets at T junctions (the town is flat: the
-ring's height is not modelled, its street connections stand for the ramps up to it). A canal runs north-south at x = 100; the roads cross it on bridges
-with parapet walls.
+ring's height is not modelled, its street connections stand for the ramps up to it). A canal runs
+north-south at x = 100; the roads cross it on bridges with parapet walls.
 """
 
 from __future__ import annotations
