@@ -91,9 +91,9 @@ def test_preset_switches_match_the_papers_tables(name):
 
 
 class TownImageEnv(gym.Env):
-    """A 64 x 64 camera-like env reporting town_gym's town infos (town sets the image brightness)."""
+    """A 32 x 32 camera-like env reporting town_gym's town infos (town sets the image brightness)."""
 
-    def __init__(self, size=64):
+    def __init__(self, size=32):
         self.observation_space = spaces.Box(0, 255, (size, size, 3), np.uint8)
         self.action_space = spaces.Discrete(5)
         self.size = size
@@ -213,9 +213,9 @@ def _source_towns(observation):
 
 
 # On the real environment every OpenCLIP frame is new (about 6-18 frames/s on this 2-core CPU), so
-# the default suite runs the paper's method and one variant per other code path; `pytest -m slow`
-# runs all 11.
-_ON_TOWNS_DEFAULT = ("sem_adv_aux", "dreamer_dann", "policy_sem_noloss", "dreamer_aug")
+# the default suite runs the paper's method (camera, OpenCLIP, town labels) and the semantic-policy
+# input there; `pytest -m slow` runs all 11 (the camera-frame test above runs all 11 by default).
+_ON_TOWNS_DEFAULT = ("sem_adv_aux", "policy_sem_noloss")
 
 
 @pytest.mark.parametrize("name", [n if n in _ON_TOWNS_DEFAULT else pytest.param(n, marks=pytest.mark.slow)
