@@ -34,6 +34,7 @@ from town_gym.camera.style import Style
 _GROUND, _SKY, _WALL, _TOP, _CEIL = 0, 1, 2, 3, 4
 _GRID_CELL = 16.0  # m
 VEHICLE_HEIGHT = 1.5  # m, box height of other vehicles
+DECK_THICKNESS = 1.2  # m, visible rim of a ceiling (tunnel portal lintel, overpass deck edge)
 
 
 def _ccw(poly: np.ndarray) -> np.ndarray:
@@ -85,6 +86,7 @@ def _render_camera(
     e_along,
     e_light,
     s_height,
+    s_bottom,
     s_color,
     s_windows,
     s_vstart,
@@ -258,10 +260,15 @@ def _render_camera(
     fill = col_start[:-1].copy()
     items = np.empty(col_start[ws], dtype=np.int64)
     v_h = np.empty(nv)
+    v_bot = np.zeros(nv)
     col_hmax = np.zeros(ws)
     for q in range(nv):
         eid = v_id[q]
-        v_h[q] = s_height[e_struct[eid]] if eid >= 0 else veh_h
+        if eid >= 0:
+            v_h[q] = s_height[e_struct[eid]]
+            v_bot[q] = s_bottom[e_struct[eid]]
+        else:
+            v_h[q] = veh_h
     for r in range(nv):
         q = order[r]
         for j in range(v_j0[q], v_j1[q] + 1):
@@ -335,13 +342,13 @@ def _render_camera(
                 eid = v_id[q]
                 height = v_h[q]
                 z = cam_z + s * t
-                if z >= 0.0 and z <= height:
+                if z >= v_bot[q] and z <= height:
                     best = t
                     kind = _WALL
                     hit = eid
                     hz = z
                     hu = u
-                elif z > height and s < 0.0:
+                elif z > height and s < 0.0 and v_bot[q] == 0.0:
                     ttop = (height - cam_z) / s
                     if ttop > 0.0 and ttop < best:
                         px = cam_x + ttop * wx
@@ -528,18 +535,25 @@ class SceneGeometry:
     def __init__(self, town: Any) -> None:
         edges, e_struct, e_along, e_normal = [], [], [], []
         heights, kinds, windows, vstart, vcount, verts = [], [], [], [], [], []
+        bottoms = []
         n_by_kind: dict[str, int] = {}
         nv = 0
-        for si, st in enumerate(town.structures):
-            poly = _ccw(st.polygon)
+        # ceilings get a fascia: their rim is a wall from the underside up DECK_THICKNESS
+        prisms = [(st.kind, st.polygon, float(st.height), 0.0) for st in town.structures]
+        prisms += [
+            ("deck", c.polygon, float(c.height) + DECK_THICKNESS, float(c.height)) for c in town.ceilings
+        ]
+        for si, (kind, polygon, height, bottom) in enumerate(prisms):
+            poly = _ccw(polygon)
             if len(poly) > 2 and np.allclose(poly[0], poly[-1]):
                 poly = poly[:-1]
             n = len(poly)
-            idx = n_by_kind.get(st.kind, 0)
-            n_by_kind[st.kind] = idx + 1
-            heights.append(float(st.height))
-            kinds.append((st.kind, idx))
-            windows.append(1 if st.kind == "building" and st.height > 4.0 else 0)
+            idx = n_by_kind.get(kind, 0)
+            n_by_kind[kind] = idx + 1
+            heights.append(height)
+            bottoms.append(bottom)
+            kinds.append((kind, idx))
+            windows.append(1 if kind == "building" and height > 4.0 else 0)
             vstart.append(nv)
             vcount.append(n)
             verts.append(poly)
@@ -561,6 +575,7 @@ class SceneGeometry:
         self.e_along = np.asarray(e_along, dtype=np.float64).reshape(-1, 2)
         self.e_normal = np.asarray(e_normal, dtype=np.float64).reshape(-1, 2)
         self.s_height = np.asarray(heights, dtype=np.float64)
+        self.s_bottom = np.asarray(bottoms, dtype=np.float64)
         self.s_kinds = tuple(kinds)
         self.s_windows = np.asarray(windows, dtype=np.uint8)
         self.s_vstart = np.asarray(vstart, dtype=np.int64)
@@ -759,6 +774,7 @@ class CameraRenderer:
             sc.e_along,
             self.e_light,
             sc.s_height,
+            sc.s_bottom,
             self.s_color,
             sc.s_windows,
             sc.s_vstart,

@@ -136,6 +136,7 @@ def _ground(**over: RGB) -> tuple[tuple[str, RGB], ...]:
 def _structures(**over: RGB) -> tuple[tuple[str, RGB], ...]:
     base: dict[str, RGB] = {
         "building": (170, 150, 130),
+        "deck": (150, 148, 142),
         "barrier": (200, 198, 190),
         "tunnel_wall": (150, 146, 136),
         "pole": (95, 95, 100),
