@@ -6,6 +6,7 @@ pygame is imported only inside :func:`keyboard_drive` (it comes with highway-env
 from __future__ import annotations
 
 import importlib
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -153,7 +154,11 @@ def record_video(rd: RunDir, town: str, route: str | None, episodes: int, out: P
     env_id = townsmod.HELD_OUT_ENV_ID if town in townsmod.held_out_towns() else townsmod.SOURCE_ENV_ID
     env = townsmod.make_env(env_id, cfg["env"], render_mode="rgb_array")
     prefix = f"{cfg['algo']}_seed{cfg['seed']}_step{step}_{town}"
-    env = RecordVideo(env, str(out), episode_trigger=lambda i: True, name_prefix=prefix, disable_logger=True)
+    with warnings.catch_warnings():  # an existing video folder is expected on a second call
+        warnings.filterwarnings("ignore", message=".*Overwriting existing videos.*")
+        env = RecordVideo(
+            env, str(out), episode_trigger=lambda i: True, name_prefix=prefix, disable_logger=True
+        )
     try:
         for s in specs:
             run_episode(env, actor, s)
