@@ -280,6 +280,8 @@ def _render_camera(
     h_out, w_out = out.shape[0], out.shape[1]
     acc = np.zeros((h_out if ss > 1 else 1, w_out if ss > 1 else 1, 3), dtype=np.float32)
     n_ceil = c_h.shape[0]
+    inv_pitch = 1.0 / win_pitch
+    inv_floor = 1.0 / floor_h
     for ii in range(hs):
         oi = ii // ss
         oj = 0
@@ -329,13 +331,10 @@ def _render_camera(
                 ey = v_b1[q] - b0
                 # front faces have cross(P0, E) < 0, so a hit in front needs den < 0
                 den = f * ey - lft * ex
-                if den > -1e-12:
-                    continue
                 u_num = a0 * lft - b0 * f
-                if u_num > 0.0 or u_num < den:
-                    continue
                 t_num = a0 * ey - b0 * ex
-                if t_num <= best * den:
+                # one branch for the four conditions: the outcome is hard to predict
+                if not ((den < -1e-12) & (u_num <= 0.0) & (u_num >= den) & (t_num > best * den)):
                     continue
                 t = t_num / den
                 u = u_num / den
@@ -415,11 +414,15 @@ def _render_camera(
                     light = e_light[hit] if kind == _WALL else top_light
                     r, g, b = s_color[st, 0] * light, s_color[st, 1] * light, s_color[st, 2] * light
                     if kind == _WALL and s_windows[st] and hz > 0.8 * floor_h:
-                        along = e_along[hit, 0] + hu * e_along[hit, 1]
-                        fa = along / win_pitch - math.floor(along / win_pitch)
-                        fz = hz / floor_h - math.floor(hz / floor_h)
-                        if fa > 0.22 and fa < 0.78 and fz > 0.3 and fz < 0.78:
-                            r, g, b = win_col[0] * light, win_col[1] * light, win_col[2] * light
+                        fa = (e_along[hit, 0] + hu * e_along[hit, 1]) * inv_pitch  # >= 0
+                        fa -= int(fa)
+                        fz = hz * inv_floor
+                        fz -= int(fz)
+                        # branch-free: the pattern changes from pixel to pixel, a branch mispredicts
+                        wm = 1.0 * ((fa > 0.22) & (fa < 0.78) & (fz > 0.3) & (fz < 0.78))
+                        r += (win_col[0] * light - r) * wm
+                        g += (win_col[1] * light - g) * wm
+                        b += (win_col[2] * light - b) * wm
                 else:
                     vk = (-hit - 1) // 4
                     side = (-hit - 1) % 4
