@@ -63,32 +63,39 @@ class EpisodeSpec:
 
 
 class Actor(Protocol):
-    """Something that drives an episode: ``reset()`` at the start, ``act(obs, env)`` every step."""
+    """Something that drives an episode: ``reset(seed)`` at the start, ``act(obs, env)`` every step."""
 
-    def reset(self) -> None: ...  # noqa: D102
+    def reset(self, seed: int | None = None) -> None: ...  # noqa: D102
 
     def act(self, obs: Any, env: gym.Env) -> int: ...  # noqa: D102
 
 
 class ModelActor:
-    """Drives with a trained model's ``predict`` (deterministic), carrying recurrent state.
+    """Drives with a trained model's ``predict``, carrying recurrent state.
 
     Args:
         model: anything with SB3's ``predict(obs, state, episode_start, deterministic)``.
+        deterministic: act with the policy's mode (default) or sample from it; when sampling,
+            torch's generator is seeded with the episode's reset seed so episodes reproduce.
     """
 
-    def __init__(self, model: Any):
+    def __init__(self, model: Any, deterministic: bool = True):
         self.model = model
+        self.deterministic = deterministic
         self._state = None
         self._start = np.ones((1,), dtype=bool)
 
-    def reset(self) -> None:  # noqa: D102
+    def reset(self, seed: int | None = None) -> None:  # noqa: D102
         self._state = None
         self._start = np.ones((1,), dtype=bool)
+        if not self.deterministic and seed is not None:
+            import torch
+
+            torch.manual_seed(seed)
 
     def act(self, obs: Any, env: gym.Env) -> int:  # noqa: D102
         action, self._state = self.model.predict(
-            obs, state=self._state, episode_start=self._start, deterministic=True
+            obs, state=self._state, episode_start=self._start, deterministic=self.deterministic
         )
         self._start = np.zeros((1,), dtype=bool)
         return int(np.asarray(action).reshape(-1)[0])
@@ -117,7 +124,7 @@ def held_out_episodes(
 def run_episode(env: gym.Env, actor: Actor, spec: EpisodeSpec) -> dict[str, Any]:
     """Drive one episode to its end and return its record (metrics from ``info["episode"]``)."""
     obs, info = env.reset(seed=spec.env_seed, options={"town": spec.town, "route": spec.route})
-    actor.reset()
+    actor.reset(spec.env_seed)
     ret, steps = 0.0, 0
     while True:
         obs, reward, terminated, truncated, info = env.step(actor.act(obs, env))
@@ -186,6 +193,7 @@ def evaluate_run(
     eval_seed: int = EVAL_SEED,
     device: str = "auto",
     progress: Callable[[str, int, int], None] | None = None,
+    deterministic: bool = True,
 ) -> dict[str, dict[str, Any]]:
     """Evaluate a run's selected checkpoint on held-out towns; write ``eval/`` files.
 
@@ -196,6 +204,7 @@ def evaluate_run(
         eval_seed: seed of the episode-list generator (keep the default to compare with others).
         device: torch device for loading the model.
         progress: ``progress(town, done, total)`` callback.
+        deterministic: act with the policy's mode (default) or sample (seeded per episode).
 
     Returns:
         The per-town aggregates that were written to ``eval/aggregates.json``.
@@ -212,7 +221,7 @@ def evaluate_run(
                 f"{t} is a source town; `eval` reports held-out towns only "
                 f"({', '.join(townsmod.held_out_towns())})"
             )
-    actor, step = protocol.load_selected_actor(rd, cfg, device=device)
+    actor, step = protocol.load_selected_actor(rd, cfg, device=device, deterministic=deterministic)
     env = protocol.make_eval_env(cfg, held_out=True)
     t0 = time.time()
     rows: list[dict[str, Any]] = []
@@ -238,6 +247,7 @@ def evaluate_run(
         "eval_seed": eval_seed,
         "episodes_per_town": episodes,
         "checkpoint_step": step,
+        "deterministic": deterministic,
         "wall_s": time.time() - t0,
     }
     atomic_write_json(rd.eval_dir / "meta.json", meta)

@@ -169,7 +169,7 @@ def train(
 # eval
 
 
-def run_eval(run_dir, towns, episodes, device="auto", progress=True, echo=click.echo):
+def run_eval(run_dir, towns, episodes, device="auto", progress=True, echo=click.echo, stochastic=False):
     """Body of ``town-gym eval``."""
     from cli import evaluation
 
@@ -194,6 +194,7 @@ def run_eval(run_dir, towns, episodes, device="auto", progress=True, echo=click.
             episodes,
             device=device,
             progress=None if bar is None else (lambda t, i, n: bar.update(1)),
+            deterministic=not stochastic,
         )
     except (ValueError, FileNotFoundError) as e:
         raise click.UsageError(str(e).splitlines()[0]) from e
@@ -216,7 +217,10 @@ def run_eval(run_dir, towns, episodes, device="auto", progress=True, echo=click.
 @click.option("--episodes", type=int, default=60, show_default=True, help="Episodes per town (paper: 60).")
 @click.option("--device", default="auto", show_default=True)
 @click.option("--progress/--no-progress", default=True, show_default=True)
-def eval_cmd(run_dir, towns, episodes, device, progress):
+@click.option(
+    "--stochastic", is_flag=True, help="Sample actions (seeded per episode) instead of the policy's mode."
+)
+def eval_cmd(run_dir, towns, episodes, device, progress, stochastic):
     r"""Evaluate a run's selected checkpoint on the held-out towns.
 
     Each town gets --episodes closed-loop episodes with routes drawn uniformly by a fixed
@@ -230,7 +234,7 @@ def eval_cmd(run_dir, towns, episodes, device, progress):
     """
     if episodes < 1:
         raise click.UsageError("--episodes must be at least 1")
-    run_eval(run_dir, _csv_list(towns), episodes, device, progress)
+    run_eval(run_dir, _csv_list(towns), episodes, device, progress, stochastic=stochastic)
 
 
 # --------------------------------------------------------------------------------------------
@@ -569,10 +573,9 @@ def demo(out, algo, preset, seeds, episodes, progress):
     click.echo("held-out success [%], mean [95% t-interval] across seeds (one seed: no interval):")
     with open(out / "report" / "success_ci.csv") as f:
         for row in csv.DictReader(f):
-            click.echo(
-                f"  {row['town']}  {row['method']:30s} {float(row['mean']):5.1f} "
-                f"[{float(row['ci_low_clipped']):.1f}, {float(row['ci_high_clipped']):.1f}]"
-            )
+            lo, hi = float(row["ci_low_clipped"]), float(row["ci_high_clipped"])
+            ci = "" if lo != lo else f" [{lo:.1f}, {hi:.1f}]"  # nan: a single seed has no interval
+            click.echo(f"  {row['town']}  {row['method']:30s} {float(row['mean']):5.1f}{ci}")
     click.echo(f"demo finished in {time.time() - t0:.0f} s")
     click.echo(f"report (Markdown): {files.markdown}")
     click.echo("tables (CSV): " + ", ".join(str(p) for p in files.csv))

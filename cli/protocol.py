@@ -538,7 +538,7 @@ def train(rd: RunDir, progress_bar: bool = True, echo: Callable[[str], None] | N
     return json.loads(rd.selection_json.read_text())
 
 
-def load_selected_actor(rd: RunDir, cfg: Mapping[str, Any], device: str = "auto"):
+def load_selected_actor(rd: RunDir, cfg: Mapping[str, Any], device: str = "auto", deterministic: bool = True):
     """The actor of a run's selected checkpoint (or the privileged follower) and its step."""
     if cfg["algo"] == registry.FOLLOWER:
         return townsmod.FollowerActor(), 0
@@ -552,7 +552,7 @@ def load_selected_actor(rd: RunDir, cfg: Mapping[str, Any], device: str = "auto"
     set_torch_threads(int(cfg.get("torch_threads", 0)))
     model = cls.load(str(path), device=device)
     set_torch_threads(int(cfg.get("torch_threads", 0)))
-    return ModelActor(model), int(sel["selected_step"])
+    return ModelActor(model, deterministic=deterministic), int(sel["selected_step"])
 
 
 def set_torch_threads(n: int) -> None:

@@ -227,6 +227,11 @@ def _fmt(x: float, nd: int) -> str:
     return "nan" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{nd}f}"
 
 
+def _clip_pct(x: float) -> float:
+    """Clip a percentage to [0, 100], keeping nan (no interval) as nan."""
+    return x if math.isnan(x) else min(100.0, max(0.0, x))
+
+
 def _fmt_p(p: float) -> str:
     if math.isnan(p):
         return "nan"
@@ -310,7 +315,9 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
                 summary[town][a][key] = iv
                 row[f"{key}_mean"], row[f"{key}_std"] = iv.mean, iv.std
                 nd = _DECIMALS[key]
-                cells.append(f"{_fmt(iv.mean, nd)} +- {_fmt(iv.std, nd)}")
+                cells.append(
+                    _fmt(iv.mean, nd) if math.isnan(iv.std) else f"{_fmt(iv.mean, nd)} +- {_fmt(iv.std, nd)}"
+                )
             table_rows.append(row)
             md.append("| " + " | ".join(cells) + " |")
             for r in rs:
@@ -328,7 +335,7 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
             if iv is None:
                 cells.append("-")
                 continue
-            lo, hi = max(0.0, iv.low), min(100.0, iv.high)
+            lo, hi = _clip_pct(iv.low), _clip_pct(iv.high)
             ci_rows.append(
                 {
                     "town": town,
@@ -343,9 +350,15 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
                     "ci_high_clipped": hi,
                 }
             )
-            cells.append(f"{_fmt(iv.mean, 1)} [{_fmt(lo, 1)}, {_fmt(hi, 1)}] (n={iv.n})")
+            ci = "no interval" if math.isnan(lo) else f"[{_fmt(lo, 1)}, {_fmt(hi, 1)}]"
+            cells.append(f"{_fmt(iv.mean, 1)} {ci} (n={iv.n})")
         md.append("| " + " | ".join(cells) + " |")
-    md += ["", "Intervals are clipped to [0, 100] for display (the CSV keeps the unclipped ends).", ""]
+    md += [
+        "",
+        "Intervals are clipped to [0, 100] for display (the CSV keeps the unclipped ends); one seed gives",
+        "no interval.",
+        "",
+    ]
 
     # paired differences
     if baselines:
@@ -540,7 +553,7 @@ def _success_chart(path, towns, algos, display, ac_input, summary) -> Path:
             iv = summary[town].get(a, {}).get("success_pct")
             if iv is None:
                 continue
-            lo, hi = max(0.0, iv.low), min(100.0, iv.high)
+            lo, hi = _clip_pct(iv.low), _clip_pct(iv.high)
             yerr = None if math.isnan(lo) else [[iv.mean - lo], [hi - iv.mean]]
             ax.bar(
                 xi, iv.mean, color=colours[ac_input[a]], yerr=yerr, capsize=3, label=_GROUP_TITLE[ac_input[a]]

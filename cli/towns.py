@@ -148,7 +148,7 @@ class FollowerActor:
 
         self._follower = RouteFollower()
 
-    def reset(self) -> None:  # noqa: D102
+    def reset(self, seed: int | None = None) -> None:  # noqa: D102
         self._follower.reset()
 
     def act(self, obs: Any, env: gym.Env) -> int:  # noqa: D102

@@ -229,3 +229,21 @@ def test_video_of_selected_checkpoint(runs, tmp_path):
     mp4 = list(tmp_path.glob("*.mp4"))
     assert len(mp4) == 1 and mp4[0].stat().st_size > 1000 and "Town03" in mp4[0].name
     assert "wrote" in res.output
+
+
+def test_stochastic_eval_is_reproducible(runs, tmp_path):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(runs / "a2c" / "seed_3", run)
+    out = []
+    for _ in range(2):
+        _ok(
+            CliRunner().invoke(
+                cli,
+                ["eval", str(run), "--towns", "Town03", "--episodes", "2", "--stochastic", "--no-progress"],
+            )
+        )
+        out.append((run / "eval" / "episodes.csv").read_text())
+    assert out[0] == out[1]
+    assert json.loads((run / "eval" / "meta.json").read_text())["deterministic"] is False
