@@ -122,3 +122,23 @@ def test_list_shows_everything():
 def test_help_has_examples(cmd):
     res = CliRunner().invoke(cli, [cmd, "--help"])
     assert res.exit_code == 0 and "Example" in res.output
+
+
+def test_eval_missing_checkpoint_and_unfinished_run(tmp_path):
+    import json
+
+    out = tmp_path / "ppo"
+    assert (
+        CliRunner()
+        .invoke(cli, ["train", "--algo", "ppo", "--preset", "debug", "--out", str(out), "--no-progress"])
+        .exit_code
+        == 0
+    )
+    sel = json.loads((out / "selection.json").read_text())
+    (out / sel["checkpoint"]).unlink()
+    _fails(["eval", str(out), "--episodes", "1", "--no-progress"], "checkpoint", "missing")
+    (out / "status.json").write_text('{"status": "training"}')
+    _fails(["eval", str(out), "--episodes", "1"], "not finished training", "--resume")
+    _fails(
+        ["train", "--algo", "ppo", "--preset", "debug", "--out", str(out)], "already holds a run", "--resume"
+    )
