@@ -561,7 +561,7 @@ def _success_chart(path, towns, algos, display, ac_input, summary) -> Path:
         ax.set_xticks(xs, [display[a] for a in ordered], rotation=45, ha="right", fontsize=8)
         ax.set_ylim(0, 100)
         ax.set_ylabel("success [%]")
-        ax.set_title(f"{town} (mean across seeds, 95% t-interval)")
+        ax.set_title(f"{town}: success, mean across seeds (95% t-interval)", fontsize=9)
         handles, labels = ax.get_legend_handles_labels()
         uniq = dict(zip(labels, handles, strict=True))
         ax.legend(uniq.values(), uniq.keys(), fontsize=8)
