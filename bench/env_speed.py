@@ -1,8 +1,9 @@
 """Env steps per second with the state observation, one process, per town.
 
-Two drivers: uniformly random actions (episodes end early, mostly off-road, so resets are part of
-the measured loop) and the privileged route follower (full routes; only the env's ``step`` and
-``reset`` are timed, not the follower). The env is the one ``gym.make`` returns (with Gymnasium's
+Two drivers: uniformly random actions (resets are part of the measured loop; the rate is also
+given per second of the process's CPU time, which is less sensitive to other load on the
+machine) and the privileged route follower (full routes; only the env's ``step`` and ``reset``
+are timed, not the follower). The env is the one ``gym.make`` returns (with Gymnasium's
 wrappers). Prints a Markdown table.
 
     python bench/env_speed.py [--steps 20000] [--towns Town05 Town06]
@@ -25,12 +26,13 @@ def random_rate(env, steps, seed=0):
     env.reset(seed=seed)
     episodes = 0
     t0 = time.perf_counter()
+    c0 = time.process_time()
     for a in actions:
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
             env.reset()
             episodes += 1
-    return steps / (time.perf_counter() - t0), episodes
+    return steps / (time.perf_counter() - t0), steps / (time.process_time() - c0), episodes
 
 
 def follower_rate(env, steps):
@@ -65,16 +67,18 @@ def main():
     towns = args.towns or list(available_towns())
     print(f"# env steps/s, state observation, one process ({platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()}, {args.steps} steps per cell)\n")
-    print("| town | lanes | random actions (steps/s) | episodes | follower (steps/s) | episodes |")
-    print("| --- | --- | --- | --- | --- | --- |")
+    print("| town | lanes | random (steps/s) | random (steps per CPU-s) | episodes | follower (steps/s) "
+          "| episodes |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for t in towns:
         env = gym.make(f"TownGym/{t}-v0")
         env.reset(seed=0)  # builds the town outside the timing
         random_rate(env, 2000)  # warm-up (numba kernels, caches)
-        r_rate, r_eps = random_rate(env, args.steps)
+        r_rate, r_cpu, r_eps = random_rate(env, args.steps)
         f_rate, f_eps = follower_rate(env, args.steps)
         lanes = len(env.unwrapped.town.lane_ids)
-        print(f"| {t} | {lanes} | {r_rate:,.0f} | {r_eps} | {f_rate:,.0f} | {f_eps} |", flush=True)
+        print(f"| {t} | {lanes} | {r_rate:,.0f} | {r_cpu:,.0f} | {r_eps} | {f_rate:,.0f} | {f_eps} |",
+              flush=True)
         env.close()
 
 
