@@ -4,7 +4,9 @@
     .venv/bin/python examples/render_camera_views.py --out /tmp/views --scale 2
 
 Each PNG is exactly the 128 x 128 ``camera`` observation (``--scale`` enlarges it with nearest
-neighbour for viewing). ``camera_views.png`` puts them all on one sheet, a row per town.
+neighbour for viewing). ``camera_views.png`` puts them all on one sheet, a row per town, and
+``render_Town03.png`` is one ``render_mode="rgb_array"`` frame (chase view, camera, top-down view,
+metrics line).
 """
 
 from __future__ import annotations
@@ -97,6 +99,26 @@ def main() -> None:
                 )
         sheet.save(out / "camera_views.png")
         print(out / "camera_views.png")
+    if importlib.util.find_spec("town_gym.towns.town03") is not None:
+        print(write_render_frame(out))
+
+
+def write_render_frame(out: Path, town: str = "Town03", route: str = "R0", steps: int = 400) -> Path:
+    """Drive the route follower and save one ``render_mode="rgb_array"`` frame."""
+    from town_gym.env import TownDrivingEnv
+    from town_gym.follower import RouteFollower
+
+    env = TownDrivingEnv(towns=town, render_mode="rgb_array")
+    env.reset(seed=0, options={"route": route})
+    follower = RouteFollower()
+    for _ in range(steps):
+        *_, terminated, truncated, _ = env.step(follower.act(env))
+        if terminated or truncated:
+            break
+    path = out / f"render_{town}.png"
+    Image.fromarray(env.render()).save(path)
+    env.close()
+    return path
 
 
 if __name__ == "__main__":
