@@ -16,11 +16,12 @@ and ``|lateral| <= width / 2`` in the lane's coordinates, as returned by ``Town.
 - **lane invasion** (CARLA's lane-invasion sensor): an event is counted when a bounding-box
   corner lies on a lane other than the ego's current lane (the lane under the ego centre best
   aligned with its heading), i.e. a corner has crossed the marking between two lanes of a road,
-  and that pair of lanes was not already being invaded at the previous step. A lane change
-  therefore counts one event (the pair ``{old, new}`` stays the same while the car straddles the
-  line). Crossing the double yellow line into the opposite direction counts too. Corners over the
-  outer road edge (no lane there) are not invasions (the off-road indicator covers leaving the
-  road), a corner past the *end* of the current lane on the lane that continues it is no
+  and that pair of lanes was not already being invaded at the previous step (a pair carried
+  over a node where both lanes continue into their successors counts as the same pair). A lane
+  change therefore counts one event (the pair ``{old, new}`` stays the same while the car
+  straddles the line). Crossing the double yellow line into the opposite direction counts too.
+  Corners over the outer road edge (no lane there) are not invasions (the off-road indicator
+  covers leaving the road), a corner past the *end* of the current lane on the lane that continues it is no
   invasion either (a lane's successor or predecessor shares no side marking with it; the
   corner's lateral offset is measured against the current lane extended beyond its ends), and
   nothing is counted while the ego's lane or the invaded lane is a junction lane
@@ -611,6 +612,23 @@ class LaneMonitor:
         if invaded is None:
             self._invaded = frozenset()
             return 0
-        new = len(invaded - self._invaded)
+        new = 0
+        for pair in invaded - self._invaded:
+            if not any(self._continues(pair, old) for old in self._invaded):
+                new += 1
         self._invaded = frozenset(invaded)
         return new
+
+    def _same_or_in_sequence(self, a, b) -> bool:
+        return a == b or self._in_sequence(a, b)
+
+    def _continues(self, pair: frozenset, old: frozenset) -> bool:
+        """Whether an invaded lane pair is the previous step's pair carried over a lane-sequence node.
+
+        A car straddling a marking while passing from one lane segment to the next sees the pair
+        ``{A1, A0}`` become ``{B1, A0}`` or ``{B1, B0}``; that is the same marking, not a new event.
+        """
+        a, b = tuple(pair)
+        c, d = tuple(old)
+        return ((self._same_or_in_sequence(a, c) and self._same_or_in_sequence(b, d))
+                or (self._same_or_in_sequence(a, d) and self._same_or_in_sequence(b, c)))

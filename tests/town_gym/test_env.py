@@ -31,7 +31,8 @@ def _route(town, name, y_path, x0, x1, start=None):
 
 def make_town(name):
     """A 300 m east-west road at y in [-7, 7]: eastbound lanes (a,b,0) y=-1.75 and (a,b,1) y=-5.25,
-    westbound (b,a,0) y=1.75 and (b,a,1) y=5.25; the lane (b,c,0) continues (a,b,1) east in sequence;
+    westbound (b,a,0) y=1.75 and (b,a,1) y=5.25; the lanes (b,c,0) and (b,c,1) continue (a,b,1) and
+    (a,b,0) east in sequence;
     a building blocks lane (a,b,1) at x in [200, 210]."""
     net = RoadNetwork()
     for y in (-1.75, -5.25):
@@ -39,6 +40,7 @@ def make_town(name):
     for y in (1.75, 5.25):
         net.add_lane("b", "a", StraightLane([300.0, y], [0.0, y], width=W))
     net.add_lane("b", "c", StraightLane([300.0, -5.25], [400.0, -5.25], width=W))
+    net.add_lane("b", "c", StraightLane([300.0, -1.75], [400.0, -1.75], width=W))
     footprint = np.array([[200.0, -7.0], [210.0, -7.0], [210.0, -3.5], [200.0, -3.5]])
     building = Structure("building", footprint, 10.0)
     town = Town(name, {"Town05": 0, "Town06": 1}.get(name), net, [], [], [building], [], [])
@@ -199,6 +201,16 @@ def test_invasion_not_counted_on_junction_lanes():
     states = [EgoState(20.0 + (y + 5.25) / math.tan(yaw), y, yaw, 5.0, 4.72, 2.09) for y in ys]
     mon.reset(states[0])
     assert sum(mon.update(s) for s in states[1:]) == 0
+
+
+def test_straddling_through_a_lane_sequence_node_is_one_invasion():
+    town = make_town("Town05")
+    mon = LaneMonitor(town)
+    states = [EgoState(float(x), -3.9, 0.0, 5.0, 4.72, 2.09) for x in np.arange(250.0, 350.0, 0.25)]
+    mon.reset(states[0])  # already straddling the lane 1 / lane 0 marking: no event at reset
+    assert sum(mon.update(s) for s in states[1:]) == 0
+    mon.reset(EgoState(250.0, -5.25, 0.0, 5.0, 4.72, 2.09))  # centred in lane 1
+    assert sum(mon.update(s) for s in states) == 1
 
 
 def test_lane_sequence_is_not_an_invasion(towns):
