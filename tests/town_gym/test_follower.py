@@ -34,3 +34,23 @@ def test_follower_completes_route(envs, town, route):
     assert off_road == 0 and wrong_lane == 0
     assert ep["distance_m"] > 0.9 * env.unwrapped.route.length
     assert ep["mean_off_center_m"] < 0.3
+
+
+@pytest.mark.skipif("Town05" not in BUILT, reason="Town05 is not built yet")
+def test_drive_all_routes_example_writes_summary(tmp_path, capsys):
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "drive_all_routes.py"
+    spec = importlib.util.spec_from_file_location("drive_all_routes", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main(["--out", str(tmp_path), "--towns", "Town05"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["n_routes"] == 6 and summary["n_success"] == 6
+    assert [r["route"] for r in summary["routes"]] == [f"R{k}" for k in range(6)]
+    assert {"success", "termination", "distance_m", "steps", "mean_speed_kmh"} <= set(summary["routes"][0])
+    table = (tmp_path / "summary.md").read_text()
+    assert "| Town05 | R3 | yes | goal |" in table
+    assert "| Town05 | R0 |" in capsys.readouterr().out
