@@ -129,6 +129,7 @@ def learn_loop(threads: int, device: str, steps: int) -> list[dict]:
         ("CartPole-v1", lambda: gym.make("CartPole-v1"), "MlpPolicy", 0.0),
         ("frames 64x64", lambda: _image_env(64), "CnnPolicy", 512.0),
     ]:
+        n_steps = steps if policy == "MlpPolicy" else max(steps // 5, 20)  # image updates cost seconds on CPU
         model = DreamerV3(
             policy,
             make(),
@@ -139,10 +140,10 @@ def learn_loop(threads: int, device: str, steps: int) -> list[dict]:
             torch_threads=threads,
             device=device,
         )
-        model.learn(150)  # prefill + first updates outside the timing
+        model.learn(110)  # prefill + first updates outside the timing
         t0 = time.perf_counter()
         n0, u0 = model.num_timesteps, model._n_updates
-        model.learn(steps, reset_num_timesteps=False)
+        model.learn(n_steps, reset_num_timesteps=False)
         dt = time.perf_counter() - t0
         out.append(
             {
@@ -260,6 +261,9 @@ def main() -> None:
     print(f"{'preset':8} {'image':>7} {'params':>8} {'s/update':>9} {'updates/s':>10} {'peak MiB':>9}")
     for preset in args.presets:
         for size in args.sizes:
+            if not cuda and preset != "debug" and size >= 128 and not args.force:
+                print(f"{preset:8} {size:>4}x{size:<3} skipped: >8 GiB activations on CPU (GPU or --force)")
+                continue
             if not cuda and preset in CPU_SKIP and not args.force:
                 print(
                     f"{preset:8} {size:>4}x{size:<3} skipped: minutes per update on CPU (GPU or --force)"

@@ -42,7 +42,13 @@ def main() -> None:
     p.add_argument(
         "--override", type=json.loads, default={}, help="extra config as JSON, e.g. '{\"actor_lr\": 1e-4}'"
     )
+    p.add_argument(
+        "--plot-only", action="store_true", help="only redraw the curve of an existing --out folder"
+    )
     args = p.parse_args()
+    if args.plot_only:
+        plot(args.out, args.png, "redrawn")
+        return
 
     args.out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(args.threads)
@@ -87,16 +93,22 @@ def main() -> None:
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(json.dumps(summary))
 
-    ev = np.load(args.out / "evaluations.npz")
+    plot(args.out, args.png, f"{args.threads} thread(s), {wall / 60:.0f} min")
+
+
+def plot(out: Path, png: Path | None, note: str) -> None:
+    """Plot training and evaluation returns of a run folder to out/curve.png (and ``png``)."""
+    ev = np.load(out / "evaluations.npz")
     fig, ax = plt.subplots(figsize=(6, 3.5), dpi=120)
-    prog = np.genfromtxt(args.out / "progress.csv", delimiter=",", names=True, invalid_raise=False)
+    prog = np.genfromtxt(out / "progress.csv", delimiter=",", names=True, invalid_raise=False)
     if prog.size and "rolloutep_rew_mean" in prog.dtype.names:
+        ok = ~np.isnan(prog["rolloutep_rew_mean"])
         ax.plot(
-            prog["timetotal_timesteps"],
-            prog["rolloutep_rew_mean"],
+            prog["timetotal_timesteps"][ok],
+            prog["rolloutep_rew_mean"][ok],
             color="0.6",
             lw=1,
-            label="training episodes (mean of last 100)",
+            label="training episodes (sampled actions, mean of last 100)",
         )
     res = ev["results"]
     ax.errorbar(
@@ -113,14 +125,14 @@ def main() -> None:
     ax.set_xlabel("environment steps")
     ax.set_ylabel("episode return")
     ax.set_ylim(0, 520)
-    ax.set_title(f"DreamerV3 debug size on CartPole-v1 (CPU, {args.threads} thread(s), {wall / 60:.0f} min)")
+    ax.set_title(f"DreamerV3 debug size on CartPole-v1 (CPU, {note})", fontsize=9)
     ax.legend(loc="upper left", fontsize=7)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(args.out / "curve.png")
-    if args.png:
-        args.png.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(args.png)
+    fig.savefig(out / "curve.png")
+    if png:
+        png.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(png)
 
 
 if __name__ == "__main__":
