@@ -261,6 +261,11 @@ def test_raster_cache_round_trip(tmp_path, monkeypatch):
     assert np.array_equal(memory.data, np.asarray(loaded.data))
     other = make_town(structures=[Structure("building", rect(20, 10, 41, 30), 15.0)])
     assert load_or_build_raster(other, params).key != built.key
+    for k in range(5):  # older geometries of a town are pruned from the cache
+        load_or_build_raster(
+            make_town(structures=[Structure("building", rect(20, 10, 42 + k, 30), 15.0)]), params
+        )
+    assert len(list((tmp_path / "raster").glob("StraightTown-*.npy"))) == 3
     assert loaded.classes_at(np.array([30.0, 0.0]), np.array([20.0, -5.0])).tolist() == [
         CLASS_INDEX["building"],
         CLASS_INDEX["road"],

@@ -11,7 +11,8 @@ time without rebuilding the raster.
 
 The raster is cached on disk (``$TOWN_GYM_CACHE`` or ``~/.cache/town_gym``), keyed by a hash of
 the town's geometry and the raster parameters; it is written to a temporary file and renamed,
-and loaded with ``np.load(mmap_mode="r")`` so that processes share its pages.
+and loaded with ``np.load(mmap_mode="r")`` so that processes share its pages. Building a new
+raster keeps only the three newest of that town's cached files.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import numba
 import numpy as np
 
 RASTER_VERSION = 2
+CACHE_KEEP_PER_TOWN = 3  # cached rasters kept per town name (other parameters or older geometry)
 
 _SURFACES = (
     "road",
@@ -442,4 +444,16 @@ def load_or_build_raster(
             if os.path.exists(tmp):
                 os.unlink(tmp)
             raise
+    _prune(folder, town.name, keep=CACHE_KEEP_PER_TOWN)
     return _from_parts(np.asarray(np.load(npy, mmap_mode="r")), meta, key, npy)
+
+
+def _prune(folder: Path, town_name: str, keep: int) -> None:
+    """Delete all but the ``keep`` newest cached rasters of a town (a mapped file stays valid)."""
+    entries = sorted(folder.glob(f"{town_name}-*.npy"), key=lambda p: p.stat().st_mtime, reverse=True)
+    for old in entries[keep:]:
+        for path in (old, old.with_suffix(".json")):
+            try:
+                path.unlink()
+            except OSError:
+                pass  # another process pruned it first
