@@ -95,3 +95,22 @@ def test_follower_completes_routes_with_camera_on(name):
         ep, blank = _follow(env, route)
         assert ep["termination"] == "goal" and ep["success"], (name, route, ep)
         assert blank == 0
+
+
+def test_env_camera_frames_repeat_for_a_seed():
+    import gymnasium as gym
+
+    import town_gym  # noqa: F401
+
+    built_town("Town05")
+    frames = []
+    for _ in range(2):
+        env = gym.make("TownGym/Town05-v0", observation="camera", camera={"randomize_style": True})
+        obs, _ = env.reset(seed=3)
+        seq = [obs]
+        for a in (94, 94, 80, 108, 94):
+            seq.append(env.step(a)[0])
+        frames.append(np.stack(seq))
+    assert np.array_equal(frames[0], frames[1])
+    other = gym.make("TownGym/Town05-v0", observation="camera", camera={"randomize_style": True})
+    assert not np.array_equal(other.reset(seed=4)[0], frames[0][0])
