@@ -401,24 +401,26 @@ def test_config_subclass_for_extensions():
 
 
 # ---------------------------------------------------------------- town_gym
-def _town_env():
+def _town_env(**kwargs):
     try:
         import town_gym  # noqa: F401
 
-        return gym.make("TownGym/Town05-v0")
+        return gym.make("TownGym/Town05-v0", **kwargs)
     except Exception as exc:  # the environment is built in parallel; skip until it exists
         pytest.skip(f"TownGym/Town05-v0 is not available yet ({type(exc).__name__}: {exc})")
 
 
-def test_tiny_learn_on_town_gym():
-    env = _town_env()
+@pytest.mark.parametrize("observation", ["state", "camera"])
+def test_tiny_learn_on_town_gym(observation):
+    env = _town_env(observation=observation)
     space = env.observation_space
     policy = (
         "MultiInputPolicy"
         if isinstance(space, spaces.Dict)
         else ("CnnPolicy" if ObsLayout.from_space(space).image_keys else "MlpPolicy")
     )
-    m = DreamerV3(policy, env, seed=0, preset="debug", **{**TINY, "cnn_minres": 4, "prefill": 30})
+    assert (policy == "CnnPolicy") == (observation == "camera")
+    m = DreamerV3(policy, env, seed=0, preset="debug", **{**TINY, "prefill": 30})
     m.learn(60)
     assert m.num_timesteps == 60 and m._n_updates > 0
     action, _ = m.predict(env.reset(seed=0)[0], deterministic=True)
