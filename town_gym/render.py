@@ -1,8 +1,10 @@
 """Human and ``rgb_array`` rendering of a :class:`town_gym.env.TownDrivingEnv`.
 
 A frame (640 x 360 RGB) shows a chase camera behind the ego car (the car drawn as a box), the
-agent's own front camera, an ego-centred top-down view and one line of live metrics: speed,
-route progress, episode return, last step reward and the termination once the episode has ended.
+agent's front camera (with the env's camera config, in the town's base style even when the
+observation randomises the style), an ego-centred top-down view and one line of live metrics:
+speed, route progress, last step reward, episode return, and whether the episode has ended
+(the termination mode itself when the env exposes it as ``env.termination``).
 ``render_mode="rgb_array"`` returns the frame (``gymnasium.wrappers.RecordVideo`` writes it to
 a video at the env's ``metadata["render_fps"]``); ``render_mode="human"`` shows it in a pygame
 window (pygame is imported only then).
@@ -71,10 +73,9 @@ class EnvRenderer:
             height=_CHASE[1],
             supersample=1,
         )
-        agent_cfg = replace(cam_cfg, supersample=max(cam_cfg.supersample, 1))
         self._views = (
             CameraRenderer(env.town, raster, chase_cfg, style, scene),
-            CameraRenderer(env.town, raster, agent_cfg, style, scene),
+            CameraRenderer(env.town, raster, cam_cfg, style, scene),
             BirdviewRenderer(raster, cam_cfg, style, width=_SIDE, height=_CHASE[1] - _SIDE, resolution=0.35),
         )
         self._town = env.town
