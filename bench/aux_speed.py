@@ -11,7 +11,8 @@
    ``laion2b_s34b_b79k`` model has the same architecture and the same cost.
 2. Milliseconds per gradient update (world model + actor + critic) of ``dreamer_std`` and
    ``sem_adv_aux`` at the learner's ``debug`` size (replay batch 16 x 64) on 128 x 128 frames,
-   and the ratio. Replay is filled from a synthetic 128 x 128 env that reports town labels and
+   and the ratio; the two agents' updates alternate, so a change in machine load hits both.
+   Replay is filled from a synthetic 128 x 128 env that reports town labels and
    cycles through a few distinct frames, so the OpenCLIP targets are computed once per distinct
    frame (the update cost does not depend on their values).
 3. The OpenCLIP cost per environment step (one frame per step, embedded in batches of 64) next to
@@ -32,6 +33,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 from gymnasium import spaces
+
+from dreamer_plugin.auxiliary.clip_targets import OpenClipEmbedder
 
 
 class SyntheticTownEnv(gym.Env):
@@ -58,8 +61,6 @@ class SyntheticTownEnv(gym.Env):
 
 
 def clip_rate(threads: int, seconds: float) -> dict[int, float]:
-    from dreamer_plugin.auxiliary.clip_targets import OpenClipEmbedder
-
     torch.set_num_threads(threads)
     embedder = OpenClipEmbedder(pretrained=None, batch_size=64)
     frames = np.random.default_rng(0).integers(0, 256, (64, 128, 128, 3), dtype=np.uint8)
@@ -75,37 +76,43 @@ def clip_rate(threads: int, seconds: float) -> dict[int, float]:
     return rates
 
 
-def update_ms(name: str, threads: int, updates: int) -> tuple[float, float]:
-    from dreamer_plugin.auxiliary.clip_targets import OpenClipEmbedder
+class OncePerFrame(OpenClipEmbedder):
+    """The OpenCLIP embedder, run once per distinct frame (replay filling only)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.memo: dict[bytes, np.ndarray] = {}
+
+    def embed(self, frames):
+        frames = np.asarray(frames)
+        keys = [f.tobytes() for f in frames]
+        new = [i for i, key in enumerate(keys) if key not in self.memo]
+        if new:
+            for i, row in zip(new, super().embed(frames[new]), strict=True):
+                self.memo[keys[i]] = row
+        return np.stack([self.memo[key] for key in keys])
+
+
+def update_ms(names: tuple[str, ...], threads: int, updates: int) -> dict[str, list[float]]:
+    """Milliseconds per ``train_step`` of each variant, timed in alternation (same machine load)."""
     from dreamer_plugin.variants import VARIANT_CLASSES
 
-    class OncePerFrame(OpenClipEmbedder):
-        def __init__(self, *args, **kwargs):
-            super().__init__(*args, **kwargs)
-            self.memo: dict[bytes, np.ndarray] = {}
-
-        def embed(self, frames):
-            frames = np.asarray(frames)
-            keys = [f.tobytes() for f in frames]
-            new = [i for i, k in enumerate(keys) if k not in self.memo]
-            if new:
-                for i, row in zip(new, super().embed(frames[new]), strict=True):
-                    self.memo[keys[i]] = row
-            return np.stack([self.memo[k] for k in keys])
-
-    model = VARIANT_CLASSES[name]("CnnPolicy", SyntheticTownEnv(), seed=0, preset="debug", prefill=10**9,
-                                  torch_threads=threads, clip_pretrained=None)
-    if model.auxiliaries is not None and model.auxiliaries.clip_key is not None:
-        model.auxiliaries.set_embedder(OncePerFrame(pretrained=None, batch_size=64))
-    model.learn(model.cfg.batch_length * 4)                  # fill replay, no update (prefill)
-    for _ in range(2):
+    models = {}
+    for name in names:
+        model = VARIANT_CLASSES[name]("CnnPolicy", SyntheticTownEnv(), seed=0, preset="debug", prefill=10**9,
+                                      torch_threads=threads, clip_pretrained=None)
+        if model.auxiliaries is not None and model.auxiliaries.clip_key is not None:
+            model.auxiliaries.set_embedder(OncePerFrame(pretrained=None, batch_size=64))
+        model.learn(model.cfg.batch_length * 4)              # fill replay, no update (prefill)
         model.train_step()                                   # warm-up
-    times = []
+        models[name] = model
+    times: dict[str, list[float]] = {name: [] for name in names}
     for _ in range(updates):
-        start = time.perf_counter()
-        model.train_step()
-        times.append(1000.0 * (time.perf_counter() - start))
-    return statistics.median(times), min(times)
+        for name, model in models.items():
+            start = time.perf_counter()
+            model.train_step()
+            times[name].append(1000.0 * (time.perf_counter() - start))
+    return times
 
 
 def main() -> None:
@@ -127,12 +134,14 @@ def main() -> None:
     print("\nGradient update at the debug size (batch 16 x 64, 128x128 frames)")
     print("| variant | median ms/update | min ms/update |")
     print("| --- | --- | --- |")
-    results = {}
-    for name in ("dreamer_std", "sem_adv_aux"):
-        results[name] = update_ms(name, args.threads, args.updates)
-        print(f"| {name} | {results[name][0]:.0f} | {results[name][1]:.0f} |")
-    std, ours = results["dreamer_std"][0], results["sem_adv_aux"][0]
-    print(f"\nsem_adv_aux / dreamer_std per update: {ours / std:.2f}x ({ours - std:+.0f} ms)")
+    times = update_ms(("dreamer_std", "sem_adv_aux"), args.threads, args.updates)
+    for name, values in times.items():
+        print(f"| {name} | {statistics.median(values):.0f} | {min(values):.0f} |")
+    std, ours = statistics.median(times["dreamer_std"]), statistics.median(times["sem_adv_aux"])
+    pairs = [b / a for a, b in zip(times["dreamer_std"], times["sem_adv_aux"], strict=True)]
+    by_min = min(times["sem_adv_aux"]) / min(times["dreamer_std"])
+    print(f"\nsem_adv_aux / dreamer_std per update: {ours / std:.2f}x by medians, "
+          f"{statistics.median(pairs):.2f}x median of back-to-back pairs, {by_min:.2f}x by minima")
     clip_ms = 1000.0 / rates[64]
     per_step_std, per_step_ours = 0.5 * std, 0.5 * ours + clip_ms
     print(f"per env step at train ratio 512 (0.5 updates/step): dreamer_std {per_step_std:.0f} ms, "

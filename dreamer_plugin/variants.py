@@ -444,6 +444,12 @@ class AuxDreamer(DreamerV3):
 
     save_replay_buffer = save_replay
 
+    def set_env(self, env: Any, force_reset: bool = True) -> None:
+        """As :meth:`DreamerV3.set_env`, after embedding any queued frames (the replay may be rebuilt)."""
+        if self.replay_buffer is not None:
+            self.flush_clip_targets()
+        super().set_env(env, force_reset=force_reset)
+
     def learn(self, total_timesteps: int, *args: Any, **kwargs: Any) -> AuxDreamer:
         """As :meth:`DreamerV3.learn`; loads OpenCLIP first so missing weights fail before any step."""
         aux = self.auxiliaries
