@@ -577,6 +577,9 @@ def demo(out, algo, preset, seeds, episodes, progress):
             ci = "" if lo != lo else f" [{lo:.1f}, {hi:.1f}]"  # nan: a single seed has no interval
             click.echo(f"  {row['town']}  {row['method']:30s} {float(row['mean']):5.1f}{ci}")
     click.echo(f"demo finished in {time.time() - t0:.0f} s")
+    if preset == "demo":
+        click.echo("(the demo preset trains for minutes: it shows the protocol end to end, it does not")
+        click.echo(" learn to drive; learning budgets and figures: docs/cli.md, section 'Learning sanity')")
     click.echo(f"report (Markdown): {files.markdown}")
     click.echo("tables (CSV): " + ", ".join(str(p) for p in files.csv))
     click.echo("figures (PNG): " + ", ".join(str(p) for p in files.png))
