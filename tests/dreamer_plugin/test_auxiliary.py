@@ -175,7 +175,7 @@ def test_semantic_loss_uses_only_masked_terms_and_reaches_every_part():
                     total += float(cosine_distance(pred[b, t].detach(), targets[b, t + h]))
                     count += 1
         expect.append(total / count)
-    assert float(loss) == pytest.approx(sum(expect) / len(expect), rel=1e-5)
+    assert float(loss.detach()) == pytest.approx(sum(expect) / len(expect), rel=1e-5)
     assert float(metrics["sem_valid_h1"]) == pytest.approx(float(mask[0].mean()))
     loss.backward()
     # masked-out start steps get no gradient
