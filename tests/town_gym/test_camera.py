@@ -284,3 +284,18 @@ def test_birdview_orientation(plain):
     cols = np.nonzero(yellow)[0]
     expected = cfg.birdview_width / 2 - (LANE / 2) / cfg.birdview_resolution
     assert len(cols) and abs(cols.mean() + 0.5 - expected) <= 1.5
+
+
+def test_low_barrier_visible_far_along_the_road():
+    barrier = Structure("barrier", rect(5, -7.6, 300, -7.2), 0.9)
+    town = make_town(structures=[barrier])
+    bare = make_town()
+    cfg = CameraConfig(haze_distance=0.0)
+    img, _ = render(town, load_or_build_raster(town, cache=False), cfg)
+    ref, _ = render(bare, load_or_build_raster(bare, cache=False), cfg)
+    changed = np.abs(img.astype(int) - ref.astype(int)).sum(axis=-1) > 30
+    for d in (10.0, 30.0, 80.0):
+        # the barrier's top edge at forward distance d, on the right of the image
+        u, v, _ = project_vehicle(np.array([[d, -7.4 - EGO_Y, 0.9]]), cfg)
+        row, col = int(v[0]), int(u[0])
+        assert col > 64 and changed[row - 1 : row + 2, col - 2 : col + 3].any(), d

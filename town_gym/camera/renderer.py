@@ -262,6 +262,7 @@ def _render_camera(
     v_h = np.empty(nv)
     v_bot = np.zeros(nv)
     col_hmax = np.zeros(ws)
+    col_smax = np.full(ws, -1e30)  # steepest slope from the camera to any edge top in the column
     for q in range(nv):
         eid = v_id[q]
         if eid >= 0:
@@ -276,6 +277,10 @@ def _render_camera(
             fill[j] += 1
             if v_h[q] > col_hmax[j]:
                 col_hmax[j] = v_h[q]
+            # an edge top below the camera is seen at slopes < 0, whatever its distance
+            slope_top = max(v_h[q] - cam_z, 0.0) / v_amin[q]
+            if slope_top > col_smax[j]:
+                col_smax[j] = slope_top
     # ---------------- 2. per-(sub)pixel shading ----------------
     h_out, w_out = out.shape[0], out.shape[1]
     acc = np.zeros((h_out if ss > 1 else 1, w_out if ss > 1 else 1, 3), dtype=np.float32)
@@ -318,7 +323,8 @@ def _render_camera(
                 clear = (col_hmax[jj] - cam_z) / s
                 if clear < bound:
                     bound = clear
-            for k in range(col_start[jj], col_start[jj + 1]):
+            k_end = col_start[jj + 1] if s <= col_smax[jj] else col_start[jj]  # above the skyline
+            for k in range(col_start[jj], k_end):
                 q = items[k]
                 amin = v_amin[q]
                 if amin >= best or amin >= bound:
