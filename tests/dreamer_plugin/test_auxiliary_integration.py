@@ -253,3 +253,16 @@ def test_plain_variants_have_no_auxiliary_term():
         assert model.auxiliaries is None and len(model.policy.wm.terms) == 0
     assert _model(VARIANT_CLASSES["dreamer_aug"]).cfg.augment
     assert isinstance(_model(AuxDreamer).cfg.sem_proj, bool)
+
+
+def test_missing_openclip_weights_fail_before_the_first_step(monkeypatch):
+    from dreamer_plugin.auxiliary.clip_targets import ENV_CACHE, ENV_WEIGHTS, OpenClipWeightsNotFound
+
+    monkeypatch.delenv(ENV_WEIGHTS, raising=False)
+    monkeypatch.delenv(ENV_CACHE, raising=False)
+    model = _model(SemAdvAux, clip_pretrained="laion2b_s34b_b79k")
+    with pytest.raises(OpenClipWeightsNotFound, match=ENV_WEIGHTS):
+        model.learn(30)
+    assert model.num_timesteps == 0
+    # evaluation needs no OpenCLIP at all
+    model.predict(model.get_env().reset(), episode_start=np.ones(1, bool))
