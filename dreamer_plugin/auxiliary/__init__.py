@@ -10,6 +10,7 @@
 - :mod:`.clip_targets`: frozen OpenCLIP ViT-B-32 (``laion2b_s34b_b79k``) targets from local weights.
 - :mod:`.config`: :class:`AuxConfig`, every switch of the paper's component table.
 - :mod:`.module`: :class:`PaperAuxiliaries`, all of the above as one learner ``LossTerm``.
+- :mod:`.diagnostics`: the paper's source-training diagnostic figure from ``progress.csv`` logs.
 
 The 11 paper variants are presets in :mod:`dreamer_plugin.variants`. See ``docs/auxiliaries.md``.
 """

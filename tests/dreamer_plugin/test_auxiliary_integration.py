@@ -228,6 +228,13 @@ def test_every_loss_term_gamma_and_probe_reach_the_sb3_logger(tmp_path, clip):
                 "ctx_town_acc", "probe_acc", "probe_gain"):
         assert f"train/aux/{key}" in header, key
     assert 0.0 < model.last_metrics["aux/gamma"] <= 1.0
+    # the paper's diagnostic figure from that log
+    from dreamer_plugin.auxiliary.diagnostics import plot_training_diagnostics, read_progress
+
+    cols = read_progress(tmp_path / "progress.csv", ("train/aux/sem", "train/aux/probe_gain"))
+    assert np.isfinite(cols["train/aux/sem"]).any() and np.isfinite(cols["train/aux/probe_gain"]).any()
+    png = plot_training_diagnostics({"full_aux": tmp_path / "progress.csv"}, tmp_path / "diag.png")
+    assert png.stat().st_size > 1000
 
 
 def test_encoder_embed_dim_matches_the_world_model(clip):
