@@ -206,7 +206,8 @@ class PaperAuxiliaries(LossTerm):
         cfg = self.cfg
         out = TermOutput()
         gamma = dann_gamma(ctx.progress, cfg.gamma_max)
-        sem = self.p_sem(ctx.post.deter) if self.p_sem is not None else None
+        sem_used = "s" in (cfg.adv_input, cfg.probe_feature)
+        sem = self.p_sem(ctx.post.deter) if self.p_sem is not None and sem_used else None
         needs_ctx = self.q_heads is not None or self.ctx_town_head is not None
         context = (
             self.m_ctx(causal_ema(ctx.embed, ctx.is_first, cfg.ctx_alpha))
