@@ -589,12 +589,16 @@ def _validation_curves(path, runs, algos, display) -> Path | None:
         return None
     fig, ax = plt.subplots(figsize=(7, 4))
     cmap = plt.get_cmap("tab10")
+    styles = ("-", "--", ":", "-.")
+    seen: dict[str, int] = {}
     for r, steps, succ in series:
+        k = seen[r.algo] = seen.get(r.algo, -1) + 1
         ax.plot(
             steps,
             succ,
             marker="o",
             ms=3,
+            ls=styles[k % len(styles)],
             color=cmap(algos.index(r.algo) % 10),
             label=f"{display[r.algo]} seed {r.seed}",
         )
