@@ -247,3 +247,15 @@ def test_stochastic_eval_is_reproducible(runs, tmp_path):
         out.append((run / "eval" / "episodes.csv").read_text())
     assert out[0] == out[1]
     assert json.loads((run / "eval" / "meta.json").read_text())["deterministic"] is False
+
+
+@pytest.mark.parametrize("algo", ["dqn", "qrdqn", "recurrent_ppo"])
+def test_other_baselines_train_and_evaluate(algo, tmp_path):
+    out = tmp_path / algo
+    _ok(
+        CliRunner().invoke(
+            cli, ["train", "--algo", algo, "--preset", "debug", "--out", str(out), "--no-progress"]
+        )
+    )
+    _ok(CliRunner().invoke(cli, ["eval", str(out), "--towns", "Town03", "--episodes", "1", "--no-progress"]))
+    assert json.loads((out / "eval" / "aggregates.json").read_text())["Town03"]["episodes"] == 1
