@@ -273,3 +273,22 @@ def test_missing_openclip_weights_fail_before_the_first_step(monkeypatch):
     assert model.num_timesteps == 0
     # evaluation needs no OpenCLIP at all
     model.predict(model.get_env().reset(), episode_start=np.ones(1, bool))
+
+
+def test_learner_rollout_mask_equals_the_episode_mask(clip):
+    """The logged-action rollout the semantic loss uses drops exactly the boundary-crossing terms."""
+    from dreamer_plugin.auxiliary.semantic_rollout import episode_mask
+
+    model = _filled(SemAdvAux, clip=clip)
+    wm = model.policy.wm
+    is_first = torch.zeros(3, 12, dtype=torch.bool)
+    is_first[:, 0] = True
+    is_first[0, 4] = is_first[1, 10] = is_first[2, 1] = True
+    embed = torch.randn(3, 12, wm.embed_dim)
+    action = torch.nn.functional.one_hot(torch.randint(0, 4, (3, 12)), 4).float()
+    prev = torch.cat([torch.zeros_like(action[:, :1]), action[:, :-1]], 1)
+    with torch.no_grad():
+        post, _ = wm.rssm.observe(embed, prev, is_first)
+        rollout = wm.rssm.rollout_logged(post, action, is_first, 5)
+    for h in range(1, 6):
+        assert torch.equal(rollout.mask[h - 1].float(), episode_mask(is_first, h)), h
