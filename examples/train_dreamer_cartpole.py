@@ -47,7 +47,13 @@ def main() -> None:
     )
     args = p.parse_args()
     if args.plot_only:
-        plot(args.out, args.png, "redrawn")
+        summary_path = args.out / "summary.json"
+        note = "partial run"
+        if summary_path.exists():
+            sm = json.loads(summary_path.read_text())
+            note = f"{sm['threads']} thread(s), {sm['wall_s'] / 60:.0f} min"
+            note += "".join(f", {k} {v:g}" for k, v in sm.get("override", {}).items())
+        plot(args.out, args.png, note)
         return
 
     args.out.mkdir(parents=True, exist_ok=True)
@@ -81,6 +87,7 @@ def main() -> None:
     model.save(args.out / "final")
     mean, std = evaluate_policy(model, eval_env, n_eval_episodes=10, deterministic=True)
     summary = {
+        "seed": args.seed,
         "env_steps": model.num_timesteps,
         "updates": model._n_updates,
         "wall_s": round(wall, 1),
@@ -93,7 +100,10 @@ def main() -> None:
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(json.dumps(summary))
 
-    plot(args.out, args.png, f"{args.threads} thread(s), {wall / 60:.0f} min")
+    note = f"{args.threads} thread(s), {wall / 60:.0f} min" + "".join(
+        f", {k} {v:g}" for k, v in args.override.items()
+    )
+    plot(args.out, args.png, note)
 
 
 def plot(out: Path, png: Path | None, note: str) -> None:
