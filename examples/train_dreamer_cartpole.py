@@ -45,6 +45,9 @@ def main() -> None:
     p.add_argument(
         "--plot-only", action="store_true", help="only redraw the curve of an existing --out folder"
     )
+    p.add_argument(
+        "--extra-runs", type=Path, nargs="*", default=[], help="with --plot-only: overlay these runs"
+    )
     args = p.parse_args()
     if args.plot_only:
         summary_path = args.out / "summary.json"
@@ -53,7 +56,7 @@ def main() -> None:
             sm = json.loads(summary_path.read_text())
             note = f"{sm['threads']} thread(s), {sm['wall_s'] / 60:.0f} min"
             note += "".join(f", {k} {v:g}" for k, v in sm.get("override", {}).items())
-        plot(args.out, args.png, note)
+        plot(args.out, args.png, note, args.extra_runs)
         return
 
     args.out.mkdir(parents=True, exist_ok=True)
@@ -106,8 +109,11 @@ def main() -> None:
     plot(args.out, args.png, note)
 
 
-def plot(out: Path, png: Path | None, note: str) -> None:
-    """Plot training and evaluation returns of a run folder to out/curve.png (and ``png``)."""
+def plot(out: Path, png: Path | None, note: str, extra: list[Path] = ()) -> None:
+    """Plot training and evaluation returns of a run folder to out/curve.png (and ``png``).
+
+    ``extra`` run folders add their evaluation curves (labelled from their summary.json).
+    """
     ev = np.load(out / "evaluations.npz")
     fig, ax = plt.subplots(figsize=(6, 3.5), dpi=120)
     prog = np.genfromtxt(out / "progress.csv", delimiter=",", names=True, invalid_raise=False)
@@ -131,6 +137,28 @@ def plot(out: Path, png: Path | None, note: str) -> None:
         capsize=2,
         label=f"evaluation ({res.shape[1]} episodes, deterministic)",
     )
+    for run in extra:
+        ev2 = np.load(run / "evaluations.npz")
+        sp = run / "summary.json"
+        label = run.name
+        if sp.exists():
+            sm = json.loads(sp.read_text())
+            label = f"seed {sm.get('seed', '?')}" + "".join(
+                f", {k} {v:g}" for k, v in sm.get("override", {}).items()
+            )
+        else:
+            label += " (partial run)"
+        r2 = ev2["results"]
+        ax.errorbar(
+            ev2["timesteps"],
+            r2.mean(1),
+            yerr=r2.std(1),
+            fmt="s--",
+            ms=3,
+            lw=1,
+            capsize=2,
+            label=f"evaluation, {label}",
+        )
     ax.axhline(400, color="tab:red", ls="--", lw=1, label="400")
     ax.set_xlabel("environment steps")
     ax.set_ylabel("episode return")
