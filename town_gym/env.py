@@ -352,6 +352,7 @@ class TownDrivingEnv(gym.Env):
         self._lanes: LaneMonitor | None = None
         self._touching: frozenset = frozenset()
         self._domain_label = -1
+        self.termination: str | None = None  # the last step's termination mode, None while running
         self._needs_reset = True
 
     # ---- set-up per episode ----------------------------------------------------------------
@@ -410,6 +411,7 @@ class TownDrivingEnv(gym.Env):
         self.tracker.reset()
         self.metrics.reset()
         self._needs_reset = False
+        self.termination = None
         self._observation.reset(self)
         info = {"town": town_name, "route": route_name, "domain_label": self._domain_label,
                 "termination": None, "e_head_normalisation": HEADING_NORMALISATION}
@@ -465,6 +467,7 @@ class TownDrivingEnv(gym.Env):
         terms = reward_terms(q, self.dt)
         reward = total(terms)
         terminated = mode is not None and not truncated
+        self.termination = mode
         step_dist = math.hypot(ego.x - prev.x, ego.y - prev.y)
         self.metrics.add(step_dist, ps.distance, abs(ps.heading_error), ego.speed, n_inv, n_col, reward)
         info = {

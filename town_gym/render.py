@@ -4,7 +4,7 @@ A frame (640 x 360 RGB) shows a chase camera behind the ego car (the car drawn a
 agent's front camera (with the env's camera config, in the town's base style even when the
 observation randomises the style), an ego-centred top-down view and one line of live metrics:
 speed, route progress, last step reward, episode return, and whether the episode has ended
-(the termination mode itself when the env exposes it as ``env.termination``).
+(``env.termination``: the mode that ended it, or "running").
 ``render_mode="rgb_array"`` returns the frame (``gymnasium.wrappers.RecordVideo`` writes it to
 a video at the env's ``metadata["render_fps"]``); ``render_mode="human"`` shows it in a pygame
 window (pygame is imported only then).
@@ -90,8 +90,7 @@ class EnvRenderer:
         elif steps == 0:
             self._last_reward = 0.0
         self._last_step, self._last_return = steps, ret
-        ended = getattr(env, "_needs_reset", False) and steps > 0
-        term = getattr(env, "termination", None) or ("ended" if ended else "running")
+        term = env.termination or "running"
         return (
             f"{env.town.name} {env.route.name}  t {steps * env.dt:5.1f} s  "
             f"speed {ego.speed * 3.6:5.1f} km/h  "
