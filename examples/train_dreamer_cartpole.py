@@ -115,7 +115,7 @@ def plot(out: Path, png: Path | None, note: str, extra: list[Path] = ()) -> None
     ``extra`` run folders add their evaluation curves (labelled from their summary.json).
     """
     ev = np.load(out / "evaluations.npz")
-    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=120)
+    fig, ax = plt.subplots(figsize=(6.5, 4.4), dpi=120)
     prog = np.genfromtxt(out / "progress.csv", delimiter=",", names=True, invalid_raise=False)
     if prog.size and "rolloutep_rew_mean" in prog.dtype.names:
         ok = ~np.isnan(prog["rolloutep_rew_mean"])
@@ -127,6 +127,9 @@ def plot(out: Path, png: Path | None, note: str, extra: list[Path] = ()) -> None
             label="training episodes (sampled actions, mean of last 100)",
         )
     res = ev["results"]
+    main_label = ""
+    if (out / "summary.json").exists():
+        main_label = f", seed {json.loads((out / 'summary.json').read_text()).get('seed', '?')}"
     ax.errorbar(
         ev["timesteps"],
         res.mean(1),
@@ -135,7 +138,7 @@ def plot(out: Path, png: Path | None, note: str, extra: list[Path] = ()) -> None
         ms=3,
         lw=1.5,
         capsize=2,
-        label=f"evaluation ({res.shape[1]} episodes, deterministic)",
+        label=f"evaluation{main_label} ({res.shape[1]} episodes, deterministic)",
     )
     for run in extra:
         ev2 = np.load(run / "evaluations.npz")
@@ -164,7 +167,7 @@ def plot(out: Path, png: Path | None, note: str, extra: list[Path] = ()) -> None
     ax.set_ylabel("episode return")
     ax.set_ylim(0, 520)
     ax.set_title(f"DreamerV3 debug size on CartPole-v1 (CPU, {note})", fontsize=9)
-    ax.legend(loc="upper left", fontsize=7)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=7)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(out / "curve.png")
