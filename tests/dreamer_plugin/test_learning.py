@@ -1,7 +1,10 @@
 """Slow learning check: DreamerV3 at the debug size learns CartPole-v1 on CPU.
 
 Budget: 20,000 env steps, train_ratio 128 (about 4,700 updates of 16 x 32 steps), one torch
-thread; about 30-40 minutes on the 2-core development machine (see docs/benchmarks.md).
+thread; up to about 60 minutes on the 2-core development machine (see docs/benchmarks.md).
+Training stops once a 5-episode evaluation reaches 450; the final 10-episode mean must be at
+least 400. Evaluations swing between about 120 and 490 at this budget, so an unlucky seed can
+fail (seed 0 reached 488 at 8,000 steps and seed 1 427 at the end in the recorded runs).
 """
 
 import gymnasium as gym
