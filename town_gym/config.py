@@ -36,7 +36,9 @@ class EnvConfig:
             A reset option may only pick a town inside the pool.
         route: a fixed route name (``"R0"`` ... ``"R5"``) or ``None`` to sample one uniformly at
             each reset.
-        observation: name of the observation type (see ``town_gym.observations.OBSERVATION_TYPES``).
+        observation: name of the observation type (see ``town_gym.observations.OBSERVATION_TYPES``):
+            ``"camera"`` (default, the paper's 128 x 128 front RGB camera), ``"state"`` (privileged
+            vector), ``"birdview"`` or ``"dict"`` (camera + state).
         max_steps: truncation horizon, control steps (the paper: 2000).
         dt: control step, s (the paper: 0.05, 20 Hz).
         traffic: other vehicles. The paper's runs are ego-only and so is this version: only
@@ -47,7 +49,7 @@ class EnvConfig:
 
     towns: tuple[str, ...] = ("Town05",)
     route: str | None = None
-    observation: str = "state"
+    observation: str = "camera"
     max_steps: int = 2000
     dt: float = 0.05
     traffic: bool = False

@@ -246,10 +246,11 @@ class TownDrivingEnv(gym.Env):
 
     ## Observation Space
 
-    Pluggable (``observation=`` argument, :mod:`town_gym.observations`): ``"camera"`` (the
-    paper's front RGB camera, ``Box(0, 255, (128, 128, 3), uint8)``), ``"birdview"`` (top-down),
-    ``"dict"`` (camera and state) from :mod:`town_gym.camera.observation`, and ``"state"``, the
-    default, a privileged ``Box(28,)`` float32 vector:
+    Pluggable (``observation=`` argument, :mod:`town_gym.observations`): ``"camera"``, the
+    default (the paper's front RGB camera, ``Box(0, 255, (128, 128, 3), uint8)``, channel-last),
+    ``"birdview"`` (top-down), ``"dict"`` (camera and state) from :mod:`town_gym.camera.observation`,
+    and ``"state"``, a privileged ``Box(28,)`` float32 vector (it sees the reference path, which
+    the paper's agents never do; use it for baselines and upper bounds only):
 
     | index | field | unit |
     |-------|-------|------|
@@ -307,8 +308,8 @@ class TownDrivingEnv(gym.Env):
     >>> import gymnasium as gym, town_gym
     >>> env = gym.make("TownGym/Town05-v0")
     >>> obs, info = env.reset(seed=0, options={"route": "R0"})
-    >>> obs.shape, info["town"], info["route"]
-    ((28,), 'Town05', 'R0')
+    >>> obs.shape, obs.dtype, info["town"], info["route"]
+    ((128, 128, 3), dtype('uint8'), 'Town05', 'R0')
 
     ## Version History
 

@@ -48,7 +48,7 @@ def test_subproc_vec_env_with_module_prefix():
     venv = make_vec_env("town_gym:TownGym/Town05-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
     try:
         obs = venv.reset()
-        assert obs.shape == (2, 28)
+        assert obs.shape == (2, 128, 128, 3) and obs.dtype == np.uint8  # the default camera
         for _ in range(5):
             obs, rewards, dones, infos = venv.step(np.array([3 * 21 + 20, 3 * 21 + 15]))
         assert all(i["town"] == "Town05" for i in infos)

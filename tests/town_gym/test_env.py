@@ -70,6 +70,7 @@ def towns(monkeypatch):
 
 
 def make(**kw):
+    kw.setdefault("observation", "state")  # these tests read the privileged state vector
     return env_module.TownDrivingEnv(**kw)
 
 
