@@ -3,7 +3,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test test-slow lint bench maps clean
+.PHONY: setup demo drive-routes test test-slow lint bench images clean
 
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
@@ -15,8 +15,14 @@ $(VENV)/.installed: pyproject.toml
 
 setup: $(VENV)/.installed
 
+# The main job: train sem_adv_aux (CPU demo preset), evaluate zero-shot on Town03/Town04 beside
+# the privileged route follower, write the report (runs/demo/report/).
 demo: setup
-	$(PY) examples/drive_all_routes.py --out runs/demo
+	$(VENV)/bin/town-gym demo --out runs/demo
+
+# Drive all 24 routes with the privileged route follower and write a summary.
+drive-routes: setup
+	$(PY) examples/drive_all_routes.py --out runs/routes
 
 test: setup
 	$(PY) -m pytest -q $(PYTEST_ARGS)
@@ -27,8 +33,18 @@ test-slow: setup
 lint: setup
 	$(VENV)/bin/ruff check town_gym dreamer_plugin cli tests bench examples
 
+# Figures for docs/benchmarks.md (minutes; run on an otherwise idle machine).
 bench: setup
 	$(PY) bench/env_speed.py
+	$(PY) bench/lane_index.py
+	$(PY) bench/camera_speed.py
+	$(PY) bench/dreamer_speed.py
+	$(PY) bench/aux_speed.py
+
+# The PNGs in docs/images (town maps, camera views).
+images: setup
+	$(PY) examples/plot_town_maps.py
+	$(PY) examples/render_camera_views.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -32,7 +32,7 @@ def _csv_list(value: str | None) -> list[str]:
 @click.group(context_settings=CONTEXT)
 @click.version_option(package_name="town-gym")
 def cli() -> None:
-    r"""Zero-shot cross-town driving: train on Town05/Town06, evaluate on held-out Town03/Town04.
+    """Zero-shot cross-town driving: train on Town05/Town06, evaluate on held-out Town03/Town04.
 
     \b
     Examples:
@@ -147,7 +147,7 @@ def run_train(
 def train(
     algo, seed, steps, preset, sets, out, device, eval_every, val_episodes, resume, overwrite, progress
 ):
-    r"""Train on the source towns with periodic source-town validation and checkpoint selection.
+    """Train on the source towns with periodic source-town validation and checkpoint selection.
 
     Every --eval-every steps the model is saved and driven on --val-episodes fixed Town05/Town06
     episodes; the checkpoint with the best success (ties: fewer collisions/km) is selected.
@@ -221,7 +221,7 @@ def run_eval(run_dir, towns, episodes, device="auto", progress=True, echo=click.
     "--stochastic", is_flag=True, help="Sample actions (seeded per episode) instead of the policy's mode."
 )
 def eval_cmd(run_dir, towns, episodes, device, progress, stochastic):
-    r"""Evaluate a run's selected checkpoint on the held-out towns.
+    """Evaluate a run's selected checkpoint on the held-out towns.
 
     Each town gets --episodes closed-loop episodes with routes drawn uniformly by a fixed
     evaluation seed (the same list for every run). Writes eval/episodes.csv and eval/aggregates.json.
@@ -290,7 +290,7 @@ def _sweep_one(algo, seed, out, preset, steps, sets, device, towns, episodes, lo
 @click.option("--towns", default=None, help="Held-out towns to evaluate [Town03,Town04].")
 @click.option("--episodes", type=int, default=60, show_default=True, help="Evaluation episodes per town.")
 def sweep(algos, seeds, preset, steps, sets, out, jobs, device, towns, episodes):
-    r"""Train and evaluate many (algorithm, seed) runs in parallel local processes; resumable.
+    """Train and evaluate many (algorithm, seed) runs in parallel local processes; resumable.
 
     Runs go to OUT/ALGO/seed_N. A finished run is skipped, a trained one only evaluated, a broken
     one restarted from its last checkpoint. Per-run logs go to OUT/sweep_logs/.
@@ -356,7 +356,7 @@ def sweep(algos, seeds, preset, steps, sets, out, jobs, device, towns, episodes)
 )
 @click.option("--out", type=click.Path(path_type=Path), default=None, help="Output folder [RUNS_DIR/report].")
 def report(runs_dir, baselines, out):
-    r"""Build the paper's held-out tables from evaluated run directories (Markdown, CSV, PNG).
+    """Build the paper's held-out tables from evaluated run directories (Markdown, CSV, PNG).
 
     \b
     Examples:
@@ -383,7 +383,7 @@ def report(runs_dir, baselines, out):
     "--routes", "route_details", is_flag=True, help="Also build the towns; show route lengths and tags."
 )
 def list_cmd(route_details):
-    r"""Show algorithms (with presets), environments, observations, towns and routes.
+    """Show algorithms (with presets), environments, observations, towns and routes.
 
     \b
     Examples:
@@ -442,7 +442,7 @@ def list_cmd(route_details):
 )
 @click.option("--fps", type=int, default=20, show_default=True, help="Frames per second (20 = real time).")
 def drive(town, route, seed, max_steps, fps):
-    r"""Drive a route with the keyboard in a pygame window.
+    """Drive a route with the keyboard in a pygame window.
 
     \b
     Keys: Up throttle, Down brake, Left/Right steer (hold for more), R reset, Esc quit.
@@ -471,7 +471,7 @@ def drive(town, route, seed, max_steps, fps):
 @click.option("--towns", default=None, help="Comma-separated towns [all four].")
 @click.option("--out", type=click.Path(path_type=Path), default=Path("runs/maps"), show_default=True)
 def render_map(towns, out):
-    r"""Write a PNG map of each town with its six routes overlaid.
+    """Write a PNG map of each town with its six routes overlaid.
 
     \b
     Examples:
@@ -503,7 +503,7 @@ def render_map(towns, out):
 @click.option("--episodes", type=int, default=1, show_default=True)
 @click.option("--out", type=click.Path(path_type=Path), default=None, help="Folder [RUN_DIR/videos].")
 def video(run_dir, town, route, episodes, out):
-    r"""Record MP4s of the selected checkpoint driving held-out episodes (gymnasium RecordVideo).
+    """Record MP4s of the selected checkpoint driving held-out episodes (gymnasium RecordVideo).
 
     \b
     Examples:
@@ -539,7 +539,7 @@ def video(run_dir, town, route, episodes, out):
 @click.option("--episodes", type=int, default=10, show_default=True, help="Held-out episodes per town.")
 @click.option("--progress/--no-progress", default=True, show_default=True)
 def demo(out, algo, preset, seeds, episodes, progress):
-    r"""The main job: train ALGO at a CPU preset, evaluate it on Town03/Town04, write the report.
+    """The main job: train ALGO at a CPU preset, evaluate it on Town03/Town04, write the report.
 
     Also evaluates the privileged route follower as an upper bound beside it.
 
