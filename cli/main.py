@@ -403,7 +403,7 @@ def list_cmd(route_details):
                 ", ".join(registry.presets(name)) if spec.hyperparams_file.is_file() else "(class defaults)"
             )
             click.echo(
-                f"  {name:22s} {spec.display:30s} input={spec.ac_input:5s} presets: {pres}  [{spec.source}]"
+                f"  {name:22s} {spec.display:30s} input={spec.ac_input:6s} presets: {pres}  [{spec.source}]"
             )
         except registry.RegistryError as e:
             click.echo(f"  {name:22s} unavailable: {str(e).splitlines()[0]}")
