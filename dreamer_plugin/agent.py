@@ -473,7 +473,10 @@ class DreamerV3(BaseAlgorithm):
             self._last_episode_starts = np.ones(n, dtype=bool)
         per_step = cfg.train_ratio / (cfg.batch_size * cfg.batch_length)
         callback.on_training_start(locals(), globals())
-        last_infos: list[dict[str, Any]] = list(getattr(env, "reset_infos", [{} for _ in range(n)]))
+        # SB3's VecEnv wrappers (VecTransposeImage for every channel-last image env) keep a
+        # reset_infos list of their own that is never filled; the innermost VecEnv's is the real one.
+        base = env.unwrapped
+        last_infos: list[dict[str, Any]] = list(getattr(base, "reset_infos", [{} for _ in range(n)]))
         while self.num_timesteps < total_timesteps:
             callback.on_rollout_start()
             obs = self._last_obs
@@ -490,7 +493,7 @@ class DreamerV3(BaseAlgorithm):
                 env_actions = self._to_env_action(vec_t)
                 vec = vec_t.cpu().numpy().astype(np.float32)
             infos_now = [
-                env.reset_infos[i] if is_first[i] and hasattr(env, "reset_infos") else last_infos[i]
+                base.reset_infos[i] if is_first[i] and hasattr(base, "reset_infos") else last_infos[i]
                 for i in range(n)
             ]
             self._store(obs, vec, self._pending_reward, is_first, np.zeros(n, bool), infos_now)

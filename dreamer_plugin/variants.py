@@ -211,21 +211,6 @@ class AuxDreamer(DreamerV3):
         term = self.policy.wm.terms["aux"] if "aux" in self.policy.wm.terms else None
         return term if isinstance(term, PaperAuxiliaries) else None
 
-    def _record_infos(self, obs: Any, infos: Sequence[dict[str, Any]]) -> dict[str, np.ndarray]:
-        """Give the loss term the real reset infos of first steps.
-
-        SB3's VecEnv wrappers (``VecTransposeImage``, which every channel-last image env gets)
-        keep an empty ``reset_infos`` of their own; the learner reads that one, so first steps
-        would reach the term with ``{}`` instead of the reset info that names the town. Until the
-        learner reads ``env.unwrapped.reset_infos``, swap those placeholders for the inner ones.
-        """
-        env = self.env
-        if env is not None and len(infos) == env.num_envs:
-            outer, inner = env.reset_infos, env.unwrapped.reset_infos
-            if outer is not inner:
-                infos = [inner[i] if info is outer[i] else info for i, info in enumerate(infos)]
-        return super()._record_infos(obs, infos)
-
     # ----- batched OpenCLIP targets -----
     def _store(
         self,
