@@ -505,31 +505,7 @@ def _render_birdview(
             out[i, j, 0] = np.uint8(min(r + 0.5, 255.0))
             out[i, j, 1] = np.uint8(min(g + 0.5, 255.0))
             out[i, j, 2] = np.uint8(min(b + 0.5, 255.0))
-    for k in range(boxes.shape[0]):
-        bx, by, byaw, bl, bw = boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3], boxes[k, 4]
-        dx, dy = bx - ego_x, by - ego_y
-        fwd = c * dx + s * dy
-        left = -s * dx + c * dy
-        ci = ego_row - fwd / mpp
-        cj = w / 2.0 - left / mpp
-        rad = 0.5 * math.hypot(bl, bw) / mpp + 1.0
-        cb, sb = math.cos(byaw - ego_yaw), math.sin(byaw - ego_yaw)
-        for i in range(max(int(ci - rad), 0), min(int(ci + rad) + 1, h)):
-            for j in range(max(int(cj - rad), 0), min(int(cj + rad) + 1, w)):
-                pf = (ci - (i + 0.5)) * mpp
-                pl = (cj - (j + 0.5)) * mpp
-                lx = pf * cb + pl * sb
-                ly = -pf * sb + pl * cb
-                if abs(lx) <= 0.5 * bl and abs(ly) <= 0.5 * bw:
-                    col = box_cols[k % box_cols.shape[0]]
-                    if lx > 0.3 * bl:  # a lighter nose shows the heading
-                        out[i, j, 0] = np.uint8(min(col[0] * 0.5 + 127.0, 255.0))
-                        out[i, j, 1] = np.uint8(min(col[1] * 0.5 + 127.0, 255.0))
-                        out[i, j, 2] = np.uint8(min(col[2] * 0.5 + 127.0, 255.0))
-                    else:
-                        out[i, j, 0] = np.uint8(col[0])
-                        out[i, j, 1] = np.uint8(col[1])
-                        out[i, j, 2] = np.uint8(col[2])
+    _render_birdview_boxes(out, ego_x, ego_y, ego_yaw, mpp, ego_row, boxes, box_cols, True)
 
 
 class SceneGeometry:
@@ -897,12 +873,16 @@ class BirdviewRenderer:
                 self.ego_row,
                 np.ascontiguousarray(vehicles, dtype=np.float64).reshape(-1, 5),
                 self.veh_cols,
+                False,
             )
         return out
 
 
 @numba.njit(cache=True)
-def _render_birdview_boxes(out, ego_x, ego_y, ego_yaw, mpp, ego_row, boxes, box_cols):  # pragma: no cover
+def _render_birdview_boxes(
+    out, ego_x, ego_y, ego_yaw, mpp, ego_row, boxes, box_cols, nose
+):  # pragma: no cover - compiled
+    """Draw oriented boxes (x, y, yaw, length, width) into a birdview frame; ``nose`` lightens the front."""
     h, w = out.shape[0], out.shape[1]
     c, s = math.cos(ego_yaw), math.sin(ego_yaw)
     for k in range(boxes.shape[0]):
@@ -922,6 +902,11 @@ def _render_birdview_boxes(out, ego_x, ego_y, ego_yaw, mpp, ego_row, boxes, box_
                 ly = -pf * sb + pl * cb
                 if abs(lx) <= 0.5 * bl and abs(ly) <= 0.5 * bw:
                     col = box_cols[k % box_cols.shape[0]]
-                    out[i, j, 0] = np.uint8(col[0])
-                    out[i, j, 1] = np.uint8(col[1])
-                    out[i, j, 2] = np.uint8(col[2])
+                    if nose and lx > 0.3 * bl:  # a lighter nose shows the heading
+                        out[i, j, 0] = np.uint8(min(col[0] * 0.5 + 127.0, 255.0))
+                        out[i, j, 1] = np.uint8(min(col[1] * 0.5 + 127.0, 255.0))
+                        out[i, j, 2] = np.uint8(min(col[2] * 0.5 + 127.0, 255.0))
+                    else:
+                        out[i, j, 0] = np.uint8(col[0])
+                        out[i, j, 1] = np.uint8(col[1])
+                        out[i, j, 2] = np.uint8(col[2])
