@@ -485,6 +485,13 @@ class LaneIndex:
         return ptr, np.ascontiguousarray(seg.astype(np.int64))
 
     # ---- queries ---------------------------------------------------------------------------
+    def _locate_into_buffers(self, x: float, y: float) -> int:
+        """Run the look-up kernel; the first n entries of the ``_buf_*`` arrays hold its hits."""
+        return _locate_kernel(
+            float(x), float(y), self._grid, self._surf_ptr, self._surf_segs, self._fl, self._it,
+            self._buf_lane, self._buf_s, self._buf_lat,
+        )
+
     def locate(self, x: float, y: float) -> list[tuple[LaneId, float, float]]:
         """Lanes whose surface contains the point, with the point's lane coordinates.
 
@@ -496,53 +503,20 @@ class LaneIndex:
             ``(lane_id, s, lat)`` for every lane with ``0 <= s <= length`` and
             ``|lat| <= width / 2`` (lat positive to the left of the lane direction), metres.
         """
-        n = _locate_kernel(
-            float(x),
-            float(y),
-            self._grid,
-            self._surf_ptr,
-            self._surf_segs,
-            self._fl,
-            self._it,
-            self._buf_lane,
-            self._buf_s,
-            self._buf_lat,
-        )
+        n = self._locate_into_buffers(x, y)
         ids = self.lane_ids
         return [(ids[self._buf_lane[k]], float(self._buf_s[k]), float(self._buf_lat[k])) for k in range(n)]
 
     def lanes_at(self, x: float, y: float) -> list[LaneId]:
         """Lanes whose surface contains the point (x, y), metres."""
-        n = _locate_kernel(
-            float(x),
-            float(y),
-            self._grid,
-            self._surf_ptr,
-            self._surf_segs,
-            self._fl,
-            self._it,
-            self._buf_lane,
-            self._buf_s,
-            self._buf_lat,
-        )
+        n = self._locate_into_buffers(x, y)
         ids = self.lane_ids
         buf = self._buf_lane
         return [ids[buf[k]] for k in range(n)]
 
     def lane_numbers_at(self, x: float, y: float) -> np.ndarray:
         """Like :meth:`lanes_at` but returns lane numbers (positions in ``lane_ids``), a new array."""
-        n = _locate_kernel(
-            float(x),
-            float(y),
-            self._grid,
-            self._surf_ptr,
-            self._surf_segs,
-            self._fl,
-            self._it,
-            self._buf_lane,
-            self._buf_s,
-            self._buf_lat,
-        )
+        n = self._locate_into_buffers(x, y)
         return self._buf_lane[:n].copy()
 
     def _near(self, x: float, y: float, everything: bool) -> int:
