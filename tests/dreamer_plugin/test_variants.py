@@ -9,7 +9,6 @@ import torch
 from gymnasium import spaces
 from stable_baselines3.common.evaluation import evaluate_policy
 
-from dreamer_plugin.auxiliary.clip_targets import OpenClipEmbedder
 from dreamer_plugin.config import PRESETS
 from dreamer_plugin.variants import (
     VARIANT_CLASSES,
@@ -138,30 +137,9 @@ def test_resolved_config_of_each_class_is_its_preset(name):
         VARIANT_CLASSES[name]("CnnPolicy", TownImageEnv(), lamda_sem=0.3)
 
 
-class MemoEmbedder(OpenClipEmbedder):
-    """The random-init ViT-B-32, run once per distinct frame (the small test env repeats its frames)."""
-
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
-        self.memo = {}
-
-    def embed(self, frames):
-        frames = np.asarray(frames)
-        frames = frames[None] if frames.ndim == 3 else frames
-        keys = [f.tobytes() + bytes(str(f.shape), "ascii") for f in frames]
-        new = [i for i, k in enumerate(keys) if k not in self.memo]
-        if new:
-            for i, row in zip(new, super().embed(frames[new]), strict=True):
-                self.memo[keys[i]] = row
-        return np.stack([self.memo[k] for k in keys])
-
-
 @pytest.fixture(scope="module")
-def clip():
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield MemoEmbedder(pretrained=None, batch_size=64)
-    torch.set_num_threads(old)
+def clip(make_memo_clip):
+    return make_memo_clip(batch_size=64)
 
 
 def _train_save_load_evaluate(cls, env_fn, policy, tmp_path, clip, steps=STEPS, **kw):

@@ -1,0 +1,34 @@
+"""Shared fixtures of the dreamer_plugin tests."""
+
+import numpy as np
+import pytest
+import torch
+
+from dreamer_plugin.auxiliary.clip_targets import OpenClipEmbedder
+
+
+class MemoEmbedder(OpenClipEmbedder):
+    """The random-init ViT-B-32, run once per distinct frame (the small test envs repeat their frames)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.memo = {}
+
+    def embed(self, frames):
+        frames = np.asarray(frames)
+        frames = frames[None] if frames.ndim == 3 else frames
+        keys = [f.tobytes() + bytes(str(f.shape), "ascii") for f in frames]
+        new = [i for i, k in enumerate(keys) if k not in self.memo]
+        if new:
+            for i, row in zip(new, super().embed(frames[new]), strict=True):
+                self.memo[keys[i]] = row
+        return np.stack([self.memo[k] for k in keys])
+
+
+@pytest.fixture(scope="module")
+def make_memo_clip():
+    """Build memoising random-init OpenCLIP embedders, with one torch thread for the module."""
+    old = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield lambda batch_size: MemoEmbedder(pretrained=None, batch_size=batch_size)
+    torch.set_num_threads(old)
