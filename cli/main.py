@@ -85,7 +85,7 @@ def run_train(
             raise click.UsageError(f"{out} already holds a run; pass --resume to continue it or --overwrite")
         try:
             if algo == registry.FOLLOWER:
-                cfg = protocol.follower_config(seed)
+                cfg = protocol.follower_config(seed, sets)
             else:
                 cfg = protocol.make_run_config(
                     algo, seed, preset, steps, eval_every, val_episodes, device, sets

@@ -241,8 +241,28 @@ def _positive_float(name: str, value: Any) -> float:
     return float(value)
 
 
-def follower_config(seed: int = 0) -> RunConfig:
-    """Configuration of a run directory for the privileged route follower (no training)."""
+def follower_config(seed: int = 0, sets: Sequence[str] = ()) -> RunConfig:
+    """Configuration of a run directory for the privileged route follower (no training).
+
+    Only ``env.<environment kwarg>`` ``--set`` keys apply (the follower has no hyperparameters);
+    the evaluation then runs with those environment settings.
+
+    Raises:
+        ConfigError: a ``--set`` key other than ``env.<key>``, or an invalid environment setting.
+    """
+    valid_env = townsmod.env_config_keys()
+    env_kwargs: dict[str, Any] = {}
+    for item in sets:
+        key, sep, raw = item.partition("=")
+        section, dot, name = key.strip().partition(".")
+        if not sep or section != "env" or not dot or name not in valid_env:
+            raise ConfigError(
+                f"the follower takes only env.<key> --set keys, got {item!r}; valid: "
+                + ", ".join("env." + k for k in valid_env)
+            )
+        env_kwargs[name] = parse_value(raw)
+    townsmod.check_training_env_kwargs(env_kwargs)
+    townsmod.make_env(townsmod.SOURCE_ENV_ID, env_kwargs).close()  # invalid values fail here, before any file
     return RunConfig(
         algo=registry.FOLLOWER,
         seed=int(seed),
@@ -253,7 +273,7 @@ def follower_config(seed: int = 0) -> RunConfig:
         n_envs=1,
         device="cpu",
         env_id=townsmod.SOURCE_ENV_ID,
-        env={},
+        env=env_kwargs,
         algo_kwargs={},
         policy="privileged",
         display=registry.DISPLAY_NAMES[registry.FOLLOWER],

@@ -45,6 +45,12 @@ class EnvConfig:
             ``False`` is accepted.
         ego: the ego car's physical parameters.
         camera: front-camera and bird's-eye-view settings (used by the image observations).
+        start_lateral_noise: half-width of a uniform lateral offset of the start pose from the
+            route's start, m (0 to 0.7, which keeps the car inside its 3.5 m lane). Default 0: the
+            paper's fixed start poses.
+        start_heading_noise: half-width of a uniform heading offset of the start pose, rad
+            (0 to 0.3). Drawn, like the lateral offset, from the env's seeded ``np_random``, and
+            only when non-zero, so the default episodes do not change.
     """
 
     towns: tuple[str, ...] = ("Town05",)
@@ -55,6 +61,8 @@ class EnvConfig:
     traffic: bool = False
     ego: EgoParams = field(default_factory=EgoParams)
     camera: CameraConfig = field(default_factory=CameraConfig)
+    start_lateral_noise: float = 0.0
+    start_heading_noise: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.towns:
@@ -81,6 +89,10 @@ class EnvConfig:
             raise ValueError("ego must be an EgoParams (or a dict of its fields passed to make_config)")
         if not isinstance(self.camera, CameraConfig):
             raise ValueError("camera must be a CameraConfig (or a dict of its fields passed to make_config)")
+        for name, hi, unit in (("start_lateral_noise", 0.7, "m"), ("start_heading_noise", 0.3, "rad")):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= hi:
+                raise ValueError(f"{name} must be a number in [0, {hi}] {unit}, got {v!r}")
 
 
 def make_ego_params(**kwargs: Any) -> EgoParams:

@@ -276,8 +276,11 @@ class TownDrivingEnv(gym.Env):
 
     ## Starting State
 
-    The route's start pose (x, y, heading), at rest, no steering. No noise: the episode is fully
-    determined by the (town, route) pair and the actions.
+    The route's start pose (x, y, heading), at rest, no steering. By default there is no noise:
+    the episode is fully determined by the (town, route) pair and the actions, as with the paper's
+    fixed start poses. ``start_lateral_noise`` (m) and ``start_heading_noise`` (rad) add uniform
+    offsets drawn from the seeded ``np_random``, so that a deterministic policy meets more than
+    one episode per route.
 
     ## Episode End
 
@@ -295,7 +298,8 @@ class TownDrivingEnv(gym.Env):
     ``gym.make("town_gym:TownGym/Town05-v0", **kwargs)`` with the fields of
     :class:`town_gym.config.EnvConfig` as keyword arguments (unknown ones are an error):
     ``towns``, ``route``, ``observation``, ``max_steps``, ``dt``, ``traffic`` (False only),
-    ``ego`` (dict or ``EgoParams``), ``camera`` (dict or ``CameraConfig``), plus ``render_mode``.
+    ``ego`` (dict or ``EgoParams``), ``camera`` (dict or ``CameraConfig``),
+    ``start_lateral_noise``, ``start_heading_noise``, plus ``render_mode``.
     ``reset(seed=..., options={"town": "Town05", "route": "R2"})`` fixes the episode's town
     (which must be in the pool) and route. The registered ids also carry
     ``max_episode_steps=2000`` (Gymnasium's ``TimeLimit``, which truncates without setting
@@ -404,6 +408,12 @@ class TownDrivingEnv(gym.Env):
         self._lanes = self._monitors[town_name]
         self._domain_label = domain_label(town_name)
         x, y, yaw = self.route.start
+        lat_noise, head_noise = self.config.start_lateral_noise, self.config.start_heading_noise
+        if lat_noise > 0.0:  # drawn only when asked for, so default episodes keep their RNG stream
+            d = float(self.np_random.uniform(-lat_noise, lat_noise))
+            x, y = x - d * math.sin(yaw), y + d * math.cos(yaw)  # + d: to the left of the start heading
+        if head_noise > 0.0:
+            yaw += float(self.np_random.uniform(-head_noise, head_noise))
         self.ego = initial_state(self.params, x, y, yaw)
         self.path_state = ref.project(self.ego, None, self.dt)
         self.lane_state = self._lanes.reset(self.ego)

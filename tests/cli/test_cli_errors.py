@@ -32,6 +32,10 @@ def _fails(args, *needles):
         (["--algo", "ppo", "--set", "env.towns=[Town05,Town03]"], ("Town03", "held-out")),
         (["--algo", "ppo", "--set", "env.towns=Town09"], ("Town09",)),
         (["--algo", "ppo", "--steps", "0"], ("steps",)),
+        (["--algo", "ppo", "--set", "env.start_lateral_noise=5"], ("start_lateral_noise", "0.7")),
+        (["--algo", "follower", "--set", "algo.x=1"], ("only env.<key>", "env.start_heading_noise")),
+        (["--algo", "follower", "--set", "env.start_heading_noise=2"], ("start_heading_noise",)),
+        (["--algo", "follower", "--set", "env.towns=Town03"], ("Town03", "held-out")),
     ],
 )
 def test_train_bad_input(tmp_path, extra, needles):

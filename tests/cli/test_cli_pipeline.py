@@ -259,3 +259,27 @@ def test_other_baselines_train_and_evaluate(algo, tmp_path):
     )
     _ok(CliRunner().invoke(cli, ["eval", str(out), "--towns", "Town03", "--episodes", "1", "--no-progress"]))
     assert json.loads((out / "eval" / "aggregates.json").read_text())["Town03"]["episodes"] == 1
+
+
+
+def test_follower_run_keeps_its_env_settings_for_evaluation(tmp_path):
+    def run(name, *sets):
+        out = tmp_path / name
+        args = ["train", "--algo", "follower", "--out", str(out)]
+        for item in sets:
+            args += ["--set", item]
+        res = CliRunner().invoke(cli, args)
+        assert res.exit_code == 0, res.output
+        ev = ["eval", str(out), "--episodes", "4", "--towns", "Town03", "--no-progress"]
+        res = CliRunner().invoke(cli, ev)
+        assert res.exit_code == 0, res.output
+        cfg = yaml.safe_load((out / "config.yaml").read_text())
+        return cfg, list(csv.DictReader((out / "eval" / "episodes.csv").open()))
+
+    cfg, noisy = run("noisy", "env.start_lateral_noise=0.5")
+    assert cfg["env"] == {"start_lateral_noise": 0.5}
+    _, plain = run("plain")
+    assert [r["route"] for r in noisy] == [r["route"] for r in plain]  # the same fixed episode list
+    assert all(r["success"] == "1" for r in noisy + plain)
+    # the evaluation drove from the noisy starts: the episodes differ from the plain ones
+    assert any(a["distance_m"] != b["distance_m"] for a, b in zip(noisy, plain, strict=True))
