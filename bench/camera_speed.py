@@ -37,6 +37,20 @@ import time
 
 import numpy as np
 
+# highway-env's ego-only 128 x 128 image observation, the same in every highway-env measurement.
+HIGHWAY_IMAGE_CONFIG = {
+    "observation": {
+        "type": "GrayscaleObservation",
+        "observation_shape": (128, 128),
+        "stack_size": 1,
+        "weights": [0.2989, 0.5870, 0.1140],
+        "scaling": 1.75,
+    },
+    "vehicles_count": 0,
+    "offscreen_rendering": True,
+    "duration": 10_000,
+}
+
 
 def _memory() -> dict:
     out = {}
@@ -96,18 +110,7 @@ def job_highway(steps: int, native: bool = False) -> dict:
     import gymnasium as gym
     import highway_env  # noqa: F401
 
-    config = {
-        "observation": {
-            "type": "GrayscaleObservation",
-            "observation_shape": (128, 128),
-            "stack_size": 1,
-            "weights": [0.2989, 0.5870, 0.1140],
-            "scaling": 1.75,
-        },
-        "vehicles_count": 0,
-        "offscreen_rendering": True,
-        "duration": 10_000,
-    }
+    config = dict(HIGHWAY_IMAGE_CONFIG)
     if not native:  # one step = one 0.05 s simulation step, as ours
         config.update({"policy_frequency": 20, "simulation_frequency": 20})
     env = gym.make("highway-v0", config=config)
@@ -162,18 +165,9 @@ def job_highway_town(town_name: str, steps: int) -> dict:
             self.road.vehicles.append(ego)
 
     config = HighwayEnv.default_config()
+    config.update(HIGHWAY_IMAGE_CONFIG)
     config.update(
         {
-            "observation": {
-                "type": "GrayscaleObservation",
-                "observation_shape": (128, 128),
-                "stack_size": 1,
-                "weights": [0.2989, 0.5870, 0.1140],
-                "scaling": 1.75,
-            },
-            "vehicles_count": 0,
-            "offscreen_rendering": True,
-            "duration": 10_000,
             "policy_frequency": 20,
             "simulation_frequency": 20,
             "offroad_terminal": False,

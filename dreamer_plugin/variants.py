@@ -123,39 +123,33 @@ class VariantSpec:
         )
 
 
-def _v(name, paper_name, class_name, ac, proj, ctx, roll, base, sem, ctown, aug, l_sem, l_adv, g_max, l_ctx):
-    return VariantSpec(
-        name, paper_name, class_name, ac, proj, ctx, roll, base, sem, ctown, aug, l_sem, l_adv, g_max, l_ctx
-    )
-
-
 #: The paper's variants, in the order of its table.
 # fmt: off
 VARIANTS: dict[str, VariantSpec] = {v.name: v for v in (
     # name, paper name, class,
     #     A/C, proj, ctx, roll, base adv, sem adv, ctx town, RGB aug, lambda_sem, lambda_adv, gamma_max, l_ctx
-    _v("dreamer_std", "Dreamer-Std", "DreamerStd",
-       "f", False, False, False, False, False, False, False, 0.0, 0.0, 0.0, 0.0),
-    _v("dreamer_aug", "Dreamer-Aug", "DreamerAug",
-       "f", False, False, False, False, False, False, True, 0.0, 0.0, 0.0, 0.0),
-    _v("dreamer_dann", "Dreamer-DANN", "DreamerDANN",
-       "f", False, False, False, True, False, False, False, 0.0, 1.0, 1.0, 0.0),
-    _v("sem_adv_aux", "Sem+Adv-Aux (Ours)", "SemAdvAux",
-       "f", True, True, True, False, True, False, False, 0.3, 1.0, 1.0, 0.0),
-    _v("semsty_noloss", "SemSty-NoLoss", "SemStyNoLoss",
-       "f", True, True, False, False, False, False, False, 0.0, 0.0, 0.0, 0.0),
-    _v("sem_rollout_aux", "Sem-Rollout-Aux", "SemRolloutAux",
-       "f", True, True, True, False, False, False, False, 0.3, 0.0, 0.0, 0.0),
-    _v("full_aux", "Full-Aux", "FullAux",
-       "f", True, True, True, False, True, True, False, 0.3, 1.0, 1.0, 1.0),
-    _v("sem_adv_only", "Sem-Adv-Aux", "SemAdvOnly",
-       "f", True, True, False, False, True, False, False, 0.0, 1.0, 1.0, 0.0),
-    _v("policy_sem_noloss", "Policy-Sem-NoLoss", "PolicySemNoLoss",
-       "s", True, True, False, False, False, False, False, 0.0, 0.0, 0.0, 0.0),
-    _v("small_grl_sem_policy", "Small-GRL Semantic Policy", "SmallGRLSemPolicy",
-       "s", True, True, True, False, True, True, False, 1.0, 1.0, 0.1, 1.0),
-    _v("large_grl_sem_policy", "Large-GRL Semantic Policy", "LargeGRLSemPolicy",
-       "s", True, True, True, False, True, True, False, 1.0, 1.0, 1.0, 1.0),
+    VariantSpec("dreamer_std", "Dreamer-Std", "DreamerStd",
+                "f", False, False, False, False, False, False, False, 0.0, 0.0, 0.0, 0.0),
+    VariantSpec("dreamer_aug", "Dreamer-Aug", "DreamerAug",
+                "f", False, False, False, False, False, False, True, 0.0, 0.0, 0.0, 0.0),
+    VariantSpec("dreamer_dann", "Dreamer-DANN", "DreamerDANN",
+                "f", False, False, False, True, False, False, False, 0.0, 1.0, 1.0, 0.0),
+    VariantSpec("sem_adv_aux", "Sem+Adv-Aux (Ours)", "SemAdvAux",
+                "f", True, True, True, False, True, False, False, 0.3, 1.0, 1.0, 0.0),
+    VariantSpec("semsty_noloss", "SemSty-NoLoss", "SemStyNoLoss",
+                "f", True, True, False, False, False, False, False, 0.0, 0.0, 0.0, 0.0),
+    VariantSpec("sem_rollout_aux", "Sem-Rollout-Aux", "SemRolloutAux",
+                "f", True, True, True, False, False, False, False, 0.3, 0.0, 0.0, 0.0),
+    VariantSpec("full_aux", "Full-Aux", "FullAux",
+                "f", True, True, True, False, True, True, False, 0.3, 1.0, 1.0, 1.0),
+    VariantSpec("sem_adv_only", "Sem-Adv-Aux", "SemAdvOnly",
+                "f", True, True, False, False, True, False, False, 0.0, 1.0, 1.0, 0.0),
+    VariantSpec("policy_sem_noloss", "Policy-Sem-NoLoss", "PolicySemNoLoss",
+                "s", True, True, False, False, False, False, False, 0.0, 0.0, 0.0, 0.0),
+    VariantSpec("small_grl_sem_policy", "Small-GRL Semantic Policy", "SmallGRLSemPolicy",
+                "s", True, True, True, False, True, True, False, 1.0, 1.0, 0.1, 1.0),
+    VariantSpec("large_grl_sem_policy", "Large-GRL Semantic Policy", "LargeGRLSemPolicy",
+                "s", True, True, True, False, True, True, False, 1.0, 1.0, 1.0, 1.0),
 )}
 # fmt: on
 
