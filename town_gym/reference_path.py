@@ -140,9 +140,11 @@ class ReferencePath:
         if hint is None:
             j0, j1 = 0, self.n_seg
         else:
-            reach = int(ego.speed * dt / self.min_seg) + self.AHEAD
+            # the segments the step's travel can reach from the end of the hint's, by arc length (a
+            # count of shortest segments scanned whole paths with a near-zero one, as at lane joins)
             j0 = hint - self.BACK if hint > self.BACK else 0
-            j1 = hint + reach + 1
+            ahead = self.s[hint + 1] + ego.speed * dt
+            j1 = bisect.bisect_left(self.s, ahead, hint + 1) + self.AHEAD
             if j1 > self.n_seg:
                 j1 = self.n_seg
         j, u, rho, lateral, d2 = self._project_range(x, y, j0, j1)
