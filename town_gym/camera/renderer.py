@@ -338,7 +338,30 @@ def _render_camera(
     # ---------------- 2. per-(sub)pixel shading ----------------
     h_out, w_out = out.shape[0], out.shape[1]
     acc = np.zeros((h_out if ss > 1 else 1, w_out if ss > 1 else 1, 3), dtype=np.float32)
-    n_ceil = c_h.shape[0]
+    # ceilings that rays of this frame can reach: not wholly behind the camera nor wholly beside the
+    # field of view (a ceiling beyond max_distance is still drawn, as haze, so distance culls none)
+    ceils = np.empty(c_h.shape[0], dtype=np.int64)
+    n_ceil = 0
+    m_left = col_hi[0]  # the largest left/forward slope of any ray
+    m_right = col_lo[ws - 1]  # the smallest
+    for c in range(c_h.shape[0]):
+        ahead = False
+        left = True
+        right = True
+        for v in range(c_vstart[c], c_vstart[c] + c_vcount[c]):
+            dx = c_verts[v, 0] - cam_x
+            dy = c_verts[v, 1] - cam_y
+            fa = dx * cy + dy * sy
+            la = -dx * sy + dy * cy
+            if fa > 0.0:
+                ahead = True
+            if fa <= 0.0 or la < m_left * fa:
+                left = False
+            if fa <= 0.0 or la > m_right * fa:
+                right = False
+        if ahead and not left and not right:
+            ceils[n_ceil] = c
+            n_ceil += 1
     inv_pitch = 1.0 / win_pitch
     inv_floor = 1.0 / floor_h
     for ii in range(hs):
@@ -360,7 +383,8 @@ def _render_camera(
             hz = 0.0
             hu = 0.0
             if s > 0.0:
-                for c in range(n_ceil):
+                for ci in range(n_ceil):
+                    c = ceils[ci]
                     tc = (c_h[c] - cam_z) / s
                     if tc <= 0.0 or tc >= best:
                         continue
