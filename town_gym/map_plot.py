@@ -29,6 +29,10 @@ MARKING_STYLES = {
     "broken_white": dict(color="white", lw=0.5, ls=(0, (3, 4))),
     "solid_white": dict(color="white", lw=0.6, ls="-"),
     "double_yellow": dict(color="#f2c500", lw=0.9, ls="-"),
+    "solid_yellow": dict(color="#f2c500", lw=0.6, ls="-"),
+    "broken_yellow": dict(color="#f2c500", lw=0.5, ls=(0, (3, 4))),
+    "solid_broken_yellow": dict(color="#f2c500", lw=0.9, ls=(0, (6, 2))),
+    "broken_solid_yellow": dict(color="#f2c500", lw=0.9, ls=(0, (6, 2))),
     "stop_line": dict(color="white", lw=1.2, ls="-"),
 }
 ROUTE_COLOURS = ("#e41a1c", "#377eb8", "#4daf4a", "#984ea3", "#ff7f00", "#a6d854")

@@ -23,7 +23,21 @@ from highway_env.road.road import RoadNetwork
 
 from town_gym.lane_index import LaneId, LaneIndex
 
-MARKING_KINDS = ("broken_white", "solid_white", "double_yellow", "stop_line")
+MARKING_KINDS = (
+    "broken_white",
+    "solid_white",
+    "double_yellow",
+    "solid_yellow",
+    "broken_yellow",
+    "solid_broken_yellow",
+    "broken_solid_yellow",
+    "stop_line",
+)
+"""Painted line kinds. ``double_yellow``: two solid yellow lines; ``solid_broken_yellow`` /
+``broken_solid_yellow``: two yellow lines, the first word the one on the left of the polyline's
+direction (you may cross from the broken side)."""
+TWO_LINE_MARKINGS = frozenset({"double_yellow", "solid_broken_yellow", "broken_solid_yellow"})
+"""Kinds drawn as two lines; their ``Marking.width`` spans both lines and the gap between them."""
 LEVEL_TOLERANCE = 2.5  # m: a lane more than this above or below the ego's lane is another level (deck/road)
 
 
@@ -46,7 +60,7 @@ class Marking:
     Attributes:
         kind: one of ``MARKING_KINDS``.
         points: (N, 2) polyline, metres.
-        width: line width in metres (``double_yellow``: total width of both lines and the gap).
+        width: line width in metres (a ``TWO_LINE_MARKINGS`` kind: both lines and the gap, each a third).
     """
 
     kind: str

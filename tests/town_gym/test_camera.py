@@ -187,6 +187,19 @@ def test_wall_height_in_perspective():
     assert np.abs(img[below - 3, col].astype(int) - wall_color).sum() < 30  # wall just above it
 
 
+def test_solid_broken_yellow_is_solid_on_the_left_and_dashed_on_the_right():
+    base = make_town()
+    line = Marking("solid_broken_yellow", np.array([[-50.0, 0.0], [150.0, 0.0]]), 0.45)
+    town = Town("Marks", None, base.network, base.surfaces, [line], [], [], [], bounds=base.bounds)
+    raster = load_or_build_raster(town, cache=False)
+    xs = np.arange(0.0, 60.0, 0.1)
+    left = raster.classes_at(xs, np.full_like(xs, 0.15))
+    right = raster.classes_at(xs, np.full_like(xs, -0.15))
+    assert set(left.tolist()) == {CLASS_INDEX["solid_yellow"]}
+    dashes = right == CLASS_INDEX["broken_yellow"]
+    assert 0.3 < dashes.mean() < 0.7 and set(right[~dashes].tolist()) == {CLASS_INDEX["road"]}
+
+
 def test_ceiling_and_vehicle_visible():
     town = make_town(
         structures=[

@@ -240,9 +240,27 @@ def test_town_has_surfaces_and_markings_by_type_and_colour():
     kinds = sorted(m.kind for m in town.markings)
     assert kinds == ["broken_white", "double_yellow", "solid_white"]
     assert [s.kind for s in town.surfaces] == ["sidewalk", "road", "road"]  # graph lanes painted last
-    assert marking_kind("broken", "yellow") == "broken_white"
-    assert marking_kind("solid broken", "yellow") == "double_yellow"
     assert marking_kind("curb", "standard") is None and marking_kind("none", "white") is None
+
+
+@pytest.mark.parametrize(
+    "mark_type, color, lane_id, kind",
+    [
+        ("broken", "yellow", 0, "broken_yellow"),  # Town01's and Town02's centre lines
+        ("solid", "yellow", -1, "solid_yellow"),
+        ("solid solid", "yellow", 0, "double_yellow"),
+        ("solid broken", "yellow", 0, "solid_broken_yellow"),  # centre lane: listed left to right
+        ("solid broken", "yellow", -1, "solid_broken_yellow"),  # right lane: inside (left) first
+        ("solid broken", "yellow", 2, "broken_solid_yellow"),  # left lane: inside is on the right
+        ("broken solid", "yellow", 0, "broken_solid_yellow"),
+        ("solid", "standard", 1, "solid_white"),
+        ("solid solid", "white", 0, "solid_white"),
+        ("broken broken", "yellow", 0, "broken_yellow"),
+        ("solid solid solid", "white", 0, None),
+    ],
+)
+def test_marking_kind_keeps_colour_and_the_side_of_each_line(mark_type, color, lane_id, kind):
+    assert marking_kind(mark_type, color, lane_id) == kind
 
 
 def test_degenerate_sections_are_bridged():

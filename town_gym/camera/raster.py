@@ -30,7 +30,7 @@ from typing import Any
 import numba
 import numpy as np
 
-RASTER_VERSION = 2
+RASTER_VERSION = 3
 CACHE_KEEP_PER_TOWN = 3  # cached rasters kept per town name (other parameters or older geometry)
 
 _SURFACES = (
@@ -46,7 +46,7 @@ _SURFACES = (
     "bridge",
     "other_surface",
 )
-_MARKINGS = ("broken_white", "solid_white", "double_yellow", "stop_line", "crosswalk")
+_MARKINGS = ("broken_white", "solid_white", "double_yellow", "solid_yellow", "broken_yellow", "stop_line", "crosswalk")
 _STRUCTURES = ("building", "barrier", "tunnel_wall", "pole", "pillar", "wall", "other_structure")
 GROUND_CLASSES: tuple[str, ...] = ("offroad",) + _SURFACES + _MARKINGS + _STRUCTURES
 """Ground classes of the raster, in index order (0 ``offroad``: terrain outside every surface).
@@ -133,6 +133,14 @@ def cache_dir() -> Path:
     root = os.environ.get("TOWN_GYM_CACHE")
     base = Path(root) if root else Path.home() / ".cache" / "town_gym"
     return base / "raster"
+
+
+_TWO_LINES = {
+    "double_yellow": ("double_yellow", "double_yellow"),
+    "solid_broken_yellow": ("solid_yellow", "broken_yellow"),
+    "broken_solid_yellow": ("broken_yellow", "solid_yellow"),
+}
+"""The raster classes of a two-line marking's left and right lines (``town.TWO_LINE_MARKINGS``)."""
 
 
 def _class_of(kind: str, default: str) -> int:
@@ -316,9 +324,10 @@ def paint_level0(town: Any, params: RasterParams) -> tuple[np.ndarray, float, fl
         if len(pts) < 2:
             continue
         width = float(m.width)
-        if m.kind == "double_yellow":
+        if m.kind in _TWO_LINES:
             line = width / 3.0
-            for off in (-line, line):
+            for off, kind in zip((line, -line), _TWO_LINES[m.kind], strict=True):  # left, then right
+                on, gap = (params.dash_length, params.gap_length) if kind.startswith("broken") else (1.0, 0.0)
                 _draw_polyline(
                     img,
                     x0,
@@ -326,12 +335,13 @@ def paint_level0(town: Any, params: RasterParams) -> tuple[np.ndarray, float, fl
                     res,
                     np.ascontiguousarray(_offset_polyline(pts, off)),
                     max(line / 2.0, min_half),
-                    CLASS_INDEX["double_yellow"],
-                    1.0,
-                    0.0,
+                    CLASS_INDEX[kind],
+                    on,
+                    gap,
                 )
         else:
-            on, off = (params.dash_length, params.gap_length) if m.kind == "broken_white" else (1.0, 0.0)
+            broken = m.kind.startswith("broken")
+            on, off = (params.dash_length, params.gap_length) if broken else (1.0, 0.0)
             _draw_polyline(
                 img, x0, y0, res, pts, max(width / 2.0, min_half), _class_of(m.kind, "solid_white"), on, off
             )

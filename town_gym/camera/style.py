@@ -125,6 +125,8 @@ def _ground(**over: RGB) -> tuple[tuple[str, RGB], ...]:
         "broken_white": (235, 235, 230),
         "solid_white": (235, 235, 230),
         "double_yellow": (230, 190, 40),
+        "solid_yellow": (230, 190, 40),
+        "broken_yellow": (230, 190, 40),
         "stop_line": (240, 240, 235),
         "crosswalk": (235, 235, 230),
         "building": (150, 140, 130),

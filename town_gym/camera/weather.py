@@ -23,7 +23,8 @@ ROAD_LIKE = ("road", "shoulder", "parking", "bridge")
 """Ground classes that darken and reflect when wet (asphalt and concrete decks)."""
 WET_REFLECTIVITY = {"road": 1.0, "shoulder": 0.9, "parking": 0.9, "bridge": 0.8, "sidewalk": 0.35,
                     "plaza": 0.35, "curb": 0.2, "broken_white": 0.5, "solid_white": 0.5,
-                    "double_yellow": 0.5, "stop_line": 0.5, "crosswalk": 0.5}
+                    "double_yellow": 0.5, "solid_yellow": 0.5, "broken_yellow": 0.5, "stop_line": 0.5,
+                    "crosswalk": 0.5}
 """Share of the mirror reflection each ground class shows when wet (0: none)."""
 
 

@@ -39,7 +39,7 @@ from town_gym.opendrive.parser import parse_opendrive, read_xodr
 from town_gym.opendrive.scenery import STYLES, SceneryStyle
 from town_gym.town import Town
 
-CONVERTER_VERSION = 1  # bump whenever the converted network or town would change
+CONVERTER_VERSION = 2  # bump whenever the converted network or town would change
 ATTRIBUTION = "CARLA Simulator, Computer Vision Center (CVC), UAB"
 CARLA_DOMAIN_LABELS: dict[str, int] = {"Town05": 0, "Town06": 1}  # the paper's source towns
 PACKAGE_DATA = Path(__file__).resolve().parent / "data"

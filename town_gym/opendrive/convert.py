@@ -7,10 +7,11 @@
   (:data:`SURFACE_OF_LANE_TYPE`), painted first; the graph lanes are painted last as ``road`` (or
   ``parking``), so the overlapping connecting roads of a junction never show a sidewalk on the
   carriageway. A ``curb`` road mark becomes a ``curb`` strip of its width.
-- **Markings:** road marks by type and colour (:func:`marking_kind`). The town's marking kinds
-  are ``solid_white``, ``broken_white`` and ``double_yellow``: every yellow mark with a solid line
-  is drawn as ``double_yellow``, a broken yellow line as ``broken_white`` (the colour is lost),
-  a double white line as ``solid_white``.
+- **Markings:** road marks by type and colour (:func:`marking_kind`): single white and yellow
+  lines, solid or broken, keep both; two yellow lines are ``double_yellow`` or, with one broken,
+  ``solid_broken_yellow`` / ``broken_solid_yellow`` on the side OpenDRIVE gives it. A double
+  white line is drawn as one ``solid_white`` line and ``broken broken`` as one broken line
+  (neither occurs in CARLA's Town01-07).
 - **Structures:** the files have no objects; buildings and street-light poles are generated from
   the road layout in the town's style (:mod:`town_gym.opendrive.scenery`). **Ceilings:** none
   (decks are told apart by height in the lane look-up, ``Town.lane_heights``; the camera does
@@ -25,7 +26,7 @@ import numpy as np
 
 from town_gym.opendrive.network import TOWN_LANE_TYPES, OpenDriveNetwork
 from town_gym.opendrive.scenery import SceneryStyle, generate_scenery, scenery_seed
-from town_gym.town import Ceiling, Marking, Surface, Town, ccw
+from town_gym.town import TWO_LINE_MARKINGS, Ceiling, Marking, Surface, Town, ccw
 
 SURFACE_OF_LANE_TYPE: dict[str, str] = {
     "sidewalk": "sidewalk",
@@ -53,19 +54,24 @@ DECK_DEPTH = 1.0  # m from a deck's road surface down to its underside
 DECK_VERTEX_SPACING = 3.0  # m between a ceiling's vertices along the deck (chord error < 3 cm at 40 m radius)
 
 
-def marking_kind(mark_type: str, color: str) -> str | None:
+def marking_kind(mark_type: str, color: str, lane_id: int = 0) -> str | None:
     """The town marking kind of an OpenDRIVE road mark, or None for no painted line (``none``, ``curb``).
 
     Args:
-        mark_type: OpenDRIVE ``roadMark/@type`` (``"solid"``, ``"broken"``, ``"solid solid"``, ...).
+        mark_type: OpenDRIVE ``roadMark/@type`` (``"solid"``, ``"broken"``, ``"solid broken"``, ...).
         color: OpenDRIVE ``roadMark/@color`` (``"white"``, ``"yellow"``, ``"standard"``, ...).
+        lane_id: the lane that carries the mark. OpenDRIVE lists the lines of a two-line mark from
+            the inside out, and on the centre lane (0) from left to right; the town kind names the
+            left line first, looking along increasing ``s``, so a left lane's (id > 0) are swapped.
     """
     parts = mark_type.split()
-    if not parts or any(p not in ("solid", "broken") for p in parts):
+    if not parts or len(parts) > 2 or any(p not in ("solid", "broken") for p in parts):
         return None
-    if color == "yellow":
-        return "double_yellow" if "solid" in parts else "broken_white"
-    return "solid_white" if "solid" in parts else "broken_white"
+    colour = "yellow" if color == "yellow" else "white"
+    if len(parts) == 1 or colour == "white" or parts == ["broken", "broken"]:
+        return ("solid_" if "solid" in parts else "broken_") + colour
+    left, right = parts if lane_id <= 0 else parts[::-1]
+    return "double_yellow" if left == right else f"{left}_{right}_yellow"
 
 
 def build_opendrive_town(
@@ -108,10 +114,10 @@ def build_opendrive_town(
         if m.mark.type == "curb":
             polys["curb"].append(_strip(m.points, 0.5 * width))
             continue
-        kind = marking_kind(m.mark.type, m.mark.color)
+        kind = marking_kind(m.mark.type, m.mark.color, m.key[2])
         if kind is None or len(m.points) < 2:
             continue
-        if kind == "double_yellow":
+        if kind in TWO_LINE_MARKINGS:
             width = 3.0 * width  # two lines of the mark's width and a gap of the same
         markings.append(Marking(kind, m.points, float(width)))
     surfaces = [Surface(kind, p) for kind in _PAINT_ORDER for p in polys[kind]]
