@@ -43,7 +43,12 @@ def main() -> None:
         "--train-ratio", type=float, default=None, help="replayed steps per env step (default: the preset's)"
     )
     p.add_argument("--eval-freq", type=int, default=2000, help="env steps between evaluations")
-    p.add_argument("--eval-episodes", type=int, default=5)
+    p.add_argument(
+        "--eval-episodes",
+        type=int,
+        default=10,
+        help="episodes per evaluation (as many as the final one: --stop-at decides on the same evidence)",
+    )
     p.add_argument("--stop-at", type=float, default=None, help="stop once the eval mean return reaches this")
     p.add_argument("--out", type=Path, default=Path("runs/dreamer_cartpole"))
     p.add_argument("--png", type=Path, default=None, help="also save the curve here")

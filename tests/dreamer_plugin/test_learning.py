@@ -2,8 +2,9 @@
 
 Budget: at most 20,000 env steps at the preset's own train_ratio 512 (one update of 16 x 32
 steps per env step after the 1,024-step prefill: at most about 19,000 updates), one torch thread.
-Training stops once a 5-episode evaluation reaches 450; the final 10-episode mean must be at least
-450, on each of 3 seeds (the recorded runs and wall times are in docs/dreamer.md: about 45 minutes
+Training stops once a 10-episode evaluation reaches 450 (a 5-episode one stopped seed 1 at 458,
+and its final 10 episodes then averaged 436); the final 10-episode mean must be at least 450, on
+each of 3 seeds (the recorded runs and wall times are in docs/dreamer.md: about 45 minutes
 of one core per seed).
 """
 
@@ -25,7 +26,7 @@ def test_debug_size_learns_cartpole(seed):
     eval_env = Monitor(gym.make("CartPole-v1"))
     stop = StopTrainingOnRewardThreshold(450, verbose=0)
     model.learn(
-        20_000, callback=EvalCallback(eval_env, eval_freq=2000, n_eval_episodes=5, callback_on_new_best=stop)
+        20_000, callback=EvalCallback(eval_env, eval_freq=2000, n_eval_episodes=10, callback_on_new_best=stop)
     )
     mean, _ = evaluate_policy(model, eval_env, n_eval_episodes=10, deterministic=True)
     assert mean >= 450, f"seed {seed}: mean return {mean:.0f} after {model.num_timesteps} env steps"
