@@ -248,6 +248,63 @@ def shifted_env(cfg: Mapping[str, Any], shift: Mapping[str, Any]) -> dict[str, A
     return env
 
 
+def describe_space(space: gym.Space) -> str:
+    """A one-line sketch of an observation space: ``{camera: 64x64x3 uint8, command: 5 float32}``."""
+    if isinstance(space, gym.spaces.Dict):
+        return "{" + ", ".join(f"{k}: {describe_space(s)}" for k, s in space.spaces.items()) + "}"
+    shape = getattr(space, "shape", None)
+    if shape is None:
+        return type(space).__name__
+    return f"{'x'.join(str(n) for n in shape) or 'scalar'} {getattr(space, 'dtype', '')}".strip()
+
+
+def agent_view(space: gym.Space) -> gym.Space:
+    """``space`` as SB3 hands it to a model: channel-last images turned channel-first.
+
+    SB3 (and ``dreamer_plugin``, which wraps envs the same way) puts every channel-last image
+    env, or image key of a Dict, behind ``VecTransposeImage``, so a saved model's space is the
+    env's with those images transposed.
+    """
+    from stable_baselines3.common.preprocessing import is_image_space, is_image_space_channels_first
+    from stable_baselines3.common.vec_env import VecTransposeImage
+
+    if isinstance(space, gym.spaces.Dict):
+        return gym.spaces.Dict({k: agent_view(s) for k, s in space.spaces.items()})
+    if is_image_space(space) and not is_image_space_channels_first(space):
+        return VecTransposeImage.transpose_space(space)
+    return space
+
+
+def check_observation_space(
+    trained: gym.Space, env_space: gym.Space, shift: Mapping[str, Any] | None = None
+) -> None:
+    """Reject an evaluation env whose observations the checkpoint cannot read.
+
+    A held-out shift changes the world (weather, traffic, start noise), not what the agent sees:
+    a shift of ``observation``, ``route_commands`` or the camera size would hand the policy
+    observations of another shape (a ``Dict`` with a ``command`` key where it learnt from an
+    image alone, or the reverse), which SB3 and the learner fail on deep in ``predict``.
+
+    Args:
+        trained: the loaded model's ``observation_space``.
+        env_space: the evaluation env's ``observation_space``.
+        shift: the evaluation's ``{"<env key>": value}`` shift (named in the message).
+
+    Raises:
+        ConfigError: the spaces differ (beyond SB3's image transpose).
+    """
+    from cli.checks import ConfigError
+
+    if trained == env_space or trained == agent_view(env_space):
+        return
+    cause = f"shift {shift_label(shift)}" if shift else "the run's env settings"
+    raise ConfigError(
+        f"{cause}: the evaluation env observes {describe_space(env_space)}, but the checkpoint was "
+        f"trained on {describe_space(trained)}; a shift may change the world (weather, traffic, start "
+        "noise), not the observation (observation, route_commands, camera size)"
+    )
+
+
 def env_start_noise(env: gym.Env) -> dict[str, float]:
     """The start-pose noise settings of an environment (m, m, rad), as its config holds them."""
     cfg = env.unwrapped.config
@@ -428,6 +485,9 @@ def evaluate_run(
     env = make_eval_env(cfg, shift)  # a bad shift fails here, before the model loads
     try:
         actor, step = load_selected_actor(rd, cfg, device=device, deterministic=deterministic)
+        model = getattr(actor, "model", None)
+        if model is not None:  # the follower reads the env, not an observation
+            check_observation_space(model.observation_space, env.observation_space, shift)
     except BaseException:
         env.close()
         raise

@@ -19,8 +19,10 @@ The six fixed routes R0-R5 of a town are one task each; route-conditioned agents
 
 Every draw comes from the generator passed in (the env's seeded ``np_random``), so a reset seed
 gives the same route. Sampled routes follow the route rules 1 and 2 of ``docs/routes.md``
-(length, steering), not the difficulty checks 3-4 (no constant action or random policy
-completes them), which are run only for the fixed routes. They are named ``"random"``.
+(length, steering) by construction, and pass the difficulty bound of rules 3-4 as measured on a
+seeded sample (``tests/town_gym/test_random_routes.py``: on 30 sampled routes per built-in town
+no constant action of the 147 and no uniformly random policy reaches a goal). They are named
+``"random"``.
 """
 
 from __future__ import annotations

@@ -6,8 +6,10 @@ from collections import deque
 import gymnasium as gym
 import numpy as np
 import pytest
+from test_route_difficulty import LIMIT_PCT, rd  # tests/town_gym is on the pytest path (pyproject)
 
 import town_gym  # noqa: F401
+from town_gym.actions import N_ACTIONS, STEER_BINS, control_to_index
 from town_gym.config import make_config
 from town_gym.follower import RouteFollower
 from town_gym.layouts import TOWN_NAMES, get_town
@@ -116,3 +118,57 @@ def test_follower_completes_sampled_routes(town_name):
                 break
         ep = info["episode_metrics"]
         assert ep["termination"] == "goal" and ep["collisions"] == 0, (seed, env.unwrapped.route.lanes, ep)
+
+
+# ---- task difficulty (docs/routes.md rules 3-4) on a fixed seeded set of sampled routes -------------
+# The fixed routes' checks and bound (test_route_difficulty.py, examples/route_difficulty.py): no
+# constant action and no uniformly random policy completes more than LIMIT_PCT % of the episodes.
+# ``rd.drive(env, None, ...)`` resets with no route option, so the env samples the route from the
+# reset seed: every action of one seed drives the same sampled route.
+
+ROUTE_SEEDS_FAST = range(8)  # sampled routes per town in the default run (both checks)
+ROUTE_SEEDS_SLOW = range(30)  # -m slow: every constant action and the random policy on each
+MOVING_ACTIONS = [control_to_index(s, t, 0.0) for s in STEER_BINS for t in (0.5, 1.0)]
+"""Half and full throttle at every steering bin: the lines and circles a constant action drives."""
+
+
+@pytest.fixture(scope="module", params=TOWN_NAMES)
+def random_env(request):
+    return rd.state_env(request.param, routes="random")
+
+
+def _constant_wins(env, seeds, actions):
+    """``(seed, action)`` pairs whose constant action reaches the goal of the seed's sampled route."""
+    wins, terms = [], set()
+    for seed in seeds:
+        for a in actions:
+            o = rd.drive(env, None, a, seed)
+            assert env.route.name == RANDOM_ROUTE_NAME
+            terms.add(o.termination)
+            if o.success:
+                wins.append((seed, rd.fmt_action(a), env.route.lanes))
+    return wins, terms
+
+
+def test_moving_constant_actions_fail_on_sampled_routes(random_env):
+    wins, terms = _constant_wins(random_env, ROUTE_SEEDS_FAST, MOVING_ACTIONS)
+    assert not wins, f"{random_env.config.towns}: constant actions reach sampled goals: {wins}"
+    assert terms & {"collision", "off_road", "wrong_lane"}  # the check sees real episodes
+
+
+def test_random_policy_fails_on_sampled_routes(random_env):
+    outs = [rd.drive(random_env, None, rd.random_policy(s), s) for s in ROUTE_SEEDS_FAST]
+    assert sum(o.success for o in outs) == 0, [o.termination for o in outs]
+    assert max(o.distance_m for o in outs) > 5.0  # it does drive
+
+
+@pytest.mark.slow
+def test_no_trivial_policy_completes_sampled_routes(random_env):
+    """All 147 constant actions and the random policy on 30 sampled routes per town, at most 5 %."""
+    n = len(ROUTE_SEEDS_SLOW)
+    wins = np.zeros(N_ACTIONS)
+    for seed in ROUTE_SEEDS_SLOW:
+        wins += [o.success for o in rd.constant_action_outcomes(random_env, None, seed)]
+    assert 100.0 * wins.max() / n <= LIMIT_PCT, (int(wins.argmax()), wins.max())
+    outs = [rd.drive(random_env, None, rd.random_policy(s), s) for s in ROUTE_SEEDS_SLOW]
+    assert rd.success_pct(outs) <= LIMIT_PCT
