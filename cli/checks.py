@@ -168,3 +168,43 @@ def check_config_values(cls: type, values: Mapping[str, Any], prefix: str, where
                 f"{prefix}.{name}={value!r} ({type(value).__name__}) does not fit {cls.__name__}.{name}: "
                 f"expected {_type_name(hint)}; check {where}"
             )
+
+
+#: Smallest image side SB3's NatureCNN accepts, px: its 8/4, 4/2 and 3/1 convolutions leave 1 x 1.
+NATURE_CNN_MIN_PX = 36
+
+
+def check_sb3_image_size(space: Any, policy: str, algo_kwargs: Mapping[str, Any]) -> None:
+    """Reject images too small for SB3's NatureCNN before a run starts.
+
+    SB3's ``CnnPolicy`` runs NatureCNN on the image, and ``MultiInputPolicy`` (a ``Dict``
+    observation, such as the camera with route commands) on every image key; a smaller image
+    fails inside torch with a kernel-size message that names neither the setting nor the fix.
+    A ``policy_kwargs`` with a ``features_extractor_class`` of its own is left alone.
+
+    Args:
+        space: the training env's observation space.
+        policy: the SB3 policy name the run uses.
+        algo_kwargs: the algorithm's constructor keywords.
+
+    Raises:
+        ConfigError: an image key smaller than :data:`NATURE_CNN_MIN_PX` on a side.
+    """
+    from gymnasium import spaces
+    from stable_baselines3.common.preprocessing import is_image_space, is_image_space_channels_first
+
+    kwargs = algo_kwargs.get("policy_kwargs") or {}
+    if not policy.startswith(("Cnn", "MultiInput")) or "features_extractor_class" in kwargs:
+        return
+    items = space.spaces.items() if isinstance(space, spaces.Dict) else [("image", space)]
+    for key, sub in items:
+        if not is_image_space(sub):
+            continue
+        h, w = sub.shape[1:] if is_image_space_channels_first(sub) else sub.shape[:2]
+        if min(h, w) < NATURE_CNN_MIN_PX:
+            prefix = "env.camera.birdview_" if key == "birdview" else "env.camera."
+            raise ConfigError(
+                f"the {key!r} observation is {w} x {h} px, too small for SB3's NatureCNN ({policy}), "
+                f"which needs at least {NATURE_CNN_MIN_PX} x {NATURE_CNN_MIN_PX}; set "
+                f"{prefix}width and {prefix}height to {NATURE_CNN_MIN_PX} or more (preset cpu_camera: 64)"
+            )

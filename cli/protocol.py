@@ -34,7 +34,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from cli import environment, registry, resume
-from cli.checks import ConfigError, check_algo_kwargs, check_device, check_seed
+from cli.checks import ConfigError, check_algo_kwargs, check_device, check_sb3_image_size, check_seed
 from cli.evaluation import EpisodeSpec, ModelActor, aggregate, run_episodes, set_torch_threads
 from cli.rundir import RunDir, atomic_write_csv, atomic_write_json, atomic_write_yaml, read_run_file
 
@@ -205,6 +205,8 @@ def make_run_config(
     env_probe = environment.make_env(environment.SOURCE_ENV_ID, env_kwargs, training=True)
     try:
         policy = registry.choose_policy(cls, env_probe.observation_space)
+        if spec.source == "builtin":  # SB3's own networks (a plugin builds its encoders itself)
+            check_sb3_image_size(env_probe.observation_space, policy, algo_kwargs)
     finally:
         env_probe.close()
     return RunConfig(

@@ -102,3 +102,16 @@ def test_ppo_multi_input_policy_reads_the_command(tmp_path):
                   for o in (obs, other)]
     assert not torch.allclose(*logits)  # the action distribution depends on the command
     _eval_and_reject_observation_shift(out)
+
+
+@pytest.mark.parametrize("observation", ["camera", "birdview"])
+def test_an_image_too_small_for_sb3_is_one_line_before_any_file(tmp_path, observation):
+    out = tmp_path / "ppo"
+    prefix = "birdview_" if observation == "birdview" else ""
+    args = ["train", "--algo", "ppo", "--out", str(out), *TINY, *COMMANDS_ON,
+            "--set", f"env.observation={observation}", "--set", f"env.camera.{prefix}width=32"]
+    res = CliRunner().invoke(cli, args)
+    assert res.exit_code == 2 and "Traceback" not in res.output, res.output
+    line = next(ln for ln in res.output.splitlines() if ln.startswith("Error:"))
+    assert f"'{observation}' observation is 32 x 128 px" in line and f"env.camera.{prefix}width" in line
+    assert not out.exists()
