@@ -1,4 +1,4 @@
-"""Random routes: reachable over the lane links, within the route rules, seeded, drivable."""
+"""Random routes: reachable over the lane links, within the route rules, seeded, drivable, not trivial."""
 
 import math
 from collections import deque
