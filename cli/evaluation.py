@@ -280,8 +280,9 @@ def check_observation_space(
 ) -> None:
     """Reject an evaluation env whose observations the checkpoint cannot read.
 
-    A held-out shift changes the world (weather, traffic, start noise), not what the agent sees:
-    a shift of ``observation``, ``route_commands`` or the camera size would hand the policy
+    A held-out shift changes the world (weather, traffic, start noise), not what the agent reads:
+    a shift of ``observation``, ``route_commands`` or the camera size (and, for the ``state``
+    vector, of traffic or pedestrians, which add its road-user entries) would hand the policy
     observations of another shape (a ``Dict`` with a ``command`` key where it learnt from an
     image alone, or the reverse), which SB3 and the learner fail on deep in ``predict``.
 
@@ -300,8 +301,9 @@ def check_observation_space(
     cause = f"shift {shift_label(shift)}" if shift else "the run's env settings"
     raise ConfigError(
         f"{cause}: the evaluation env observes {describe_space(env_space)}, but the checkpoint was "
-        f"trained on {describe_space(trained)}; a shift may change the world (weather, traffic, start "
-        "noise), not the observation (observation, route_commands, camera size)"
+        f"trained on {describe_space(trained)}; a shift must keep the observation space (observation, "
+        "route_commands and the camera size change it; traffic and pedestrians add road users to the "
+        "state vector)"
     )
 
 
