@@ -19,6 +19,8 @@ from click.testing import CliRunner
 
 import town_gym  # noqa: F401  (registers the ids)
 from cli import registry
+from cli.checks import ConfigError, check_sb3_image_size
+from cli.evaluation import agent_view, check_observation_space
 from cli.main import cli
 from cli.rundir import RunDir
 from town_gym.route_commands import COMMAND_KEY, COMMANDS
@@ -115,3 +117,26 @@ def test_an_image_too_small_for_sb3_is_one_line_before_any_file(tmp_path, observ
     line = next(ln for ln in res.output.splitlines() if ln.startswith("Error:"))
     assert f"'{observation}' observation is 32 x 128 px" in line and f"env.camera.{prefix}width" in line
     assert not out.exists()
+
+
+def test_the_size_check_follows_natures_cnn_and_leaves_custom_extractors_alone():
+    def image(side, first=False):
+        return gym.spaces.Box(0, 255, (3, side, side) if first else (side, side, 3), np.uint8)
+
+    check_sb3_image_size(image(36), "CnnPolicy", {})  # NatureCNN's smallest input: 1 x 1 after its convs
+    check_sb3_image_size(gym.spaces.Dict(camera=image(36, first=True)), "MultiInputPolicy", {})
+    with pytest.raises(ConfigError, match="'image' observation is 35 x 35 px"):
+        check_sb3_image_size(image(35), "CnnPolicy", {})
+    custom = {"policy_kwargs": {"features_extractor_class": object}}
+    check_sb3_image_size(image(16), "CnnPolicy", custom)
+    check_sb3_image_size(image(16), "MlpPolicy", {})
+
+
+def test_the_observation_check_allows_the_transpose_only():
+    cam = gym.spaces.Box(0, 255, (32, 32, 3), np.uint8)
+    cmd = gym.spaces.Box(0.0, 1000.0, (5,), np.float32)
+    trained = agent_view(gym.spaces.Dict(camera=cam, command=cmd))
+    assert trained["camera"].shape == (3, 32, 32)
+    check_observation_space(trained, gym.spaces.Dict(camera=cam, command=cmd))
+    with pytest.raises(ConfigError, match=r"observes 32x32x3 uint8, but .* trained on \{camera: 3x32x32"):
+        check_observation_space(trained, cam, {"route_commands": False})
