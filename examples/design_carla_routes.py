@@ -1,6 +1,7 @@
 """Search a real CARLA town for routes under the issue-9 rules; write ``town_gym/routes/carla_townNN.yaml``.
 
     python examples/design_carla_routes.py Town03 [--write] [--seed 0] [--max-check 80]
+    python examples/design_carla_routes.py Town04 --noise-box --replace R0,R1 --enough 6 --write
 
 How the routes are found (``docs/opendrive.md``, "Routes"):
 
@@ -18,6 +19,12 @@ How the routes are found (``docs/opendrive.md``, "Routes"):
    when a candidate has one: none had in the files' runs), then spread over the town (start points
    40 m or more apart), lengths within 25 m of 130 m, then turn directions and kinds of junction not
    yet covered.
+   A route is only chosen when the six routes' mean length can still end within 115-145 m.
+4. **Replacing some routes** (``--replace R0,R3``): the other routes of the file stay as they are;
+   candidates that repeat one of them (same first and last lane) are dropped, the kept routes' tags
+   count as covered and their starts as taken, and the preferred length is the one that brings the
+   town's mean back towards 130 m. Candidates are checked nearest that length first, and
+   ``--enough N`` stops the checks once N have passed.
 
 Each route's tags and one-line description come from what it passes: junctions (their number of
 legs), turns, curves, the roundabout, raised lanes (3 m or more above the town's low roads),
@@ -35,6 +42,7 @@ import os
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,13 +50,23 @@ import numpy as np
 
 from town_gym.angles import wrap_angle
 from town_gym.opendrive.carla_towns import build_carla_town, get_carla_network, town_name
-from town_gym.routes import MAX_LENGTH, MIN_LENGTH, build_route, format_route_file, route_file
+from town_gym.routes import (
+    MAX_LENGTH,
+    MIN_LENGTH,
+    ROUTE_NAMES,
+    build_route,
+    format_route_file,
+    route_file,
+    route_table,
+)
 
 TURN_EVENT_DEG = 30.0  # deg: a junction passage or curve turning at least this much is a turn event
 LEAD_IN = (20.0, 40.0)  # m of lane before the first turn event where the start may lie
 LEAD_OUT = (30.0, 45.0)  # m after the last turn event where the goal may lie
 BRIDGE_HEIGHT = 3.0  # m: lanes this high above the town's low roads (5th percentile) are tagged elevated
 HIGHWAY_LANES = 3  # driving lanes one way from which a road is a highway
+MEAN_LENGTH = 130.0  # m: the mean route length a town's six routes aim at (issue 9: "mean near 130 m")
+MEAN_RANGE = (115.0, 145.0)  # m: the mean length a choice keeps to (the tests allow 110-150 m)
 
 #: Features a town's routes must visit: name -> (centre x, y, radius), metres.
 FEATURES: dict[str, dict[str, tuple[float, float, float]]] = {
@@ -352,24 +370,56 @@ def check(
         driver._refs.clear()
 
 
-def choose(carla: str, passed: list[tuple[Candidate, dict]], n: int = 6) -> list[tuple[Candidate, dict]]:
-    """Six routes for coverage: required tags, then new tags, then spread (see the module docstring)."""
+def choose(
+    carla: str,
+    passed: list[tuple[Candidate, dict]],
+    n: int = 6,
+    kept: Sequence[dict] = (),
+    kept_length: float = 0.0,
+) -> list[tuple[Candidate, dict]]:
+    """Routes for coverage: required tags, then new tags, then spread (see the module docstring).
+
+    Args:
+        carla: the CARLA town name.
+        passed: the candidates that passed the rules, with their file entries.
+        n: how many to choose.
+        kept: file entries of routes that stay (``--replace``): their tags count as covered and
+            their start points as taken.
+        kept_length: the kept routes' total length, m. A candidate is only chosen when the six
+            routes' mean can still end within :data:`MEAN_RANGE`; lengths near the one that
+            brings the mean to :data:`MEAN_LENGTH` are preferred.
+    """
     need = list(REQUIRED_TAGS.get(carla, ()))
     chosen: list[tuple[Candidate, dict]] = []
     pool = list(passed)
-    while pool and len(chosen) < n:
-        have = {t for c, _ in chosen for t in c.tags}
-        starts = [np.array([s["start"]["x"], s["start"]["y"]]) for _, s in chosen]
+    total = len(kept) + n
 
-        def score(item, have=have, starts=starts):
+    def admissible(item) -> bool:
+        rest = sorted(c.length for c, _ in pool if c is not item[0])[: n - len(chosen) - 1]
+        rest_long = sorted((c.length for c, _ in pool if c is not item[0]), reverse=True)
+        low = kept_length + sum(c.length for c, _ in chosen) + item[0].length
+        high = low + sum(rest_long[: n - len(chosen) - 1])
+        return low + sum(rest) <= MEAN_RANGE[1] * total and high >= MEAN_RANGE[0] * total
+
+    while pool and len(chosen) < n:
+        left = n - len(chosen)
+        target = (MEAN_LENGTH * total - kept_length - sum(c.length for c, _ in chosen)) / left
+        have = {t for c, _ in chosen for t in c.tags} | {t for s in kept for t in s["tags"]}
+        starts = [np.array([s["start"]["x"], s["start"]["y"]]) for s in [*kept, *(s for _, s in chosen)]]
+
+        def score(item, have=have, starts=starts, target=target):
             c, s = item
             req = sum(t in c.tags and t not in have for t in need)
             new = len(set(c.tags) - have)
             p = np.array([s["start"]["x"], s["start"]["y"]])
             far = min((float(np.hypot(*(p - q))) for q in starts), default=1e3)
-            return (req, min(far, 120.0) // 40.0, abs(c.length - 130.0) <= 25.0, new, -abs(c.length - 130.0))
+            near = abs(c.length - target)
+            return (req, min(far, 120.0) // 40.0, near <= 25.0, new, -near)
 
-        best = max(pool, key=score)
+        ok = [item for item in pool if admissible(item)]
+        if not ok:
+            break
+        best = max(ok, key=score)
         chosen.append(best)
         pool.remove(best)
     return chosen
@@ -382,7 +432,19 @@ def main(argv=None) -> int:
     p.add_argument("--max-check", type=int, default=60, help="candidates checked in the environment")
     p.add_argument("--write", action="store_true", help="write town_gym/routes/carla_townNN.yaml")
     p.add_argument("--noise-box", action="store_true", help="model-free check from the start-noise box too")
+    p.add_argument(
+        "--enough", type=int, default=0, help="stop checking once this many candidates passed (0: check all)"
+    )
+    p.add_argument(
+        "--replace",
+        default="",
+        help="comma-separated routes of the town's file to replace (e.g. R0,R3); the others stay as they are",
+    )
     args = p.parse_args(argv)
+    replace = [r for r in args.replace.split(",") if r]
+    bad = [r for r in replace if r not in ROUTE_NAMES]
+    if bad:
+        p.error(f"--replace {args.replace!r}: {bad} are not route names (use {', '.join(ROUTE_NAMES)})")
     rd = _route_difficulty()
     rng = np.random.default_rng(args.seed)
     t0 = time.perf_counter()
@@ -393,12 +455,21 @@ def main(argv=None) -> int:
     uniq = {}
     for c in cands:
         uniq.setdefault((c.lanes[0], c.lanes[-1]), c)
-    cands = list(uniq.values())
+    # --replace: the routes that stay, and no candidate that repeats one of them
+    kept = {r: s for r, s in route_table(searcher.name).items() if r not in replace} if replace else {}
+    taken = {(tuple(s["lanes"][0]), tuple(s["lanes"][-1])) for s in kept.values()}
+    cands = [c for k, c in uniq.items() if (tuple(k[0]), tuple(k[1])) not in taken]
+    slots = replace or list(ROUTE_NAMES)
+    kept_length = sum(build_route(searcher.town, r, s).length for r, s in kept.items())
+    target = (MEAN_LENGTH * len(ROUTE_NAMES) - kept_length) / len(slots)
+    target = min(max(target, MIN_LENGTH + 2.0), MAX_LENGTH - 2.0)
     rng.shuffle(cands)
     need = REQUIRED_TAGS.get(args.town, ())
-    cands.sort(key=lambda c: -sum(t in c.tags for t in need))
+    # required tags first, then (in 10 m steps) lengths near the target, so --enough keeps those
+    cands.sort(key=lambda c: (-sum(t in c.tags for t in need), round(abs(c.length - target) / 10.0)))
     print(
-        f"{searcher.name}: {len(seqs)} sequences, {len(cands)} candidates ({time.perf_counter() - t0:.0f} s)"
+        f"{searcher.name}: {len(seqs)} sequences, {len(cands)} candidates, target length {target:.0f} m "
+        f"({time.perf_counter() - t0:.0f} s)"
     )
     from town_gym.env import TownDrivingEnv
 
@@ -417,18 +488,21 @@ def main(argv=None) -> int:
         print(f"  C{i}: {c.length:.0f} m {c.tags} {'PASS' if ok else why}", flush=True)
         if ok:
             passed.append((c, spec))
-    chosen = choose(args.town, passed)
+            if len(passed) == args.enough:
+                break
+    chosen = choose(args.town, passed, len(slots), list(kept.values()), kept_length)
     print(f"{len(passed)} passed; chosen ({time.perf_counter() - t0:.0f} s):")
-    for k, (c, _) in enumerate(chosen):
-        print(f"  R{k}: {c.length:.0f} m {c.tags}: {c.description}")
+    for r, (c, _) in zip(slots, chosen, strict=False):  # chosen may fall short: reported below
+        print(f"  {r}: {c.length:.0f} m {c.tags}: {c.description}")
     if args.write:
-        if len(chosen) < 6:
-            print("error: fewer than 6 routes passed; raise --max-check", file=sys.stderr)
+        if len(chosen) < len(slots):
+            print(f"error: fewer than {len(slots)} routes passed; raise --max-check", file=sys.stderr)
             return 1
         town = searcher.town
-        routes = {
-            f"R{k}": build_route(town, f"R{k}", s, check_waypoints=False) for k, (_, s) in enumerate(chosen)
-        }
+        new = dict(zip(slots, (s for _, s in chosen), strict=True))
+        routes = {r: build_route(town, r, kept[r]) for r in kept}  # kept ones: waypoints checked
+        routes |= {r: build_route(town, r, s, check_waypoints=False) for r, s in new.items()}
+        routes = {r: routes[r] for r in ROUTE_NAMES}
         path = route_file(searcher.name)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.name)
         with os.fdopen(fd, "w", encoding="utf-8") as f:

@@ -7,72 +7,55 @@
 town: CarlaTown04
 routes:
   R0:
-    description: Northbound, a right turn at the cross junction, a right turn at the T junction, southbound.
-    tags: [highway, cross_junction, right_turn, t_junction]
-    start: {x: 314.24, y: 140.78, heading_deg: 89.49}
-    goal: {x: 381.5, y: 122.08}
-    lanes:
-    - [4.1L, 4.0L, 0]
-    - [4.0L, 417.1R, 0]
-    - [417.1R, 12.0R, 0]
-    - [12.0R, 12.1R, 0]
-    - [12.1R, 645.1R, 0]
-    - [645.1R, 645.2R, 0]
-    - [645.2R, 13.0R, 0]
-    - [13.0R, 13.1R, 0]
-    - [13.1R, 185.1R, 0]
-    - [185.1R, 185.2R, 0]
-    - [185.2R, 185.3R, 0]
-    - [185.3R, 185.4R, 0]
-    - [185.4R, 185.5R, 0]
-    - [185.5R, 185.6R, 0]
-    - [185.6R, 185.7R, 0]
-    - [185.7R, 14.0R, 0]
-    - [14.0R, 14.1R, 0]
-    - [14.1R, 610.1L, 0]
-    - [610.1L, 36.0R, 0]
-    - [36.0R, 36.1R, 3]
-    waypoints:
-    - [314.32, 150.78]
-    - [314.41, 160.78]
-    - [319.53, 168.53]
-    - [329.5, 168.78]
-    - [339.5, 168.72]
-    - [349.5, 168.67]
-    - [359.5, 168.61]
-    - [369.5, 168.55]
-    - [379.35, 167.61]
-    - [381.88, 158.64]
-    - [381.77, 148.65]
-    - [381.67, 138.65]
-    - [381.57, 128.65]
-  R1:
-    description: Southbound, a left turn at the cross junction, a left turn at the cross junction, northbound.
-    tags: [cross_junction, left_turn]
-    start: {x: 201.13, y: 280.18, heading_deg: -91.31}
-    goal: {x: 258.79, y: 288.1}
+    description: Southbound, a left turn at the cross junction, a right turn at the cross junction, southbound.
+    tags: [cross_junction, left_turn, right_turn]
+    start: {x: 201.17, y: 282.0, heading_deg: -91.31}
+    goal: {x: 255.04, y: 207.52}
     lanes:
     - [16.0R, 16.1R, 0]
     - [16.1R, 743.2L, 0]
     - [743.2L, 743.1L, 0]
     - [743.1L, 27.1L, 0]
     - [27.1L, 27.0L, 0]
-    - [27.0L, 86.1R, 0]
-    - [86.1R, 30.0R, 0]
-    - [30.0R, 30.1R, 0]
+    - [27.0L, 54.1L, 0]
+    - [54.1L, 29.1L, 0]
+    - [29.1L, 29.0L, 0]
     waypoints:
-    - [200.9, 270.18]
-    - [200.67, 260.19]
-    - [202.09, 250.49]
-    - [210.59, 245.92]
-    - [220.59, 245.97]
-    - [230.59, 246.04]
-    - [240.59, 246.11]
-    - [250.54, 246.7]
-    - [257.94, 252.92]
-    - [258.71, 262.82]
-    - [258.75, 272.82]
-    - [258.78, 282.82]
+    - [200.94, 272.0]
+    - [200.71, 262.01]
+    - [201.24, 252.09]
+    - [208.78, 246.15]
+    - [218.77, 245.96]
+    - [228.77, 246.03]
+    - [238.77, 246.1]
+    - [248.75, 245.95]
+    - [255.11, 239.12]
+    - [255.11, 229.12]
+    - [255.08, 219.12]
+  R1:
+    description: Southbound, a right turn at the cross junction, a left turn at the cross junction, southbound.
+    tags: [cross_junction, right_turn, left_turn]
+    start: {x: 255.27, y: 279.7, heading_deg: -90.18}
+    goal: {x: 199.42, y: 205.9}
+    lanes:
+    - [30.1L, 30.0L, 0]
+    - [30.0L, 84.1L, 0]
+    - [84.1L, 27.0R, 0]
+    - [27.0R, 27.1R, 0]
+    - [27.1R, 17.0R, 0]
+    - [17.0R, 17.1R, 0]
+    waypoints:
+    - [255.24, 269.7]
+    - [255.2, 259.7]
+    - [251.74, 250.99]
+    - [241.98, 249.62]
+    - [231.98, 249.55]
+    - [221.98, 249.48]
+    - [211.98, 249.41]
+    - [202.97, 245.86]
+    - [200.13, 236.57]
+    - [199.9, 226.57]
+    - [199.67, 216.58]
   R2:
     description: Westbound, a left turn at the cross junction, a 90 deg left curve, eastbound.
     tags: [cross_junction, left_turn, curve]
