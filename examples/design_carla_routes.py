@@ -104,8 +104,11 @@ class Candidate:
 class Searcher:
     """Candidate routes of one real town (see the module docstring)."""
 
-    def __init__(self, carla: str) -> None:
+    def __init__(
+        self, carla: str, lead_in: tuple[float, float] = LEAD_IN, lead_out: tuple[float, float] = LEAD_OUT
+    ) -> None:
         self.carla = carla
+        self.lead_in, self.lead_out = lead_in, lead_out
         self.name = town_name(carla)
         self.town = build_carla_town(self.name)
         self.net = get_carla_network(carla)
@@ -157,7 +160,9 @@ class Searcher:
         """Lane sequences from a non-junction lane, long enough for a route (depth-first, shuffled)."""
         out = []
         starts = [
-            lid for lid in self.ids if self.junction[lid] == "-1" and self.length[lid] >= LEAD_IN[0] + 2.0
+            lid
+            for lid in self.ids
+            if self.junction[lid] == "-1" and self.length[lid] >= self.lead_in[0] + 2.0
         ]
         rng.shuffle(starts)
         per_start = max(20, limit // max(len(starts), 1))
@@ -171,7 +176,7 @@ class Searcher:
                 if (
                     len(seq) > 2
                     and self.junction[last] == "-1"
-                    and run + LEAD_IN[1] + LEAD_OUT[1] >= MIN_LENGTH
+                    and run + self.lead_in[1] + self.lead_out[1] >= MIN_LENGTH
                 ):
                     out.append(seq)
                     found += 1
@@ -209,13 +214,13 @@ class Searcher:
             return None
         if turning[-1][1] == len(seq) - 1 or turning[0][0] == 0:
             return None
-        lead = float(rng.uniform(*LEAD_IN))
+        lead = float(rng.uniform(*self.lead_in))
         # distance from the start of lane 0 to the first event
         before = sum(self.length[x] for x in seq[: turning[0][0]])
         s0 = max(2.5, before - lead)
         if s0 > self.length[first_lane] - 1.0:
             return None
-        tail = float(rng.uniform(*LEAD_OUT))
+        tail = float(rng.uniform(*self.lead_out))
         after_start = sum(self.length[x] for x in seq[turning[-1][1] + 1 : -1])
         s1 = tail - after_start
         if s1 < 0.0 or s1 > self.length[last_lane] - 10.0:
@@ -433,6 +438,22 @@ def main(argv=None) -> int:
     p.add_argument("--write", action="store_true", help="write town_gym/routes/carla_townNN.yaml")
     p.add_argument("--noise-box", action="store_true", help="model-free check from the start-noise box too")
     p.add_argument(
+        "--lead-in",
+        type=float,
+        nargs=2,
+        default=LEAD_IN,
+        metavar=("MIN", "MAX"),
+        help="m of lane before the first turn where the start may lie",
+    )
+    p.add_argument(
+        "--lead-out",
+        type=float,
+        nargs=2,
+        default=LEAD_OUT,
+        metavar=("MIN", "MAX"),
+        help="m after the last turn where the goal may lie",
+    )
+    p.add_argument(
         "--enough", type=int, default=0, help="stop checking once this many candidates passed (0: check all)"
     )
     p.add_argument(
@@ -448,7 +469,7 @@ def main(argv=None) -> int:
     rd = _route_difficulty()
     rng = np.random.default_rng(args.seed)
     t0 = time.perf_counter()
-    searcher = Searcher(args.town)
+    searcher = Searcher(args.town, tuple(args.lead_in), tuple(args.lead_out))
     seqs = searcher.sequences(rng, 20000)
     cands = [c for c in (searcher.candidate(s, rng) for s in seqs) if c is not None]
     # one candidate per (first lane, last lane): many sequences differ only inside a junction
