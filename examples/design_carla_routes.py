@@ -19,7 +19,8 @@ How the routes are found (``docs/opendrive.md``, "Routes"):
    when a candidate has one: none had in the files' runs), then spread over the town (start points
    40 m or more apart), lengths within 25 m of 130 m, then turn directions and kinds of junction not
    yet covered.
-   A route is only chosen when the six routes' mean length can still end within 115-145 m.
+   A route is only chosen when the six routes' mean length can still end within 115-145 m, and
+   not when its start and goal both lie within 20 m of another route's (the same route).
 4. **Replacing some routes** (``--replace R0,R3``): the other routes of the file stay as they are;
    candidates that repeat one of them (same first and last lane) are dropped, the kept routes' tags
    count as covered and their starts as taken, and the preferred length is the one that brings the
@@ -66,6 +67,7 @@ LEAD_OUT = (30.0, 45.0)  # m after the last turn event where the goal may lie
 BRIDGE_HEIGHT = 3.0  # m: lanes this high above the town's low roads (5th percentile) are tagged elevated
 HIGHWAY_LANES = 3  # driving lanes one way from which a road is a highway
 MEAN_LENGTH = 130.0  # m: the mean route length a town's six routes aim at (issue 9: "mean near 130 m")
+SAME_END = 20.0  # m: two routes whose starts and goals both lie this close are one route
 MEAN_RANGE = (115.0, 145.0)  # m: the mean length a choice keeps to (the tests allow 110-150 m)
 
 #: Features a town's routes must visit: name -> (centre x, y, radius), metres.
@@ -324,6 +326,15 @@ class Searcher:
         }
 
 
+def _repeats(spec: dict, ends: Sequence[tuple[dict, dict]]) -> bool:
+    """Whether a route's start and goal both lie within :data:`SAME_END` of another route's."""
+
+    def near(a: dict, b: dict) -> bool:
+        return math.hypot(a["x"] - b["x"], a["y"] - b["y"]) < SAME_END
+
+    return any(near(spec["start"], s) and near(spec["goal"], g) for s, g in ends)
+
+
 def _inside(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """Even-odd point-in-polygon test of each point, (N,) bool."""
     inside = np.zeros(len(pts), dtype=bool)
@@ -421,7 +432,8 @@ def choose(
             near = abs(c.length - target)
             return (req, min(far, 120.0) // 40.0, near <= 25.0, new, -near)
 
-        ok = [item for item in pool if admissible(item)]
+        ends = [(s["start"], s["goal"]) for s in [*kept, *(s for _, s in chosen)]]
+        ok = [item for item in pool if admissible(item) and not _repeats(item[1], ends)]
         if not ok:
             break
         best = max(ok, key=score)
@@ -460,6 +472,11 @@ def main(argv=None) -> int:
         "--replace",
         default="",
         help="comma-separated routes of the town's file to replace (e.g. R0,R3); the others stay as they are",
+    )
+    p.add_argument(
+        "--partial",
+        action="store_true",
+        help="with --replace: write the routes found even when fewer than asked; the rest stay as they are",
     )
     args = p.parse_args(argv)
     replace = [r for r in args.replace.split(",") if r]
@@ -516,9 +533,14 @@ def main(argv=None) -> int:
     for r, (c, _) in zip(slots, chosen, strict=False):  # chosen may fall short: reported below
         print(f"  {r}: {c.length:.0f} m {c.tags}: {c.description}")
     if args.write:
-        if len(chosen) < len(slots):
+        if len(chosen) < len(slots) and not args.partial:
             print(f"error: fewer than {len(slots)} routes passed; raise --max-check", file=sys.stderr)
             return 1
+        if len(chosen) < len(slots):
+            unfilled = slots[len(chosen) :]
+            kept |= {r: route_table(searcher.name)[r] for r in unfilled}
+            slots = slots[: len(chosen)]
+            print(f"warning: {', '.join(unfilled)} kept as they were (rerun for them)", file=sys.stderr)
         town = searcher.town
         new = dict(zip(slots, (s for _, s in chosen), strict=True))
         routes = {r: build_route(town, r, kept[r]) for r in kept}  # kept ones: waypoints checked

@@ -7,64 +7,54 @@
 town: CarlaTown06
 routes:
   R0:
-    description: Eastbound, a left turn at the T junction, a 37 deg left curve, a left turn at the T junction, westbound.
-    tags: [highway, t_junction, left_turn, curve]
-    start: {x: 104.73, y: -38.16, heading_deg: -0.34}
-    goal: {x: 90.14, y: 12.77}
-    lanes:
-    - [14.1R, 15.1R, 0]
-    - [15.1R, 491.1R, 0]
-    - [491.1R, 491.2R, 0]
-    - [491.2R, 47.0R, 0]
-    - [47.0R, 37.1L, 0]
-    - [37.1L, 37.0L, 0]
-    - [37.0L, 57.0R, 2]
-    - [57.0R, 57.1R, 0]
-    waypoints:
-    - [114.73, -38.22]
-    - [124.73, -38.26]
-    - [133.86, -34.8]
-    - [139.56, -26.64]
-    - [142.09, -17.02]
-    - [141.73, -7.04]
-    - [139.65, 2.73]
-    - [134.73, 11.12]
-    - [125.09, 12.89]
-    - [115.09, 12.86]
-    - [105.09, 12.82]
-  R1:
-    description: Eastbound, a right turn at the cross junction, a right turn at the cross junction, westbound.
+    description: Northbound, a right turn at the cross junction, eastbound.
     tags: [highway, cross_junction, right_turn]
-    start: {x: -47.76, y: -52.42, heading_deg: 0.02}
-    goal: {x: -53.16, y: -135.52}
+    start: {x: 9.41, y: -101.92, heading_deg: 90.49}
+    goal: {x: 60.25, y: -52.34}
     lanes:
-    - [13.0R, 13.1R, 3]
-    - [13.1R, 430.1R, 0]
-    - [430.1R, 430.2R, 0]
-    - [430.2R, 430.3R, 0]
-    - [430.3R, 65.0R, 0]
-    - [65.0R, 1.1L, 2]
-    - [1.1L, 1.0L, 2]
-    - [1.0L, 190.1R, 0]
-    - [190.1R, 190.2R, 0]
-    - [190.2R, 26.1L, 0]
-    - [26.1L, 25.1L, 2]
-    - [25.1L, 24.1L, 3]
+    - [1.1R, 65.0L, 2]
+    - [65.0L, 434.3L, 0]
+    - [434.3L, 434.2L, 0]
+    - [434.2L, 434.1L, 0]
+    - [434.1L, 14.0R, 0]
+    - [14.0R, 14.1R, 3]
+    - [14.1R, 15.1R, 4]
     waypoints:
-    - [-37.76, -52.41]
-    - [-27.76, -52.41]
-    - [-17.9, -53.35]
-    - [-12.93, -61.33]
-    - [-12.86, -71.33]
-    - [-12.77, -81.33]
-    - [-12.68, -91.33]
-    - [-12.6, -101.33]
-    - [-12.51, -111.33]
-    - [-12.32, -121.33]
-    - [-12.34, -131.29]
-    - [-20.62, -135.59]
-    - [-30.62, -135.57]
-    - [-40.62, -135.54]
+    - [9.32, -91.92]
+    - [9.24, -81.92]
+    - [9.15, -71.92]
+    - [9.07, -61.92]
+    - [12.88, -53.34]
+    - [22.72, -52.38]
+    - [32.72, -52.37]
+    - [42.72, -52.36]
+    - [52.72, -52.35]
+  R1:
+    description: Eastbound, a left turn at the T junction, a 77 deg left curve, westbound.
+    tags: [highway, t_junction, left_turn, curve]
+    start: {x: 615.0, y: -38.18, heading_deg: 0.03}
+    goal: {x: 563.76, y: 10.23}
+    lanes:
+    - [35.1R, 36.1R, 0]
+    - [36.1R, 4.1L, 4]
+    - [4.1L, 4.0L, 0]
+    - [4.0L, 53.1R, 0]
+    waypoints:
+    - [625.0, -38.17]
+    - [635.0, -38.17]
+    - [645.0, -38.16]
+    - [654.82, -37.49]
+    - [653.58, -27.93]
+    - [650.53, -18.41]
+    - [646.47, -9.29]
+    - [640.33, -1.42]
+    - [632.41, 4.63]
+    - [623.21, 8.47]
+    - [613.33, 9.87]
+    - [603.33, 9.94]
+    - [593.33, 10.02]
+    - [583.33, 10.09]
+    - [573.33, 10.16]
   R2:
     description: Eastbound, a 115 deg left curve, a left turn at the T junction, westbound.
     tags: [highway, curve, t_junction, left_turn]
@@ -93,30 +83,31 @@ routes:
     - [482.06, 10.49]
     - [472.06, 10.51]
   R3:
-    description: Northbound, a 77 deg left curve, westbound.
-    tags: [highway, curve]
-    start: {x: 658.86, y: -70.96, heading_deg: 89.38}
-    goal: {x: 569.51, y: 10.19}
+    description: Eastbound, a left turn at the T junction, a 37 deg left curve, a left turn at the T junction, westbound.
+    tags: [highway, t_junction, left_turn, curve]
+    start: {x: 100.31, y: -38.14, heading_deg: -0.35}
+    goal: {x: 86.5, y: 16.25}
     lanes:
-    - [5.1L, 5.0L, 0]
-    - [5.0L, 4.1L, 0]
-    - [4.1L, 4.0L, 0]
-    - [4.0L, 53.1R, 0]
+    - [14.1R, 15.1R, 0]
+    - [15.1R, 47.0R, 0]
+    - [47.0R, 37.1L, 1]
+    - [37.1L, 37.0L, 1]
+    - [37.0L, 57.0R, 3]
+    - [57.0R, 57.1R, 1]
     waypoints:
-    - [658.79, -60.96]
-    - [658.06, -50.99]
-    - [656.62, -41.1]
-    - [654.49, -31.33]
-    - [651.68, -21.73]
-    - [648.12, -12.39]
-    - [642.72, -4.01]
-    - [635.37, 2.73]
-    - [626.55, 7.39]
-    - [616.85, 9.67]
-    - [606.85, 9.92]
-    - [596.85, 9.99]
-    - [586.85, 10.06]
-    - [576.85, 10.14]
+    - [110.31, -38.2]
+    - [120.31, -38.24]
+    - [130.29, -37.92]
+    - [139.15, -33.89]
+    - [143.94, -25.17]
+    - [145.66, -15.36]
+    - [145.04, -5.39]
+    - [142.84, 4.35]
+    - [138.08, 12.94]
+    - [128.93, 16.4]
+    - [118.93, 16.37]
+    - [108.93, 16.33]
+    - [98.93, 16.3]
   R4:
     description: Northbound, a right turn at the cross junction, eastbound.
     tags: [highway, cross_junction, right_turn]
