@@ -109,34 +109,29 @@ routes:
     - [108.93, 16.33]
     - [98.93, 16.3]
   R4:
-    description: Northbound, a right turn at the cross junction, eastbound.
+    description: Eastbound, a right turn at the cross junction, southbound.
     tags: [highway, cross_junction, right_turn]
-    start: {x: 8.07, y: -197.19, heading_deg: 90.53}
-    goal: {x: 55.11, y: -136.16}
+    start: {x: -57.02, y: -250.19, heading_deg: 0.2}
+    goal: {x: -8.92, y: -297.28}
     lanes:
-    - [40.0R, 0.0R, 1]
-    - [0.0R, 0.1R, 1]
-    - [0.1R, 152.1R, 0]
-    - [152.1R, 152.2R, 0]
-    - [152.2R, 152.3R, 0]
-    - [152.3R, 152.4R, 0]
-    - [152.4R, 152.5R, 0]
-    - [152.5R, 152.6R, 0]
-    - [152.6R, 152.7R, 0]
-    - [152.7R, 152.8R, 0]
-    - [152.8R, 152.9R, 0]
-    - [152.9R, 41.0R, 0]
-    - [41.0R, 41.1R, 0]
+    - [20.0R, 20.1R, 3]
+    - [20.1R, 524.1R, 0]
+    - [524.1R, 524.2R, 0]
+    - [524.2R, 524.3R, 0]
+    - [524.3R, 524.4R, 0]
+    - [524.4R, 524.5R, 0]
+    - [524.5R, 524.6R, 0]
+    - [524.6R, 39.1L, 0]
+    - [39.1L, 39.0L, 2]
     waypoints:
-    - [7.98, -187.19]
-    - [7.89, -177.19]
-    - [7.79, -167.19]
-    - [7.68, -157.19]
-    - [7.44, -147.2]
-    - [11.51, -138.41]
-    - [20.94, -136.02]
-    - [30.94, -136.06]
-    - [40.94, -136.1]
+    - [-47.02, -250.15]
+    - [-37.02, -250.12]
+    - [-27.02, -250.08]
+    - [-17.02, -250.05]
+    - [-9.6, -254.77]
+    - [-9.41, -264.77]
+    - [-9.25, -274.76]
+    - [-9.1, -284.76]
   R5:
     description: Westbound, a left turn at the T junction, a 43 deg left curve, a left turn at the T junction, eastbound.
     tags: [highway, t_junction, left_turn, curve]
