@@ -19,13 +19,14 @@ How the routes are found (``docs/opendrive.md``, "Routes"):
    when a candidate has one: none had in the files' runs), then spread over the town (start points
    40 m or more apart), lengths within 25 m of 130 m, then turn directions and kinds of junction not
    yet covered.
-   A route is only chosen when the six routes' mean length can still end within 115-145 m, and
-   not when its start and goal both lie within 20 m of another route's (the same route).
 4. **Replacing some routes** (``--replace R0,R3``): the other routes of the file stay as they are;
    candidates that repeat one of them (same first and last lane) are dropped, the kept routes' tags
    count as covered and their starts as taken, and the preferred length is the one that brings the
    town's mean back towards 130 m. Candidates are checked nearest that length first, and
-   ``--enough N`` stops the checks once N have passed.
+   ``--enough N`` stops the checks once N have passed. A route is only chosen when the six
+   routes' mean length can still end within 115-145 m, and not when its start and goal both lie
+   within 20 m of another route's (the same route). ``--partial`` writes the routes found even
+   when fewer than asked (the other named routes stay as they are).
 
 Each route's tags and one-line description come from what it passes: junctions (their number of
 legs), turns, curves, the roundabout, raised lanes (3 m or more above the town's low roads),
@@ -401,9 +402,11 @@ def choose(
         n: how many to choose.
         kept: file entries of routes that stay (``--replace``): their tags count as covered and
             their start points as taken.
-        kept_length: the kept routes' total length, m. A candidate is only chosen when the six
-            routes' mean can still end within :data:`MEAN_RANGE`; lengths near the one that
-            brings the mean to :data:`MEAN_LENGTH` are preferred.
+        kept_length: the kept routes' total length, m. With ``kept``, a candidate is only chosen
+            when the six routes' mean can still end within :data:`MEAN_RANGE` and it does not
+            repeat a route (:func:`_repeats`), and lengths near the one that brings the mean to
+            :data:`MEAN_LENGTH` are preferred; without, the choice of the first search (lengths
+            near :data:`MEAN_LENGTH`), which the shipped files of the untouched towns came from.
     """
     need = list(REQUIRED_TAGS.get(carla, ()))
     chosen: list[tuple[Candidate, dict]] = []
@@ -420,6 +423,8 @@ def choose(
     while pool and len(chosen) < n:
         left = n - len(chosen)
         target = (MEAN_LENGTH * total - kept_length - sum(c.length for c, _ in chosen)) / left
+        if not kept:
+            target = MEAN_LENGTH
         have = {t for c, _ in chosen for t in c.tags} | {t for s in kept for t in s["tags"]}
         starts = [np.array([s["start"]["x"], s["start"]["y"]]) for s in [*kept, *(s for _, s in chosen)]]
 
@@ -433,7 +438,7 @@ def choose(
             return (req, min(far, 120.0) // 40.0, near <= 25.0, new, -near)
 
         ends = [(s["start"], s["goal"]) for s in [*kept, *(s for _, s in chosen)]]
-        ok = [item for item in pool if admissible(item) and not _repeats(item[1], ends)]
+        ok = [item for item in pool if admissible(item) and not _repeats(item[1], ends)] if kept else pool
         if not ok:
             break
         best = max(ok, key=score)
@@ -503,8 +508,10 @@ def main(argv=None) -> int:
     target = min(max(target, MIN_LENGTH + 2.0), MAX_LENGTH - 2.0)
     rng.shuffle(cands)
     need = REQUIRED_TAGS.get(args.town, ())
-    # required tags first, then (in 10 m steps) lengths near the target, so --enough keeps those
-    cands.sort(key=lambda c: (-sum(t in c.tags for t in need), round(abs(c.length - target) / 10.0)))
+    if kept:  # required tags first, then (in 10 m steps) lengths near the target, so --enough keeps those
+        cands.sort(key=lambda c: (-sum(t in c.tags for t in need), round(abs(c.length - target) / 10.0)))
+    else:
+        cands.sort(key=lambda c: -sum(t in c.tags for t in need))
     print(
         f"{searcher.name}: {len(seqs)} sequences, {len(cands)} candidates, target length {target:.0f} m "
         f"({time.perf_counter() - t0:.0f} s)"
