@@ -325,8 +325,13 @@ class TownDrivingEnv(gym.Env):
             ego.x, ego.y, ego.yaw, ego.length, ego.width, ego.corners())]
         if self.vehicles:
             lane = self.lane_state.lane if self.lane_state is not None else None
+            ex, ey = ego.x, ego.y
+            reach = 0.5 * math.hypot(ego.length, ego.width) + 0.01  # the ego's circumcircle (+ 1 cm)
             for other in self.vehicles:
-                if (abs(other.x - ego.x) < 8.0 and abs(other.y - ego.y) < 8.0 and boxes_overlap(ego, other)
+                dx, dy = other.x - ex, other.y - ey
+                # boxes whose circumcircles are apart cannot overlap: the exact test only for the others
+                r = reach + 0.5 * math.hypot(other.length, other.width)
+                if (dx * dx + dy * dy < r * r and boxes_overlap(ego, other)
                         and self.traffic.interacts(lane, other)):
                     hits.append((other.kind, other.id))
         return hits

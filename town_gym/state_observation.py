@@ -149,16 +149,17 @@ def neighbour_values(ego, users) -> list[float]:
     """The :data:`NEIGHBOUR_FIELDS` values of the road users around the ego (nearest first)."""
     near = []
     r2 = NEIGHBOUR_RANGE * NEIGHBOUR_RANGE
-    for u in users:
-        d2 = (u.x - ego.x) ** 2 + (u.y - ego.y) ** 2
+    ex, ey = ego.x, ego.y
+    for k, u in enumerate(users):
+        d2 = (u.x - ex) ** 2 + (u.y - ey) ** 2
         if d2 <= r2:
-            near.append((d2, u.id if hasattr(u, "id") else 0, u))
-    near.sort(key=lambda item: (item[0], item[1]))
+            near.append((d2, getattr(u, "id", 0), k, u))  # k: ties keep the users' order, never compare u
+    near.sort()
     c, s = math.cos(ego.yaw), math.sin(ego.yaw)
     evx, evy = ego.speed * c, ego.speed * s
     out: list[float] = []
-    for _, _, u in near[:NEIGHBOURS]:
-        dx, dy = u.x - ego.x, u.y - ego.y
+    for _, _, _, u in near[:NEIGHBOURS]:
+        dx, dy = u.x - ex, u.y - ey
         vx, vy = u.speed * math.cos(u.yaw) - evx, u.speed * math.sin(u.yaw) - evy
         dh = u.yaw - ego.yaw
         out += [1.0, dx * c + dy * s, -dx * s + dy * c, vx * c + vy * s, -vx * s + vy * c,

@@ -199,9 +199,9 @@ class Vehicle(RoadUser):
 
 # ---- lane geometry without highway-env's generic calls (they dominate the step otherwise) ----
 def _lane_geometry(lane) -> tuple:
-    if isinstance(lane, StraightLane):
-        return (0, float(lane.start[0]), float(lane.start[1]), float(lane.direction[0]),
-                float(lane.direction[1]))
+    if isinstance(lane, StraightLane):  # the heading is a constant of the lane: computed once
+        ux, uy = float(lane.direction[0]), float(lane.direction[1])
+        return (0, float(lane.start[0]), float(lane.start[1]), ux, uy, math.atan2(uy, ux))
     if isinstance(lane, CircularLane):
         return (1, float(lane.center[0]), float(lane.center[1]), float(lane.radius),
                 float(lane.start_phase), float(lane.direction))
@@ -211,8 +211,8 @@ def _lane_geometry(lane) -> tuple:
 def lane_pose(geom: tuple, s: float, lat: float) -> tuple[float, float, float]:
     """Position (m) and heading (rad) at ``(s, lat)`` on a lane (highway-env's position and heading_at)."""
     if geom[0] == 0:
-        _, x0, y0, ux, uy = geom
-        return x0 + s * ux - lat * uy, y0 + s * uy + lat * ux, math.atan2(uy, ux)
+        _, x0, y0, ux, uy, h = geom
+        return x0 + s * ux - lat * uy, y0 + s * uy + lat * ux, h
     if geom[0] == 1:
         _, cx, cy, r, phi0, d = geom
         phi = d * s / r + phi0
@@ -223,11 +223,14 @@ def lane_pose(geom: tuple, s: float, lat: float) -> tuple[float, float, float]:
     return float(p[0]), float(p[1]), float(lane.heading_at(s))
 
 
+_IDM_BRAKE_TERM = 2.0 * math.sqrt(IDM_ACCEL * IDM_DECEL)  # IDM's 2 sqrt(a b), m/s^2
+
+
 def _idm(v: float, v_des: float, gap: float, v_lead: float) -> float:
     """IDM acceleration, m/s^2, with a leader ``gap`` m ahead (bumper to bumper) at ``v_lead`` m/s."""
     a = IDM_ACCEL * (1.0 - (v / v_des) ** IDM_DELTA) if v_des > 0.1 else -IDM_ACCEL
     if gap < math.inf:
-        star = JAM_GAP + v * IDM_TIME_GAP + v * (v - v_lead) / (2.0 * math.sqrt(IDM_ACCEL * IDM_DECEL))
+        star = JAM_GAP + v * IDM_TIME_GAP + v * (v - v_lead) / _IDM_BRAKE_TERM
         g = max(gap, 0.05)
         if star > 0.0:
             a -= IDM_ACCEL * (star / g) ** 2
@@ -304,8 +307,12 @@ class TownRoads:
         for lid in ids:
             g = self.geom[lid]
             self.vmax[lid] = math.sqrt(CURVE_ACCEL * g[3]) if g[0] == 1 else math.inf
+        # what the per-vehicle step reads of a lane, in one look-up (a tuple key is hashed per look-up)
+        self.info = {lid: (self.length[lid], lid in self.junction, self.vmax[lid], self.geom[lid])
+                     for lid in ids}
         cl = dict(zip(ids, town.lane_index.centrelines, strict=True))
         self.conflicts = self._conflicts(cl)
+        self.conflict_pairs = {lid: tuple(c.items()) for lid, c in self.conflicts.items()}  # for the grants
         self.other_level = self._levels(cl)
         self._reach: dict = {}
         self._grid(cl)
@@ -548,17 +555,21 @@ class Traffic:
         occ: dict = defaultdict(list)
         length = self.roads.length
         for v in self.vehicles:
+            s = v.s
             hl = 0.5 * v.length
-            occ[v.lane].append((v.s - hl, v.s + hl, v.speed, v.id))
-            if v.s - hl < 0.0 and v.prev is not None:
+            rear = s - hl
+            entry = (rear, s + hl, v.speed, v.id)
+            occ[v.lane].append(entry)
+            if rear < 0.0 and v.prev is not None:
                 p = length[v.prev]
-                occ[v.prev].append((v.s - hl + p, v.s + hl + p, v.speed, v.id))
+                occ[v.prev].append((rear + p, s + hl + p, v.speed, v.id))
             if v.old_lane is not None:
-                occ[v.old_lane].append((v.s - hl, v.s + hl, v.speed, v.id))
+                occ[v.old_lane].append(entry)
         hl = 0.5 * ego.length
+        geom = self.roads.geom
         for lid, s, _ in self._ego_lanes:
-            h = self.roads.geom[lid]
-            _, _, heading = lane_pose(h, s, 0.0)
+            g = geom[lid]
+            heading = g[5] if g[0] == 0 else lane_pose(g, s, 0.0)[2]
             va = ego.speed * math.cos(ego.yaw - heading)
             if va > -1.0:  # not driving against the lane
                 occ[lid].append((s - hl, s + hl, va, -1))
@@ -575,7 +586,7 @@ class Traffic:
         if not claim and not any(v.passage and not v.granted for v in self.vehicles):
             self.ego_granted = True  # nobody waits: nothing to decide
             return
-        conflicts = roads.conflicts
+        conflicts = roads.conflict_pairs
         town = roads.town
         far = -math.inf  # "rear" of a lane that is held but not entered yet: the whole lane
         held: dict = defaultdict(list)  # lane -> [(id, rear s on it)]
@@ -598,17 +609,20 @@ class Traffic:
             pending.append((self._ego_arrival, -1, None))
         pending.sort(key=lambda p: (p[0], p[1]))
         self.ego_granted = True
+        held_get = held.get
         for _, uid, v in pending:
             lanes = claim if v is None else v.passage
             free = True
             for lid in lanes:
-                for c, zone_end in conflicts.get(lid, {}).items():
-                    for who, rear in held.get(c, ()):
-                        if who != uid and rear < zone_end:  # not yet clear of the conflict zone
-                            free = False
+                for c, zone_end in conflicts.get(lid, ()):
+                    hs = held_get(c)
+                    if hs:
+                        for who, rear in hs:
+                            if who != uid and rear < zone_end:  # not yet clear of the conflict zone
+                                free = False
+                                break
+                        if not free:
                             break
-                    if not free:
-                        break
                 if not free:
                     break
             if v is None:
@@ -705,59 +719,148 @@ class Traffic:
         return des
 
     def _drive(self, v: Vehicle, dt: float) -> None:
-        roads = self.roads
-        ahead = 30.0 + v.speed * v.speed / (2.0 * CURVE_DECEL)
+        """Plan, ask for the junction passage ahead, follow the leader by IDM, change lanes, move.
+
+        The leader search (:meth:`_leader` on the vehicle's own lane and plan), :meth:`_desired`,
+        :func:`_idm` and :meth:`_pose` are written out here with the same arithmetic in the same
+        order (the trajectories are bit-identical to calling them): this runs for every vehicle
+        every step, and the calls and per-lane look-ups were most of its cost.
+        """
+        info = self.roads.info
+        lane = v.lane
+        length, in_junction, vmax, geom = info[lane]
+        s = v.s
+        speed = v.speed
         path = v.path
-        if (roads.length[v.lane] - v.s + v.plan_len < ahead + APPROACH
-                or (path[-1] if path else v.lane) in roads.junction):
+        ahead = 30.0 + speed * speed / (2.0 * CURVE_DECEL)
+        if length - s + v.plan_len < ahead + APPROACH or (info[path[-1]][1] if path else in_junction):
             self._plan(v, ahead + APPROACH)
+        next_junction = bool(path) and info[path[0]][1]
+        hl = 0.5 * v.length
         # ask for the junction passage ahead when near
-        if not v.passage and v.lane not in roads.junction and v.path and v.path[0] in roads.junction:
-            stop = APPROACH + v.speed * v.speed / (2.0 * IDM_DECEL)
-            if roads.length[v.lane] - v.s < stop + 0.5 * v.length:
+        if not v.passage and not in_junction and next_junction:
+            stop = APPROACH + speed * speed / (2.0 * IDM_DECEL)
+            if length - s < stop + hl:
                 p = []
-                for lid in v.path:
-                    if lid not in roads.junction:
+                for lid in path:
+                    if not info[lid][1]:
                         break
                     p.append(lid)
                 v.passage = p
                 v.granted = False
                 self._arrival[v.id] = self._t
-        gap, v_lead, who = self._leader(v, v.lane, v.s, ahead, v.path)
-        des = self._desired(v)
-        a = _idm(v.speed, des, gap, v_lead)
+        # the leader (as _leader(v, lane, s, ahead, path))
+        occ_get = self._occ.get
+        vid = v.id
+        front = s + hl
+        gap, v_lead, who = math.inf, 0.0, 0
+        entries = occ_get(lane)
+        if entries:
+            two_s = 2.0 * s
+            for rear, fr, sp, uid in entries:
+                if uid != vid and rear + fr > two_s:  # its centre is ahead of ours
+                    g = rear - front
+                    if g < gap:
+                        gap, v_lead, who = g, sp, uid
+        if v.passage and not v.granted and next_junction:
+            g = length - STOP_MARGIN - front
+            if g < gap:
+                gap, v_lead, who = g, 0.0, -3
+        if gap == math.inf:
+            base = length - front  # gap to the start of the next lane
+            for lid in path:
+                if base > ahead:
+                    break
+                entries = occ_get(lid)
+                if entries:
+                    for rear, _, sp, uid in entries:
+                        if uid != vid and base + rear < gap:
+                            gap, v_lead, who = base + rear, sp, uid
+                    if gap < math.inf:
+                        break
+                base += info[lid][0]
+        # the desired speed (as _desired(v))
+        des = v.v0
+        if vmax < des:
+            des = vmax
+        d = length - s
+        for lid in path:
+            lid_length, _, vm, _ = info[lid]
+            if vm < des:
+                rest = d - hl
+                if rest < 0.0:
+                    rest = 0.0
+                cap = math.sqrt(vm * vm + 2.0 * CURVE_DECEL * rest)
+                if cap < des:
+                    des = cap
+            d += lid_length
+            if d > 60.0:
+                break
+        # IDM (as _idm(speed, des, gap, v_lead))
+        a = IDM_ACCEL * (1.0 - (speed / des) ** IDM_DELTA) if des > 0.1 else -IDM_ACCEL
+        if gap < math.inf:
+            star = JAM_GAP + speed * IDM_TIME_GAP + speed * (speed - v_lead) / _IDM_BRAKE_TERM
+            if star > 0.0:
+                a -= IDM_ACCEL * (star / (gap if gap >= 0.05 else 0.05)) ** 2
         if v.timer >= LANE_CHANGE_DELAY and v.lat == 0.0:
             v.timer = 0.0
             self._mobil(v, a, des)
+            if v.lane is not lane:  # changed lanes: the new lane's values
+                lane = v.lane
+                length, in_junction, vmax, geom = info[lane]
+                s = v.s
         v.timer += dt
-        a = max(-MAX_DECEL, min(MAX_ACCEL, a))
-        speed = max(0.0, v.speed + a * dt)
-        ds = 0.5 * (v.speed + speed) * dt
+        if a > MAX_ACCEL:
+            a = MAX_ACCEL
+        elif a < -MAX_DECEL:
+            a = -MAX_DECEL
+        new = speed + a * dt
+        if not new > 0.0:
+            new = 0.0
+        ds = 0.5 * (speed + new) * dt
         if who != -1 and gap < math.inf and ds > gap - 0.3:  # never into the thing ahead (but the ego)
-            ds = max(0.0, gap - 0.3)
-            speed = min(speed, v_lead)
-        v.speed = speed
-        v.stopped = v.stopped + dt if speed < 0.1 else 0.0
-        v.s += ds
-        if v.lat != 0.0:
+            ds = gap - 0.3
+            if not ds > 0.0:
+                ds = 0.0
+            if v_lead < new:
+                new = v_lead
+        v.speed = new
+        v.stopped = v.stopped + dt if new < 0.1 else 0.0
+        s += ds
+        lat = v.lat
+        if lat != 0.0:
             step = LANE_CHANGE_RATE * dt
-            v.lat = 0.0 if abs(v.lat) <= step else v.lat - math.copysign(step, v.lat)
-            v.lat_rate = 0.0 if v.lat == 0.0 else -math.copysign(LANE_CHANGE_RATE, v.lat)
-            if abs(v.lat) < 0.8:  # clear of the old lane (0.95 m half width, 1.75 m half lane)
+            lat = v.lat = 0.0 if abs(lat) <= step else lat - math.copysign(step, lat)
+            v.lat_rate = 0.0 if lat == 0.0 else -math.copysign(LANE_CHANGE_RATE, lat)
+            if abs(lat) < 0.8:  # clear of the old lane (0.95 m half width, 1.75 m half lane)
                 v.old_lane = None
-        while v.s > roads.length[v.lane]:
-            v.s -= roads.length[v.lane]
-            v.prev = v.lane
-            if v.lane in v.passage:
-                v.passage.remove(v.lane)
-            if not v.path:
-                v.dead_end = True
-                return
-            v.lane = v.path.pop(0)
-            v.plan_len -= roads.length[v.lane]
+        if s > length:
+            path = v.path
+            passage = v.passage
+            while s > length:
+                s -= length
+                v.prev = lane
+                if lane in passage:
+                    passage.remove(lane)
+                if not path:
+                    v.lane, v.s = lane, s
+                    v.dead_end = True
+                    return
+                lane = path.pop(0)
+                length, in_junction, vmax, geom = info[lane]
+                v.plan_len -= length
+            v.lane = lane
+        v.s = s
         if not v.passage:  # every lane of the passage left (the rear on it still counts as occupying)
             v.granted = False
-        self._pose(v)
+        # the pose (as _pose(v))
+        if geom[0] == 0:
+            _, x0, y0, ux, uy, h = geom
+            v.x, v.y = x0 + s * ux - lat * uy, y0 + s * uy + lat * ux
+        else:
+            v.x, v.y, h = lane_pose(geom, s, lat)
+        rate = v.lat_rate
+        v.yaw = h + (math.atan2(rate, new) if rate and new > 0.5 else 0.0)
 
     def _pose(self, v: Vehicle) -> None:
         x, y, h = lane_pose(self.roads.geom[v.lane], v.s, v.lat)
