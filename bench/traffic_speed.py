@@ -6,12 +6,23 @@ machine's load hits all of them alike, and each rate is also given as a ratio to
 per second of the process's CPU time (less sensitive to other load on the machine).
 Pedestrians are off unless ``--pedestrians`` is given. Prints a Markdown table and the load.
 
+``--baseline CHECKOUT`` compares this checkout with another one (e.g. ``/work/main``) side by
+side: two worker processes, one importing ``town_gym`` from each checkout, run the same settings
+with the same seeds in alternating rounds of ``--chunk`` steps (one process at a time, so the
+machine's load hits both alike). The table then gives, per town, observation and density, the
+traffic's cost per step (time per step minus traffic off's, per CPU second, in microseconds) in
+both and its ratio, baseline over this checkout.
+
     python bench/traffic_speed.py [--steps 3000] [--towns Town05 Town03] [--densities 5 10 20]
+    python bench/traffic_speed.py --baseline /work/main --observations state
 """
 import argparse
+import json
 import math
 import os
 import platform
+import subprocess
+import sys
 import time
 
 from town_gym.env import TownDrivingEnv
@@ -58,6 +69,72 @@ class Runner:
                 self._reset()
 
 
+def worker(args):
+    """Serve ``run`` requests on stdin: one round of every runner, cumulative figures on stdout."""
+    runners = [(town, obs, d, Runner(town, obs, d, args.pedestrians if d > 0 else 0.0))
+               for town in args.towns for obs in args.observations for d in [0.0, *args.densities]]
+    for *_, r in runners:  # warm-up: kernels, rasters, caches
+        r.run(200)
+        r.timed = r.cpu = 0.0
+        r.steps = r.near = 0
+    print("ready", flush=True)
+    for line in sys.stdin:
+        n = int(line)
+        if n <= 0:
+            break
+        for *_, r in runners:
+            r.run(n)
+        print(json.dumps([[town, obs, d, r.steps, r.timed, r.cpu, r.near] for town, obs, d, r in runners]),
+              flush=True)
+
+
+def compare(args):
+    """Run this checkout and ``args.baseline`` side by side (see the module doc); print the table."""
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    base = os.path.abspath(args.baseline)
+    if not os.path.isdir(os.path.join(base, "town_gym")):
+        sys.exit(f"--baseline {args.baseline}: no town_gym package there; give a checkout of town-gym")
+    cmd = [sys.executable, os.path.abspath(__file__), "--worker", "--pedestrians", str(args.pedestrians),
+           "--towns", *args.towns, "--observations", *args.observations,
+           "--densities", *(str(d) for d in args.densities)]
+    procs = {}
+    for name, root in (("baseline", base), ("this", here)):
+        env = dict(os.environ, PYTHONPATH=root)
+        procs[name] = subprocess.Popen(cmd, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                                       cwd=root)
+    for name, proc in procs.items():
+        if proc.stdout.readline().strip() != "ready":
+            sys.exit(f"the {name} worker did not start (see its error above)")
+    last = {}
+    done = 0
+    while done < args.steps:
+        for name, proc in procs.items():
+            proc.stdin.write(f"{args.chunk}\n")
+            proc.stdin.flush()
+            last[name] = json.loads(proc.stdout.readline())
+        done += args.chunk
+    for proc in procs.values():
+        proc.stdin.write("0\n")
+        proc.stdin.close()
+        proc.wait()
+    print("| town | observation | traffic (veh/km) | vehicles within 80 m | baseline steps per CPU-s | this "
+          "| traffic cost per step, baseline (us) | this (us) | ratio baseline / this |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    off = {}
+    for b, h in zip(last["baseline"], last["this"], strict=True):
+        town, obs, d = b[0], b[1], b[2]
+        per_b, per_h = b[5] / b[3], h[5] / h[3]  # CPU s per step
+        if d == 0.0:
+            off[(town, obs)] = (per_b, per_h)
+            cost = "- | - | -"
+        else:
+            cb, ch = (per_b - off[(town, obs)][0]) * 1e6, (per_h - off[(town, obs)][1]) * 1e6
+            cost = f"{cb:.0f} | {ch:.0f} | {cb / ch:.2f}"
+        near = h[6] / h[3]
+        print(f"| {town} | {obs} | {d:g} | {near:.1f} | {1 / per_b:,.0f} | {1 / per_h:,.0f} | {cost} |",
+              flush=True)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=3000, help="timed steps per town, observation and density")
@@ -67,12 +144,23 @@ def main():
                    help="three traffic densities, vehicles per km of lane")
     p.add_argument("--pedestrians", type=float, default=0.0, help="walkers per km of sidewalk")
     p.add_argument("--observations", nargs="*", default=["state", "camera"], help="observation types")
+    p.add_argument("--baseline", default=None,
+                   help="another checkout of town-gym to compare with side by side (see the module doc)")
+    p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args()
+    if args.worker:
+        worker(args)
+        return
     densities = [0.0, *args.densities]
     print(f"# env steps/s with traffic ({platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()}, {args.steps} steps per cell, "
           f"pedestrians {args.pedestrians:g}/km, "
           f"load {os.getloadavg()[0]:.1f} at start)\n")
+    if args.baseline is not None:
+        print(f"baseline: {os.path.abspath(args.baseline)}\n")
+        compare(args)
+        print(f"\nload {os.getloadavg()[0]:.1f} at the end")
+        return
     print("| town | observation | traffic (veh/km) | vehicles within 80 m (mean) | steps/s | ratio to off "
           "| steps per CPU-s | ratio to off (CPU) |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")

@@ -287,8 +287,10 @@ class TownRoads:
         ids = town.lane_ids
         self.geom = {lid: _lane_geometry(town.lane(lid)) for lid in ids}
         self.length = {lid: float(town.lane(lid).length) for lid in ids}
-        self.junction = town.junction_lanes
-        self.succ = {lid: tuple(town.successors(lid)) for lid in ids}
+        # every lane id below is the one object of ``town.lane_ids``: a look-up then compares by identity
+        canon = {lid: lid for lid in ids}
+        self.junction = frozenset(canon.get(lid, lid) for lid in town.junction_lanes)
+        self.succ = {lid: tuple(canon[n] for n in town.successors(lid)) for lid in ids}
         pred: dict = defaultdict(list)
         for lid, nxt in self.succ.items():
             for n in nxt:
@@ -299,8 +301,8 @@ class TownRoads:
         for a, b, i in ids:
             if (a, b, i) in self.junction:
                 continue
-            left = (a, b, i - 1) if (a, b, i - 1) in self.length else None
-            right = (a, b, i + 1) if (a, b, i + 1) in self.length else None
+            left = canon.get((a, b, i - 1))
+            right = canon.get((a, b, i + 1))
             if left or right:
                 self.side[(a, b, i)] = (left, right)
         self.vmax = {}
@@ -312,7 +314,7 @@ class TownRoads:
                      for lid in ids}
         cl = dict(zip(ids, town.lane_index.centrelines, strict=True))
         self.conflicts = self._conflicts(cl)
-        self.conflict_pairs = {lid: tuple(c.items()) for lid, c in self.conflicts.items()}  # for the grants
+        self._zones: dict = {}
         self.other_level = self._levels(cl)
         self._reach: dict = {}
         self._grid(cl)
@@ -407,6 +409,22 @@ class TownRoads:
                 rows.append((x, y, k, s))
         self.grid = SampleGrid(rows)
 
+    def zone_ends(self, lanes: tuple | frozenset) -> tuple:
+        """``((lane, end of its conflict zone, m), ...)`` for the lanes in conflict with any of ``lanes``.
+
+        A lane in conflict with several of them has the farthest end: a vehicle on it stands in the
+        way of the request while its rear is short of any of their zones. Cached per request.
+        """
+        hit = self._zones.get(lanes)
+        if hit is None:
+            ends: dict = {}
+            for lid in lanes:
+                for c, end in self.conflicts.get(lid, {}).items():
+                    if c not in ends or end > ends[c]:
+                        ends[c] = end
+            hit = self._zones[lanes] = tuple(ends.items())
+        return hit
+
     def reachable(self, lid: LaneId) -> frozenset:
         """Junction lanes reachable from ``lid`` without leaving the junction (``lid`` included if one)."""
         hit = self._reach.get(lid)
@@ -421,6 +439,11 @@ class TownRoads:
                 todo.extend(n for n in self.succ[q] if n in self.junction)
             hit = self._reach[lid] = frozenset(seen)
         return hit
+
+
+def _arrival_order(request: tuple) -> tuple:
+    """Sort key of a junction request ``(arrival step, id, vehicle)``: first come, ties lower id."""
+    return request[0], request[1]
 
 
 class Traffic:
@@ -480,9 +503,8 @@ class Traffic:
         self._locate_ego(ego)
         self._build_occupancy(ego)
         self._grant(ego)
-        for v in self.vehicles:
-            self._drive(v, dt)
-        self.vehicles = [v for v in self.vehicles if not v.dead_end]
+        if self._drive(dt):
+            self.vehicles = [v for v in self.vehicles if not v.dead_end]
         if self.crowd is not None:
             self.crowd.step(self, ego, dt)
         if self._t % SPAWN_EVERY == 0:
@@ -586,45 +608,49 @@ class Traffic:
         if not claim and not any(v.passage and not v.granted for v in self.vehicles):
             self.ego_granted = True  # nobody waits: nothing to decide
             return
-        conflicts = roads.conflict_pairs
+        zones = roads.zone_ends
         town = roads.town
+        junction = roads.junction
+        length = roads.length
         far = -math.inf  # "rear" of a lane that is held but not entered yet: the whole lane
         held: dict = defaultdict(list)  # lane -> [(id, rear s on it)]
         hl = 0.5 * ego.length
         for lid in self._ego_junction:
             held[lid].append((-1, town.lane_coordinates(lid, ego.x, ego.y)[0] - hl))
+        arrival = self._arrival
+        now = self._t
+        pending = []
         for v in self.vehicles:
+            lane = v.lane
             r = v.s - 0.5 * v.length
-            if v.lane in roads.junction:
-                held[v.lane].append((v.id, r))
-            if r < 0.0 and v.prev in roads.junction:
-                held[v.prev].append((v.id, r + roads.length[v.prev]))
-            if v.granted:
-                for lid in v.passage:
-                    if lid != v.lane:
-                        held[lid].append((v.id, far))
-        pending = [(self._arrival.get(v.id, self._t), v.id, v) for v in self.vehicles
-                   if v.passage and not v.granted]
+            if lane in junction:
+                held[lane].append((v.id, r))
+            if r < 0.0 and v.prev in junction:
+                held[v.prev].append((v.id, r + length[v.prev]))
+            if v.passage:
+                if v.granted:
+                    for lid in v.passage:
+                        if lid != lane:
+                            held[lid].append((v.id, far))
+                else:
+                    pending.append((arrival.get(v.id, now), v.id, v))
         if claim:
             pending.append((self._ego_arrival, -1, None))
-        pending.sort(key=lambda p: (p[0], p[1]))
+        pending.sort(key=_arrival_order)
         self.ego_granted = True
         held_get = held.get
         for _, uid, v in pending:
             lanes = claim if v is None else v.passage
             free = True
-            for lid in lanes:
-                for c, zone_end in conflicts.get(lid, ()):
-                    hs = held_get(c)
-                    if hs:
-                        for who, rear in hs:
-                            if who != uid and rear < zone_end:  # not yet clear of the conflict zone
-                                free = False
-                                break
-                        if not free:
+            for c, zone_end in zones(lanes if v is None else tuple(lanes)):
+                hs = held_get(c)
+                if hs:
+                    for who, rear in hs:
+                        if who != uid and rear < zone_end:  # not yet clear of the conflict zone
+                            free = False
                             break
-                if not free:
-                    break
+                    if not free:
+                        break
             if v is None:
                 self.ego_granted = free
             else:
@@ -718,8 +744,11 @@ class Traffic:
                 break
         return des
 
-    def _drive(self, v: Vehicle, dt: float) -> None:
-        """Plan, ask for the junction passage ahead, follow the leader by IDM, change lanes, move.
+    def _drive(self, dt: float) -> bool:
+        """Move every vehicle by ``dt`` s; True when one of them left the town (a dead end).
+
+        Each vehicle extends its plan, asks for the junction passage ahead, follows its leader by
+        IDM, may change lanes (MOBIL) and moves along its lanes.
 
         The leader search (:meth:`_leader` on the vehicle's own lane and plan), :meth:`_desired`,
         :func:`_idm` and :meth:`_pose` are written out here with the same arithmetic in the same
@@ -727,140 +756,148 @@ class Traffic:
         every step, and the calls and per-lane look-ups were most of its cost.
         """
         info = self.roads.info
-        lane = v.lane
-        length, in_junction, vmax, geom = info[lane]
-        s = v.s
-        speed = v.speed
-        path = v.path
-        ahead = 30.0 + speed * speed / (2.0 * CURVE_DECEL)
-        if length - s + v.plan_len < ahead + APPROACH or (info[path[-1]][1] if path else in_junction):
-            self._plan(v, ahead + APPROACH)
-        next_junction = bool(path) and info[path[0]][1]
-        hl = 0.5 * v.length
-        # ask for the junction passage ahead when near
-        if not v.passage and not in_junction and next_junction:
-            stop = APPROACH + speed * speed / (2.0 * IDM_DECEL)
-            if length - s < stop + hl:
-                p = []
-                for lid in path:
-                    if not info[lid][1]:
-                        break
-                    p.append(lid)
-                v.passage = p
-                v.granted = False
-                self._arrival[v.id] = self._t
-        # the leader (as _leader(v, lane, s, ahead, path))
         occ_get = self._occ.get
-        vid = v.id
-        front = s + hl
-        gap, v_lead, who = math.inf, 0.0, 0
-        entries = occ_get(lane)
-        if entries:
-            two_s = 2.0 * s
-            for rear, fr, sp, uid in entries:
-                if uid != vid and rear + fr > two_s:  # its centre is ahead of ours
-                    g = rear - front
-                    if g < gap:
-                        gap, v_lead, who = g, sp, uid
-        if v.passage and not v.granted and next_junction:
-            g = length - STOP_MARGIN - front
-            if g < gap:
-                gap, v_lead, who = g, 0.0, -3
-        if gap == math.inf:
-            base = length - front  # gap to the start of the next lane
-            for lid in path:
-                if base > ahead:
-                    break
-                entries = occ_get(lid)
-                if entries:
-                    for rear, _, sp, uid in entries:
-                        if uid != vid and base + rear < gap:
-                            gap, v_lead, who = base + rear, sp, uid
-                    if gap < math.inf:
-                        break
-                base += info[lid][0]
-        # the desired speed (as _desired(v))
-        des = v.v0
-        if vmax < des:
-            des = vmax
-        d = length - s
-        for lid in path:
-            lid_length, _, vm, _ = info[lid]
-            if vm < des:
-                rest = d - hl
-                if rest < 0.0:
-                    rest = 0.0
-                cap = math.sqrt(vm * vm + 2.0 * CURVE_DECEL * rest)
-                if cap < des:
-                    des = cap
-            d += lid_length
-            if d > 60.0:
-                break
-        # IDM (as _idm(speed, des, gap, v_lead))
-        a = IDM_ACCEL * (1.0 - (speed / des) ** IDM_DELTA) if des > 0.1 else -IDM_ACCEL
-        if gap < math.inf:
-            star = JAM_GAP + speed * IDM_TIME_GAP + speed * (speed - v_lead) / _IDM_BRAKE_TERM
-            if star > 0.0:
-                a -= IDM_ACCEL * (star / (gap if gap >= 0.05 else 0.05)) ** 2
-        if v.timer >= LANE_CHANGE_DELAY and v.lat == 0.0:
-            v.timer = 0.0
-            self._mobil(v, a, des)
-            if v.lane is not lane:  # changed lanes: the new lane's values
-                lane = v.lane
-                length, in_junction, vmax, geom = info[lane]
-                s = v.s
-        v.timer += dt
-        if a > MAX_ACCEL:
-            a = MAX_ACCEL
-        elif a < -MAX_DECEL:
-            a = -MAX_DECEL
-        new = speed + a * dt
-        if not new > 0.0:
-            new = 0.0
-        ds = 0.5 * (speed + new) * dt
-        if who != -1 and gap < math.inf and ds > gap - 0.3:  # never into the thing ahead (but the ego)
-            ds = gap - 0.3
-            if not ds > 0.0:
-                ds = 0.0
-            if v_lead < new:
-                new = v_lead
-        v.speed = new
-        v.stopped = v.stopped + dt if new < 0.1 else 0.0
-        s += ds
-        lat = v.lat
-        if lat != 0.0:
-            step = LANE_CHANGE_RATE * dt
-            lat = v.lat = 0.0 if abs(lat) <= step else lat - math.copysign(step, lat)
-            v.lat_rate = 0.0 if lat == 0.0 else -math.copysign(LANE_CHANGE_RATE, lat)
-            if abs(lat) < 0.8:  # clear of the old lane (0.95 m half width, 1.75 m half lane)
-                v.old_lane = None
-        if s > length:
+        arrival = self._arrival
+        now = self._t
+        inf = math.inf
+        dead = False
+        for v in self.vehicles:
+            lane = v.lane
+            length, in_junction, vmax, geom = info[lane]
+            s = v.s
+            speed = v.speed
             path = v.path
-            passage = v.passage
-            while s > length:
-                s -= length
-                v.prev = lane
-                if lane in passage:
-                    passage.remove(lane)
-                if not path:
-                    v.lane, v.s = lane, s
-                    v.dead_end = True
-                    return
-                lane = path.pop(0)
-                length, in_junction, vmax, geom = info[lane]
-                v.plan_len -= length
-            v.lane = lane
-        v.s = s
-        if not v.passage:  # every lane of the passage left (the rear on it still counts as occupying)
-            v.granted = False
-        # the pose (as _pose(v))
-        if geom[0] == 0:
-            _, x0, y0, ux, uy, h = geom
-            v.x, v.y = x0 + s * ux - lat * uy, y0 + s * uy + lat * ux
-        else:
-            v.x, v.y, h = lane_pose(geom, s, lat)
-        rate = v.lat_rate
-        v.yaw = h + (math.atan2(rate, new) if rate and new > 0.5 else 0.0)
+            ahead = 30.0 + speed * speed / (2.0 * CURVE_DECEL)
+            if length - s + v.plan_len < ahead + APPROACH or (info[path[-1]][1] if path else in_junction):
+                self._plan(v, ahead + APPROACH)
+            next_junction = bool(path) and info[path[0]][1]
+            hl = 0.5 * v.length
+            # ask for the junction passage ahead when near
+            if not v.passage and not in_junction and next_junction:
+                stop = APPROACH + speed * speed / (2.0 * IDM_DECEL)
+                if length - s < stop + hl:
+                    p = []
+                    for lid in path:
+                        if not info[lid][1]:
+                            break
+                        p.append(lid)
+                    v.passage = p
+                    v.granted = False
+                    arrival[v.id] = now
+            # the leader (as _leader(v, lane, s, ahead, path))
+            vid = v.id
+            front = s + hl
+            gap, v_lead, who = inf, 0.0, 0
+            entries = occ_get(lane)
+            if entries:
+                two_s = 2.0 * s
+                for rear, fr, sp, uid in entries:
+                    if uid != vid and rear + fr > two_s:  # its centre is ahead of ours
+                        g = rear - front
+                        if g < gap:
+                            gap, v_lead, who = g, sp, uid
+            if v.passage and not v.granted and next_junction:
+                g = length - STOP_MARGIN - front
+                if g < gap:
+                    gap, v_lead, who = g, 0.0, -3
+            if gap == inf:
+                base = length - front  # gap to the start of the next lane
+                for lid in path:
+                    if base > ahead:
+                        break
+                    entries = occ_get(lid)
+                    if entries:
+                        for rear, _, sp, uid in entries:
+                            if uid != vid and base + rear < gap:
+                                gap, v_lead, who = base + rear, sp, uid
+                        if gap < inf:
+                            break
+                    base += info[lid][0]
+            # the desired speed (as _desired(v))
+            des = v.v0
+            if vmax < des:
+                des = vmax
+            d = length - s
+            for lid in path:
+                lid_length, _, vm, _ = info[lid]
+                if vm < des:
+                    rest = d - hl
+                    if rest < 0.0:
+                        rest = 0.0
+                    cap = math.sqrt(vm * vm + 2.0 * CURVE_DECEL * rest)
+                    if cap < des:
+                        des = cap
+                d += lid_length
+                if d > 60.0:
+                    break
+            # IDM (as _idm(speed, des, gap, v_lead))
+            a = IDM_ACCEL * (1.0 - (speed / des) ** IDM_DELTA) if des > 0.1 else -IDM_ACCEL
+            if gap < inf:
+                star = JAM_GAP + speed * IDM_TIME_GAP + speed * (speed - v_lead) / _IDM_BRAKE_TERM
+                if star > 0.0:
+                    a -= IDM_ACCEL * (star / (gap if gap >= 0.05 else 0.05)) ** 2
+            if v.timer >= LANE_CHANGE_DELAY and v.lat == 0.0:
+                v.timer = 0.0
+                self._mobil(v, a, des)
+                if v.lane is not lane:  # changed lanes: the new lane's values
+                    lane = v.lane
+                    length, in_junction, vmax, geom = info[lane]
+                    s = v.s
+            v.timer += dt
+            if a > MAX_ACCEL:
+                a = MAX_ACCEL
+            elif a < -MAX_DECEL:
+                a = -MAX_DECEL
+            new = speed + a * dt
+            if not new > 0.0:
+                new = 0.0
+            ds = 0.5 * (speed + new) * dt
+            if who != -1 and gap < inf and ds > gap - 0.3:  # never into the thing ahead (but the ego)
+                ds = gap - 0.3
+                if not ds > 0.0:
+                    ds = 0.0
+                if v_lead < new:
+                    new = v_lead
+            v.speed = new
+            v.stopped = v.stopped + dt if new < 0.1 else 0.0
+            s += ds
+            lat = v.lat
+            if lat != 0.0:
+                step = LANE_CHANGE_RATE * dt
+                lat = v.lat = 0.0 if abs(lat) <= step else lat - math.copysign(step, lat)
+                v.lat_rate = 0.0 if lat == 0.0 else -math.copysign(LANE_CHANGE_RATE, lat)
+                if abs(lat) < 0.8:  # clear of the old lane (0.95 m half width, 1.75 m half lane)
+                    v.old_lane = None
+            if s > length:
+                path = v.path
+                passage = v.passage
+                while s > length:
+                    s -= length
+                    v.prev = lane
+                    if lane in passage:
+                        passage.remove(lane)
+                    if not path:
+                        v.lane, v.s = lane, s
+                        v.dead_end = dead = True
+                        break
+                    lane = path.pop(0)
+                    length, in_junction, vmax, geom = info[lane]
+                    v.plan_len -= length
+                if v.dead_end:
+                    continue
+                v.lane = lane
+            v.s = s
+            if not v.passage:  # every lane of the passage left (the rear on it still counts as occupying)
+                v.granted = False
+            # the pose (as _pose(v))
+            if geom[0] == 0:
+                _, x0, y0, ux, uy, h = geom
+                v.x, v.y = x0 + s * ux - lat * uy, y0 + s * uy + lat * ux
+            else:
+                v.x, v.y, h = lane_pose(geom, s, lat)
+            rate = v.lat_rate
+            v.yaw = h + (math.atan2(rate, new) if rate and new > 0.5 else 0.0)
+        return dead
 
     def _pose(self, v: Vehicle) -> None:
         x, y, h = lane_pose(self.roads.geom[v.lane], v.s, v.lat)
