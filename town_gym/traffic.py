@@ -264,6 +264,10 @@ class SampleGrid:
 
     def near(self, x: float, y: float, radius: float) -> np.ndarray:
         """The points within ``radius`` m of ``(x, y)``, ``(n, 4)``."""
+        return self.near_d2(x, y, radius)[0]
+
+    def near_d2(self, x: float, y: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`near` and the points' squared distances to ``(x, y)``, m^2."""
         r = int(math.ceil(radius / GRID_CELL))
         cx, cy = int(math.floor(x / GRID_CELL)), int(math.floor(y / GRID_CELL))
         block = self._block.get((cx, cy, r))
@@ -272,7 +276,8 @@ class SampleGrid:
                      if (hit := self.cells.get((ix, iy))) is not None for b, e in (hit,)]
             block = self._block[(cx, cy, r)] = np.concatenate(parts) if parts else np.zeros((0, 4))
         d2 = (block[:, 0] - x) ** 2 + (block[:, 1] - y) ** 2
-        return block[d2 <= radius * radius]
+        keep = d2 <= radius * radius
+        return block[keep], d2[keep]
 
 
 class TownRoads:
@@ -501,8 +506,8 @@ class Traffic:
         """Advance every road user by ``dt`` s around the ego's new state."""
         self._t += 1
         self._locate_ego(ego)
-        self._build_occupancy(ego)
-        self._grant(ego)
+        held: dict = defaultdict(list)
+        self._grant(ego, held, self._build_occupancy(ego, held))
         if self._drive(dt):
             self.vehicles = [v for v in self.vehicles if not v.dead_end]
         if self.crowd is not None:
@@ -563,30 +568,63 @@ class Traffic:
 
     # ---- the ego on the lane graph ------------------------------------------------------------
     def _locate_ego(self, ego: EgoState) -> None:
-        town = self.roads.town
+        index = self.roads.town.lane_index
+        junction = self.roads.junction
         c, s = math.cos(ego.yaw), math.sin(ego.yaw)
         hl = 0.5 * ego.length
-        lanes = town.locate(ego.x, ego.y)
+        lanes = index.locate(ego.x, ego.y)
         self._ego_lanes = lanes
-        on = {lid for lid, _, _ in lanes}
-        on.update(town.lanes_at(ego.x + hl * c, ego.y + hl * s))  # the front, which enters first
-        self._ego_junction = frozenset(lid for lid in on if lid in self.roads.junction)
+        on = {lid for lid, _, _ in lanes if lid in junction}
+        front = index.lanes_at(ego.x + hl * c, ego.y + hl * s)  # the front, which enters first
+        on.update(lid for lid in front if lid in junction)
+        self._ego_junction = frozenset(on)
 
-    def _build_occupancy(self, ego: EgoState) -> None:
-        """Lane -> list of ``(rear s, front s, speed along the lane, id)`` of everything on it."""
+    def _build_occupancy(self, ego: EgoState, held: dict | None = None) -> list:
+        """Lane -> list of ``(rear s, front s, speed along the lane, id)`` of everything on it.
+
+        Args:
+            ego: the ego's state.
+            held: when given (a ``defaultdict(list)``), also filled, in the same pass over the
+                vehicles, with what :meth:`_grant` holds against requests: junction lane ->
+                ``[(id, rear s on it)]`` of the vehicles on it and the lanes of granted passages.
+
+        Returns:
+            With ``held``: the waiting requests ``(arrival step, id, vehicle)``; else empty.
+        """
         occ: dict = defaultdict(list)
         length = self.roads.length
+        junction = self.roads.junction
+        pending: list = []
+        arrival = self._arrival
+        now = self._t
+        far = -math.inf  # "rear" of a lane that is held but not entered yet: the whole lane
         for v in self.vehicles:
+            lane = v.lane
+            prev = v.prev
             s = v.s
             hl = 0.5 * v.length
             rear = s - hl
-            entry = (rear, s + hl, v.speed, v.id)
-            occ[v.lane].append(entry)
-            if rear < 0.0 and v.prev is not None:
-                p = length[v.prev]
-                occ[v.prev].append((rear + p, s + hl + p, v.speed, v.id))
+            vid = v.id
+            entry = (rear, s + hl, v.speed, vid)
+            occ[lane].append(entry)
+            if rear < 0.0 and prev is not None:
+                p = length[prev]
+                occ[prev].append((rear + p, s + hl + p, v.speed, vid))
             if v.old_lane is not None:
                 occ[v.old_lane].append(entry)
+            if held is not None:
+                if lane in junction:
+                    held[lane].append((vid, rear))
+                if rear < 0.0 and prev in junction:
+                    held[prev].append((vid, rear + length[prev]))
+                passage = v.passage
+                if passage:
+                    if v.granted:
+                        for lid in passage:
+                            if lid != lane:
+                                held[lid].append((vid, far))
+                    else:
+                        pending.append((arrival.get(vid, now), vid, v))
         hl = 0.5 * ego.length
         geom = self.roads.geom
         for lid, s, _ in self._ego_lanes:
@@ -599,41 +637,27 @@ class Traffic:
             for lid, s in self.crowd.obstacles():
                 occ[lid].append((s - 0.5, s + 0.5, 0.0, -2))
         self._occ = occ
+        return pending
 
     # ---- junctions ----------------------------------------------------------------------------
-    def _grant(self, ego: EgoState) -> None:
-        """First come, first served grants of junction passages (the ego's included)."""
-        roads = self.roads
+    def _grant(self, ego: EgoState, held: dict, pending: list) -> None:
+        """First come, first served grants of junction passages (the ego's included).
+
+        Args:
+            ego: the ego's state.
+            held: what the vehicles hold (from :meth:`_build_occupancy`); the requests are added.
+            pending: the vehicles' waiting requests (from :meth:`_build_occupancy`).
+        """
         claim = self._ego_request(ego)
-        if not claim and not any(v.passage and not v.granted for v in self.vehicles):
+        if not claim and not pending:
             self.ego_granted = True  # nobody waits: nothing to decide
             return
-        zones = roads.zone_ends
-        town = roads.town
-        junction = roads.junction
-        length = roads.length
+        zones = self.roads.zone_ends
+        town = self.roads.town
         far = -math.inf  # "rear" of a lane that is held but not entered yet: the whole lane
-        held: dict = defaultdict(list)  # lane -> [(id, rear s on it)]
         hl = 0.5 * ego.length
         for lid in self._ego_junction:
             held[lid].append((-1, town.lane_coordinates(lid, ego.x, ego.y)[0] - hl))
-        arrival = self._arrival
-        now = self._t
-        pending = []
-        for v in self.vehicles:
-            lane = v.lane
-            r = v.s - 0.5 * v.length
-            if lane in junction:
-                held[lane].append((v.id, r))
-            if r < 0.0 and v.prev in junction:
-                held[v.prev].append((v.id, r + length[v.prev]))
-            if v.passage:
-                if v.granted:
-                    for lid in v.passage:
-                        if lid != lane:
-                            held[lid].append((v.id, far))
-                else:
-                    pending.append((arrival.get(v.id, now), v.id, v))
         if claim:
             pending.append((self._ego_arrival, -1, None))
         pending.sort(key=_arrival_order)
@@ -966,13 +990,12 @@ class Traffic:
 
     def _spawn(self, ego: EgoState, inner: float) -> None:
         roads = self.roads
-        near = roads.grid.near(ego.x, ego.y, SPAWN_RADIUS)
+        near, d2 = roads.grid.near_d2(ego.x, ego.y, SPAWN_RADIUS)
         target = int(round(self.density * len(near) * SAMPLE_STEP / 1000.0))
         have = sum(1 for v in self.vehicles if math.hypot(v.x - ego.x, v.y - ego.y) <= SPAWN_RADIUS)
         if have >= target:
             return
         if inner > 0.0:
-            d2 = (near[:, 0] - ego.x) ** 2 + (near[:, 1] - ego.y) ** 2
             near = near[d2 >= inner * inner]
         if not len(near):
             return
