@@ -271,10 +271,11 @@ class Crowd:
     def _clear(self, traffic: Traffic, ego: EgoState, line: int) -> bool:
         """Whether nothing would have to brake hard for a walker stepping onto this crosswalk."""
         roads = self.roads
-        occ = traffic._occ
+        occ = traffic._occ  # keyed by lane record
+        recs = roads.rec
         for lid, s_c in self.walks.crossings[line]:
             for lane, offset in ((lid, 0.0), *((p, roads.length[p]) for p in roads.pred[lid])):
-                for rear, front, sp, uid in occ.get(lane, ()):
+                for rear, front, sp, uid in occ.get(recs[lane], ()):
                     d = s_c + offset - front  # distance of its front to the crosswalk
                     if uid == -1:
                         continue  # the ego is tested below, on its own geometry

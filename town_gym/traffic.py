@@ -175,26 +175,55 @@ class RoadUser:
 class Vehicle(RoadUser):
     """A traffic vehicle: a place on the lane graph, its speed and its plan."""
 
-    __slots__ = ("s", "lat", "lat_rate", "v0", "path", "plan_len", "prev", "old_lane", "timer", "stopped",
-                 "passage", "granted", "dead_end")
+    __slots__ = ("rec", "s", "lat", "lat_rate", "v0", "path", "plan_len", "prev", "old_lane", "timer",
+                 "stopped", "passage", "granted", "dead_end")
 
-    def __init__(self, uid: int, lane: LaneId, s: float, speed: float, v0: float, timer: float) -> None:
+    def __init__(self, uid: int, rec: LaneRec, s: float, speed: float, v0: float, timer: float) -> None:
         super().__init__(uid, "vehicle", VEHICLE_LENGTH, VEHICLE_WIDTH, 1.5, -1)
-        self.lane = lane
+        self.lane = rec.id
+        self.rec = rec  # the record of ``lane`` (the two change together)
         self.s = s
         self.speed = speed
         self.v0 = v0
         self.lat = 0.0
         self.lat_rate = 0.0
-        self.path: list = []  # planned lanes after ``lane``
+        self.path: list = []  # the records of the planned lanes after ``lane``
         self.plan_len = 0.0  # their total length, m
-        self.prev = None  # the lane the rear may still be on
-        self.old_lane = None  # the lane a lane change started from
+        self.prev = None  # the record of the lane the rear may still be on
+        self.old_lane = None  # the record of the lane a lane change started from
         self.timer = timer  # s since the last lane-change decision
         self.stopped = 0.0  # s at rest
         self.passage: list = []  # junction lanes asked for or held (in order)
         self.granted = False
         self.dead_end = False
+
+
+class LaneRec:
+    """A lane as the per-vehicle step reads it.
+
+    Attributes, because a look-up by lane id (a tuple, hashed at every look-up) cost more than the
+    arithmetic of the step. Traffic keeps a vehicle's lane, plan and occupancy table in records.
+
+    Attributes:
+        id: the lane id.
+        length: m.
+        junction: whether it is a junction lane.
+        vmax: the curve's speed cap ``sqrt(CURVE_ACCEL * radius)``, m/s (inf on a straight).
+        geom: its geometry for :func:`lane_pose`.
+        succ: the successors' records.
+        side: the records of the parallel lanes ``(left, right)`` (None where none), or None.
+    """
+
+    __slots__ = ("id", "length", "junction", "vmax", "geom", "succ", "side")
+
+    def __init__(self, lid: LaneId, length: float, junction: bool, vmax: float, geom: tuple) -> None:
+        self.id = lid
+        self.length = length
+        self.junction = junction
+        self.vmax = vmax
+        self.geom = geom
+        self.succ: tuple = ()
+        self.side: tuple | None = None
 
 
 # ---- lane geometry without highway-env's generic calls (they dominate the step otherwise) ----
@@ -314,9 +343,13 @@ class TownRoads:
         for lid in ids:
             g = self.geom[lid]
             self.vmax[lid] = math.sqrt(CURVE_ACCEL * g[3]) if g[0] == 1 else math.inf
-        # what the per-vehicle step reads of a lane, in one look-up (a tuple key is hashed per look-up)
-        self.info = {lid: (self.length[lid], lid in self.junction, self.vmax[lid], self.geom[lid])
-                     for lid in ids}
+        self.rec = {lid: LaneRec(lid, self.length[lid], lid in self.junction, self.vmax[lid], self.geom[lid])
+                    for lid in ids}
+        for lid, r in self.rec.items():
+            r.succ = tuple(self.rec[n] for n in self.succ[lid])
+            sides = self.side.get(lid)
+            if sides is not None:
+                r.side = tuple(None if n is None else self.rec[n] for n in sides)
         cl = dict(zip(ids, town.lane_index.centrelines, strict=True))
         self.conflicts = self._conflicts(cl)
         self._zones: dict = {}
@@ -546,7 +579,7 @@ class Traffic:
         lane = tuple(lane)
         if lane not in self.roads.length:
             raise ValueError(f"{self.roads.town.name} has no lane {lane!r}")
-        v = Vehicle(self._next_id, lane, float(s), float(speed), float(desired_speed), 0.0)
+        v = Vehicle(self._next_id, self.roads.rec[lane], float(s), float(speed), float(desired_speed), 0.0)
         self._next_id += 1
         self._plan(v, 60.0)
         self._pose(v)
@@ -580,7 +613,7 @@ class Traffic:
         self._ego_junction = frozenset(on)
 
     def _build_occupancy(self, ego: EgoState, held: dict | None = None) -> list:
-        """Lane -> list of ``(rear s, front s, speed along the lane, id)`` of everything on it.
+        """Lane record -> list of ``(rear s, front s, speed along the lane, id)`` of everything on it.
 
         Args:
             ego: the ego's state.
@@ -591,51 +624,51 @@ class Traffic:
         Returns:
             With ``held``: the waiting requests ``(arrival step, id, vehicle)``; else empty.
         """
-        occ: dict = defaultdict(list)
-        length = self.roads.length
-        junction = self.roads.junction
+        occ: dict = defaultdict(list)  # keyed by lane record
         pending: list = []
         arrival = self._arrival
         now = self._t
         far = -math.inf  # "rear" of a lane that is held but not entered yet: the whole lane
         for v in self.vehicles:
-            lane = v.lane
+            rec = v.rec
             prev = v.prev
             s = v.s
             hl = 0.5 * v.length
             rear = s - hl
             vid = v.id
             entry = (rear, s + hl, v.speed, vid)
-            occ[lane].append(entry)
+            occ[rec].append(entry)
             if rear < 0.0 and prev is not None:
-                p = length[prev]
+                p = prev.length
                 occ[prev].append((rear + p, s + hl + p, v.speed, vid))
             if v.old_lane is not None:
                 occ[v.old_lane].append(entry)
             if held is not None:
-                if lane in junction:
-                    held[lane].append((vid, rear))
-                if rear < 0.0 and prev in junction:
-                    held[prev].append((vid, rear + length[prev]))
+                if rec.junction:
+                    held[rec.id].append((vid, rear))
+                if rear < 0.0 and prev is not None and prev.junction:
+                    held[prev.id].append((vid, rear + prev.length))
                 passage = v.passage
                 if passage:
                     if v.granted:
+                        lane = rec.id
                         for lid in passage:
                             if lid != lane:
                                 held[lid].append((vid, far))
                     else:
                         pending.append((arrival.get(vid, now), vid, v))
         hl = 0.5 * ego.length
-        geom = self.roads.geom
+        recs = self.roads.rec
         for lid, s, _ in self._ego_lanes:
-            g = geom[lid]
+            rec = recs[lid]
+            g = rec.geom
             heading = g[5] if g[0] == 0 else lane_pose(g, s, 0.0)[2]
             va = ego.speed * math.cos(ego.yaw - heading)
             if va > -1.0:  # not driving against the lane
-                occ[lid].append((s - hl, s + hl, va, -1))
+                occ[rec].append((s - hl, s + hl, va, -1))
         if self.crowd is not None:
             for lid, s in self.crowd.obstacles():
-                occ[lid].append((s - 0.5, s + 0.5, 0.0, -2))
+                occ[recs[lid]].append((s - 0.5, s + 0.5, 0.0, -2))
         self._occ = occ
         return pending
 
@@ -705,26 +738,24 @@ class Traffic:
     # ---- one vehicle --------------------------------------------------------------------------
     def _plan(self, v: Vehicle, ahead: float) -> None:
         """Extend the plan to ``ahead`` m past the vehicle and past any junction it enters."""
-        roads = self.roads
-        dist = roads.length[v.lane] - v.s + v.plan_len
-        last = v.path[-1] if v.path else v.lane
-        while dist < ahead or last in roads.junction:
-            nxt = roads.succ[last]
+        dist = v.rec.length - v.s + v.plan_len
+        last = v.path[-1] if v.path else v.rec
+        while dist < ahead or last.junction:
+            nxt = last.succ
             if not nxt:
                 return
             last = nxt[int(self.rng.integers(len(nxt)))] if len(nxt) > 1 else nxt[0]
             v.path.append(last)
-            dist += roads.length[last]
-            v.plan_len += roads.length[last]
+            dist += last.length
+            v.plan_len += last.length
 
-    def _leader(self, v: Vehicle, lane: LaneId, s: float, ahead: float,
+    def _leader(self, v: Vehicle, lane: LaneRec, s: float, ahead: float,
                 path: Sequence) -> tuple[float, float, int]:
-        """``(gap, leader speed, leader id)`` of the nearest thing ahead on ``lane`` then ``path``.
+        """``(gap, leader speed, leader id)`` of the nearest thing ahead on ``lane`` then ``path`` (records).
 
         The id is -1 for the ego and -3 for the line of a junction passage not granted yet.
         """
         occ_get = self._occ.get
-        length = self.roads.length
         vid = v.id
         front = s + 0.5 * v.length
         best, spd, who = math.inf, 0.0, 0
@@ -734,85 +765,69 @@ class Traffic:
                 g = rear - front
                 if g < best:
                     best, spd, who = g, sp, uid
-        if v.passage and not v.granted and path and path[0] in self.roads.junction:
-            g = length[lane] - STOP_MARGIN - front
+        if v.passage and not v.granted and path and path[0].junction:
+            g = lane.length - STOP_MARGIN - front
             if g < best:
                 best, spd, who = g, 0.0, -3
         if best < math.inf:
             return best, spd, who
-        base = length[lane] - front  # gap to the start of the next lane
-        for lid in path:
+        base = lane.length - front  # gap to the start of the next lane
+        for rec in path:
             if base > ahead:
                 break
-            entries = occ_get(lid)
+            entries = occ_get(rec)
             if entries:
                 for rear, _, sp, uid in entries:
                     if uid != vid and base + rear < best:
                         best, spd, who = base + rear, sp, uid
                 if best < math.inf:
                     return best, spd, who
-            base += length[lid]
+            base += rec.length
         return math.inf, 0.0, 0
-
-    def _desired(self, v: Vehicle) -> float:
-        """Own desired speed, capped by the curves on the plan, m/s."""
-        roads = self.roads
-        des = min(v.v0, roads.vmax[v.lane])
-        d = roads.length[v.lane] - v.s
-        for lid in v.path:
-            vm = roads.vmax[lid]
-            if vm < des:
-                des = min(des, math.sqrt(vm * vm + 2.0 * CURVE_DECEL * max(d - 0.5 * v.length, 0.0)))
-            d += roads.length[lid]
-            if d > 60.0:
-                break
-        return des
 
     def _drive(self, dt: float) -> bool:
         """Move every vehicle by ``dt`` s; True when one of them left the town (a dead end).
 
         Each vehicle extends its plan, asks for the junction passage ahead, follows its leader by
-        IDM, may change lanes (MOBIL) and moves along its lanes.
-
-        The leader search (:meth:`_leader` on the vehicle's own lane and plan), :meth:`_desired`,
-        :func:`_idm` and :meth:`_pose` are written out here with the same arithmetic in the same
-        order (the trajectories are bit-identical to calling them): this runs for every vehicle
-        every step, and the calls and per-lane look-ups were most of its cost.
+        IDM with its desired speed (its own, capped by the curves ahead), may change lanes (MOBIL)
+        and moves along its lanes. The leader search (:meth:`_leader` on the vehicle's own lane and
+        plan), :func:`_idm` and :meth:`_pose` are written out here with the same arithmetic in the
+        same order (the trajectories are bit-identical to calling them): this runs for every
+        vehicle every step, and the calls were a large part of its cost.
         """
-        info = self.roads.info
         occ_get = self._occ.get
         arrival = self._arrival
         now = self._t
         inf = math.inf
         dead = False
         for v in self.vehicles:
-            lane = v.lane
-            length, in_junction, vmax, geom = info[lane]
+            rec = v.rec
+            length = rec.length
             s = v.s
             speed = v.speed
             path = v.path
             ahead = 30.0 + speed * speed / (2.0 * CURVE_DECEL)
-            if length - s + v.plan_len < ahead + APPROACH or (info[path[-1]][1] if path else in_junction):
+            if length - s + v.plan_len < ahead + APPROACH or (path[-1] if path else rec).junction:
                 self._plan(v, ahead + APPROACH)
-            next_junction = bool(path) and info[path[0]][1]
+            next_junction = bool(path) and path[0].junction
             hl = 0.5 * v.length
             # ask for the junction passage ahead when near
-            if not v.passage and not in_junction and next_junction:
+            if not v.passage and not rec.junction and next_junction:
                 stop = APPROACH + speed * speed / (2.0 * IDM_DECEL)
                 if length - s < stop + hl:
                     p = []
-                    for lid in path:
-                        if not info[lid][1]:
+                    for r in path:
+                        if not r.junction:
                             break
-                        p.append(lid)
+                        p.append(r.id)
                     v.passage = p
                     v.granted = False
                     arrival[v.id] = now
-            # the leader (as _leader(v, lane, s, ahead, path))
+            # the leader (as _leader(v, rec, s, ahead, path))
             vid = v.id
             front = s + hl
             gap, v_lead, who = inf, 0.0, 0
-            entries = occ_get(lane)
+            entries = occ_get(rec)
             if entries:
                 two_s = 2.0 * s
                 for rear, fr, sp, uid in entries:
@@ -826,24 +841,24 @@ class Traffic:
                     gap, v_lead, who = g, 0.0, -3
             if gap == inf:
                 base = length - front  # gap to the start of the next lane
-                for lid in path:
+                for r in path:
                     if base > ahead:
                         break
-                    entries = occ_get(lid)
+                    entries = occ_get(r)
                     if entries:
                         for rear, _, sp, uid in entries:
                             if uid != vid and base + rear < gap:
                                 gap, v_lead, who = base + rear, sp, uid
                         if gap < inf:
                             break
-                    base += info[lid][0]
-            # the desired speed (as _desired(v))
+                    base += r.length
+            # the desired speed: its own, capped by the curves on the plan (reached at CURVE_DECEL)
             des = v.v0
-            if vmax < des:
-                des = vmax
+            if rec.vmax < des:
+                des = rec.vmax
             d = length - s
-            for lid in path:
-                lid_length, _, vm, _ = info[lid]
+            for r in path:
+                vm = r.vmax
                 if vm < des:
                     rest = d - hl
                     if rest < 0.0:
@@ -851,7 +866,7 @@ class Traffic:
                     cap = math.sqrt(vm * vm + 2.0 * CURVE_DECEL * rest)
                     if cap < des:
                         des = cap
-                d += lid_length
+                d += r.length
                 if d > 60.0:
                     break
             # IDM (as _idm(speed, des, gap, v_lead))
@@ -863,9 +878,9 @@ class Traffic:
             if v.timer >= LANE_CHANGE_DELAY and v.lat == 0.0:
                 v.timer = 0.0
                 self._mobil(v, a, des)
-                if v.lane is not lane:  # changed lanes: the new lane's values
-                    lane = v.lane
-                    length, in_junction, vmax, geom = info[lane]
+                if v.rec is not rec:  # changed lanes: the new lane's values
+                    rec = v.rec
+                    length = rec.length
                     s = v.s
             v.timer += dt
             if a > MAX_ACCEL:
@@ -897,23 +912,24 @@ class Traffic:
                 passage = v.passage
                 while s > length:
                     s -= length
-                    v.prev = lane
-                    if lane in passage:
-                        passage.remove(lane)
+                    v.prev = rec
+                    if rec.id in passage:
+                        passage.remove(rec.id)
                     if not path:
-                        v.lane, v.s = lane, s
+                        v.lane, v.rec, v.s = rec.id, rec, s
                         v.dead_end = dead = True
                         break
-                    lane = path.pop(0)
-                    length, in_junction, vmax, geom = info[lane]
+                    rec = path.pop(0)
+                    length = rec.length
                     v.plan_len -= length
                 if v.dead_end:
                     continue
-                v.lane = lane
+                v.lane, v.rec = rec.id, rec
             v.s = s
             if not v.passage:  # every lane of the passage left (the rear on it still counts as occupying)
                 v.granted = False
             # the pose (as _pose(v))
+            geom = rec.geom
             if geom[0] == 0:
                 _, x0, y0, ux, uy, h = geom
                 v.x, v.y = x0 + s * ux - lat * uy, y0 + s * uy + lat * ux
@@ -924,23 +940,23 @@ class Traffic:
         return dead
 
     def _pose(self, v: Vehicle) -> None:
-        x, y, h = lane_pose(self.roads.geom[v.lane], v.s, v.lat)
+        x, y, h = lane_pose(v.rec.geom, v.s, v.lat)
         v.x, v.y = x, y
         v.yaw = h + (math.atan2(v.lat_rate, v.speed) if v.lat_rate and v.speed > 0.5 else 0.0)
 
     def _mobil(self, v: Vehicle, a_now: float, des: float) -> None:
         """highway-env's MOBIL decision between the parallel lanes of the vehicle's road piece."""
-        roads = self.roads
-        sides = roads.side.get(v.lane)
+        rec = v.rec
+        sides = rec.side
         if sides is None or v.speed < 1.0 or v.passage:
             return
-        length = roads.length[v.lane]
+        length = rec.length
         if v.s < 5.0 or length - v.s < LANE_CHANGE_END:
             return
         for k, target in enumerate(sides):
-            if target is None or (not roads.succ[target] and roads.succ[v.lane]):
+            if target is None or (not target.succ and rec.succ):
                 continue
-            st = v.s * roads.length[target] / length
+            st = v.s * target.length / length
             gap, v_lead, _ = self._leader(v, target, st, 60.0, ())
             if gap < JAM_GAP:
                 continue
@@ -954,16 +970,16 @@ class Traffic:
             a_new = _idm(v.speed, des, gap, v_lead)
             if a_new - a_now < MOBIL_GAIN:  # politeness 0: only the own gain counts
                 continue
-            v.old_lane = v.lane
-            v.lane = target
+            v.old_lane = rec
+            v.lane, v.rec = target.id, target
             v.s = st
             v.lat = (1.0 if k == 1 else -1.0) * 3.5  # the old lane is left (right) of the new one
             v.path = []
             v.plan_len = 0.0
             return
 
-    def _follower(self, v: Vehicle, lane: LaneId, s: float) -> tuple[float, float] | None:
-        """``(gap, speed)`` of the nearest thing behind ``s`` on ``lane`` (that lane only)."""
+    def _follower(self, v: Vehicle, lane: LaneRec, s: float) -> tuple[float, float] | None:
+        """``(gap, speed)`` of the nearest thing behind ``s`` on ``lane`` (a record; that lane only)."""
         rear = s - 0.5 * v.length
         best = None
         for r, fr, sp, uid in self._occ.get(lane, ()):
@@ -1005,16 +1021,16 @@ class Traffic:
             if have >= target:
                 break
             x, y, k, s = near[int(rng.integers(len(near)))]
-            lid = roads.spawn_lanes[int(k)]
+            rec = roads.rec[roads.spawn_lanes[int(k)]]
             s = float(s)
             if self._blocked(x, y, ego):
                 continue
             v0 = DESIRED_SPEED * float(rng.uniform(0.8, 1.2))
-            probe = Vehicle(self._next_id, lid, s, 0.0, v0, float(rng.uniform(0.0, LANE_CHANGE_DELAY)))
+            probe = Vehicle(self._next_id, rec, s, 0.0, v0, float(rng.uniform(0.0, LANE_CHANGE_DELAY)))
             self._plan(probe, 40.0 + APPROACH)
-            gap, v_lead, _ = self._leader(probe, lid, s, 40.0, probe.path)
-            speed = min(v0, roads.vmax[lid], max(0.0, (gap - JAM_GAP) / IDM_TIME_GAP))
-            back = self._follower(probe, lid, s)
+            gap, v_lead, _ = self._leader(probe, rec, s, 40.0, probe.path)
+            speed = min(v0, rec.vmax, max(0.0, (gap - JAM_GAP) / IDM_TIME_GAP))
+            back = self._follower(probe, rec, s)
             if back is not None and back[0] < JAM_GAP + back[1] * IDM_TIME_GAP:
                 continue
             if gap < JAM_GAP:
@@ -1024,7 +1040,7 @@ class Traffic:
             self._next_id += 1
             self.vehicles.append(probe)
             hl = 0.5 * probe.length
-            self._occ[lid].append((s - hl, s + hl, speed, probe.id))
+            self._occ[rec].append((s - hl, s + hl, speed, probe.id))
             have += 1
 
     def _blocked(self, x: float, y: float, ego: EgoState) -> bool:
