@@ -193,7 +193,7 @@ class Vehicle(RoadUser):
         self.old_lane = None  # the record of the lane a lane change started from
         self.timer = timer  # s since the last lane-change decision
         self.stopped = 0.0  # s at rest
-        self.passage: list = []  # junction lanes asked for or held (in order)
+        self.passage: list = []  # records of the junction lanes asked for or held (in order)
         self.granted = False
         self.dead_end = False
 
@@ -447,17 +447,19 @@ class TownRoads:
                 rows.append((x, y, k, s))
         self.grid = SampleGrid(rows)
 
-    def zone_ends(self, lanes: tuple | frozenset) -> tuple:
-        """``((lane, end of its conflict zone, m), ...)`` for the lanes in conflict with any of ``lanes``.
+    def zone_ends(self, lanes: tuple) -> tuple:
+        """``((lane record, end of its conflict zone, m), ...)`` of the lanes in conflict with ``lanes``.
 
-        A lane in conflict with several of them has the farthest end: a vehicle on it stands in the
-        way of the request while its rear is short of any of their zones. Cached per request.
+        ``lanes`` are records (a request). A lane in conflict with several of them has the farthest
+        end: a vehicle on it stands in the way of the request while its rear is short of any of
+        their zones. Cached per request.
         """
         hit = self._zones.get(lanes)
         if hit is None:
             ends: dict = {}
-            for lid in lanes:
-                for c, end in self.conflicts.get(lid, {}).items():
+            for r in lanes:
+                for c, end in self.conflicts.get(r.id, {}).items():
+                    c = self.rec[c]
                     if c not in ends or end > ends[c]:
                         ends[c] = end
             hit = self._zones[lanes] = tuple(ends.items())
@@ -618,7 +620,7 @@ class Traffic:
         Args:
             ego: the ego's state.
             held: when given (a ``defaultdict(list)``), also filled, in the same pass over the
-                vehicles, with what :meth:`_grant` holds against requests: junction lane ->
+                vehicles, with what :meth:`_grant` holds against requests: junction lane record ->
                 ``[(id, rear s on it)]`` of the vehicles on it and the lanes of granted passages.
 
         Returns:
@@ -645,16 +647,15 @@ class Traffic:
                 occ[v.old_lane].append(entry)
             if held is not None:
                 if rec.junction:
-                    held[rec.id].append((vid, rear))
+                    held[rec].append((vid, rear))
                 if rear < 0.0 and prev is not None and prev.junction:
-                    held[prev.id].append((vid, rear + prev.length))
+                    held[prev].append((vid, rear + prev.length))
                 passage = v.passage
                 if passage:
                     if v.granted:
-                        lane = rec.id
-                        for lid in passage:
-                            if lid != lane:
-                                held[lid].append((vid, far))
+                        for r in passage:
+                            if r is not rec:
+                                held[r].append((vid, far))
                     else:
                         pending.append((arrival.get(vid, now), vid, v))
         hl = 0.5 * ego.length
@@ -686,20 +687,22 @@ class Traffic:
             self.ego_granted = True  # nobody waits: nothing to decide
             return
         zones = self.roads.zone_ends
+        recs = self.roads.rec
         town = self.roads.town
         far = -math.inf  # "rear" of a lane that is held but not entered yet: the whole lane
         hl = 0.5 * ego.length
         for lid in self._ego_junction:
-            held[lid].append((-1, town.lane_coordinates(lid, ego.x, ego.y)[0] - hl))
+            held[recs[lid]].append((-1, town.lane_coordinates(lid, ego.x, ego.y)[0] - hl))
         if claim:
             pending.append((self._ego_arrival, -1, None))
+            claim = tuple(recs[lid] for lid in claim)
         pending.sort(key=_arrival_order)
         self.ego_granted = True
         held_get = held.get
         for _, uid, v in pending:
-            lanes = claim if v is None else v.passage
+            lanes = claim if v is None else tuple(v.passage)
             free = True
-            for c, zone_end in zones(lanes if v is None else tuple(lanes)):
+            for c, zone_end in zones(lanes):
                 hs = held_get(c)
                 if hs:
                     for who, rear in hs:
@@ -712,8 +715,8 @@ class Traffic:
                 self.ego_granted = free
             else:
                 v.granted = free
-            for lid in lanes:  # granted or not, later requests wait behind it
-                held[lid].append((uid, far))
+            for r in lanes:  # granted or not, later requests wait behind it
+                held[r].append((uid, far))
 
     def _ego_request(self, ego: EgoState) -> frozenset:
         """The ego's request: every junction lane it can reach from where it is (see the module doc)."""
@@ -819,7 +822,7 @@ class Traffic:
                     for r in path:
                         if not r.junction:
                             break
-                        p.append(r.id)
+                        p.append(r)
                     v.passage = p
                     v.granted = False
                     arrival[v.id] = now
@@ -913,8 +916,8 @@ class Traffic:
                 while s > length:
                     s -= length
                     v.prev = rec
-                    if rec.id in passage:
-                        passage.remove(rec.id)
+                    if rec in passage:
+                        passage.remove(rec)
                     if not path:
                         v.lane, v.rec, v.s = rec.id, rec, s
                         v.dead_end = dead = True
