@@ -294,16 +294,18 @@ class Crowd:
         return math.hypot(mx - ego.x, my - ego.y) > reach + 0.5 * math.hypot(bx - ax, by - ay)
 
     def _spawn(self, ego: EgoState, inner: float) -> None:
-        near = self.walks.grid.near(ego.x, ego.y, SPAWN_RADIUS)
-        target = int(round(self.density * len(near) * SAMPLE_STEP / 1000.0))
+        block, d2 = self.walks.grid.block_d2(ego.x, ego.y, SPAWN_RADIUS)
+        inside = d2 <= SPAWN_RADIUS * SPAWN_RADIUS  # the samples of grid.near(ego, SPAWN_RADIUS)
+        target = int(round(self.density * int(np.count_nonzero(inside)) * SAMPLE_STEP / 1000.0))
         have = sum(1 for w in self.walkers if math.hypot(w.x - ego.x, w.y - ego.y) <= SPAWN_RADIUS)
-        if inner > 0.0 and len(near):
-            near = near[(near[:, 0] - ego.x) ** 2 + (near[:, 1] - ego.y) ** 2 >= inner * inner]
+        if inner > 0.0:
+            inside &= d2 >= inner * inner
+        near = np.flatnonzero(inside)  # rows of block, in grid.near's order
         rng = self.rng
         for _ in range(2 * max(target - have, 0)):
             if have >= target or not len(near):
                 break
-            x, y, k, s = near[int(rng.integers(len(near)))]
+            x, y, k, s = block[near[int(rng.integers(len(near)))]]
             if math.hypot(x - ego.x, y - ego.y) < 3.0 + ego.length:
                 continue
             line = self.walks.lines[int(k)]

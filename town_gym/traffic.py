@@ -64,6 +64,7 @@ from highway_env.road.lane import CircularLane, StraightLane
 from highway_env.vehicle.behavior import IDMVehicle
 
 from town_gym.collision import box_corners
+from town_gym.lane_index import _centreline_and_half_widths
 
 if TYPE_CHECKING:  # pragma: no cover
     from town_gym.dynamics import EgoState
@@ -134,6 +135,9 @@ SAMPLE_STEP = 2.0
 """Spacing of the lane samples the spawn search draws from, m."""
 GRID_CELL = 40.0
 """Cell of the spawn grid, m."""
+JUNCTION_CELL = 4.0
+"""Cell of the map of where junction lanes lie, m: the ego's front is looked up on the lanes only in
+the cells it marks (elsewhere no junction lane can contain it)."""
 LEVEL_ANGLE = math.radians(30.0)
 """Ordinary lanes crossing at more than this angle are on different levels (an overpass)."""
 
@@ -293,20 +297,28 @@ class SampleGrid:
 
     def near(self, x: float, y: float, radius: float) -> np.ndarray:
         """The points within ``radius`` m of ``(x, y)``, ``(n, 4)``."""
-        return self.near_d2(x, y, radius)[0]
+        block, d2 = self.block_d2(x, y, radius)
+        return block[d2 <= radius * radius]
 
-    def near_d2(self, x: float, y: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`near` and the points' squared distances to ``(x, y)``, m^2."""
+    def block_d2(self, x: float, y: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """The points :meth:`near` filters (those of the cells around ``(x, y)``) and their distances.
+
+        Returns:
+            The points, ``(n, 4)``, in :meth:`near`'s order, and their squared distances to
+            ``(x, y)``, m^2. Callers that only count or sample the points within ``radius`` skip
+            copying them (the copy cost more than the rest).
+        """
         r = int(math.ceil(radius / GRID_CELL))
         cx, cy = int(math.floor(x / GRID_CELL)), int(math.floor(y / GRID_CELL))
-        block = self._block.get((cx, cy, r))
-        if block is None:  # the points of the cells around this one, gathered once per cell
+        hit = self._block.get((cx, cy, r))
+        if hit is None:  # the points of the cells around this one, gathered once per cell
             parts = [self.samples[b:e] for ix in range(cx - r, cx + r + 1) for iy in range(cy - r, cy + r + 1)
-                     if (hit := self.cells.get((ix, iy))) is not None for b, e in (hit,)]
-            block = self._block[(cx, cy, r)] = np.concatenate(parts) if parts else np.zeros((0, 4))
-        d2 = (block[:, 0] - x) ** 2 + (block[:, 1] - y) ** 2
-        keep = d2 <= radius * radius
-        return block[keep], d2[keep]
+                     if (cell := self.cells.get((ix, iy))) is not None for b, e in (cell,)]
+            block = np.concatenate(parts) if parts else np.zeros((0, 4))
+            hit = self._block[(cx, cy, r)] = (block, np.ascontiguousarray(block[:, 0]),
+                                               np.ascontiguousarray(block[:, 1]))
+        block, xs, ys = hit
+        return block, (xs - x) ** 2 + (ys - y) ** 2
 
 
 class TownRoads:
@@ -356,6 +368,28 @@ class TownRoads:
         self.other_level = self._levels(cl)
         self._reach: dict = {}
         self._grid(cl)
+        self.junction_cells = self._junction_cells()
+
+    def _junction_cells(self) -> frozenset:
+        """``(ix, iy)`` of the :data:`JUNCTION_CELL` cells a junction lane's surface may touch.
+
+        A superset: every cell within the half width plus 1 m of a junction lane's centre line
+        (the lane index's own polyline and half widths), found from points at most 0.5 m apart.
+        """
+        cells = set()
+        for lid in self.junction:
+            pts, half = _centreline_and_half_widths(self.town.lane(lid))
+            for (x0, y0), (x1, y1), h in zip(pts[:-1], pts[1:], half, strict=True):
+                reach = float(h) + 1.0 + 0.25  # + half the spacing of the points
+                n = int(math.ceil(math.hypot(x1 - x0, y1 - y0) / 0.5))
+                for k in range(n + 1):
+                    f = k / max(n, 1)
+                    x, y = x0 + f * (x1 - x0), y0 + f * (y1 - y0)
+                    c = JUNCTION_CELL
+                    ix0, ix1 = math.floor((x - reach) / c), math.floor((x + reach) / c)
+                    iy0, iy1 = math.floor((y - reach) / c), math.floor((y + reach) / c)
+                    cells.update((ix, iy) for ix in range(ix0, ix1 + 1) for iy in range(iy0, iy1 + 1))
+        return frozenset(cells)
 
     def _conflicts(self, cl: dict) -> dict:
         """Junction lane ``a`` -> ``{b: end of the conflict zone on b, m}`` for the lanes ``b`` in conflict.
@@ -610,8 +644,9 @@ class Traffic:
         lanes = index.locate(ego.x, ego.y)
         self._ego_lanes = lanes
         on = {lid for lid, _, _ in lanes if lid in junction}
-        front = index.lanes_at(ego.x + hl * c, ego.y + hl * s)  # the front, which enters first
-        on.update(lid for lid in front if lid in junction)
+        fx, fy = ego.x + hl * c, ego.y + hl * s  # the front, which enters first
+        if (math.floor(fx / JUNCTION_CELL), math.floor(fy / JUNCTION_CELL)) in self.roads.junction_cells:
+            on.update(lid for lid in index.lanes_at(fx, fy) if lid in junction)
         self._ego_junction = frozenset(on)
 
     def _build_occupancy(self, ego: EgoState, held: dict | None = None) -> list:
@@ -1009,13 +1044,15 @@ class Traffic:
 
     def _spawn(self, ego: EgoState, inner: float) -> None:
         roads = self.roads
-        near, d2 = roads.grid.near_d2(ego.x, ego.y, SPAWN_RADIUS)
-        target = int(round(self.density * len(near) * SAMPLE_STEP / 1000.0))
+        block, d2 = roads.grid.block_d2(ego.x, ego.y, SPAWN_RADIUS)
+        inside = d2 <= SPAWN_RADIUS * SPAWN_RADIUS  # the samples of grid.near(ego, SPAWN_RADIUS)
+        target = int(round(self.density * int(np.count_nonzero(inside)) * SAMPLE_STEP / 1000.0))
         have = sum(1 for v in self.vehicles if math.hypot(v.x - ego.x, v.y - ego.y) <= SPAWN_RADIUS)
         if have >= target:
             return
         if inner > 0.0:
-            near = near[d2 >= inner * inner]
+            inside &= d2 >= inner * inner
+        near = np.flatnonzero(inside)  # rows of block, in grid.near's order
         if not len(near):
             return
         rng = self.rng
@@ -1023,7 +1060,7 @@ class Traffic:
         for _ in range(3 * (target - have)):
             if have >= target:
                 break
-            x, y, k, s = near[int(rng.integers(len(near)))]
+            x, y, k, s = block[near[int(rng.integers(len(near)))]]
             rec = roads.rec[roads.spawn_lanes[int(k)]]
             s = float(s)
             if self._blocked(x, y, ego):
