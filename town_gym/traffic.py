@@ -257,6 +257,8 @@ def lane_pose(geom: tuple, s: float, lat: float) -> tuple[float, float, float]:
 
 
 _IDM_BRAKE_TERM = 2.0 * math.sqrt(IDM_ACCEL * IDM_DECEL)  # IDM's 2 sqrt(a b), m/s^2
+_TWO_CURVE_DECEL = 2.0 * CURVE_DECEL  # m/s^2, in v^2 / (2 b) (the same product the formulas wrote)
+_TWO_IDM_DECEL = 2.0 * IDM_DECEL  # m/s^2
 
 
 def _idm(v: float, v_des: float, gap: float, v_lead: float) -> float:
@@ -515,11 +517,6 @@ class TownRoads:
         return hit
 
 
-def _arrival_order(request: tuple) -> tuple:
-    """Sort key of a junction request ``(arrival step, id, vehicle)``: first come, ties lower id."""
-    return request[0], request[1]
-
-
 class Traffic:
     """The other road users of one env: vehicles (this module) and pedestrians (:mod:`town_gym.pedestrians`).
 
@@ -731,7 +728,7 @@ class Traffic:
         if claim:
             pending.append((self._ego_arrival, -1, None))
             claim = tuple(recs[lid] for lid in claim)
-        pending.sort(key=_arrival_order)
+        pending.sort()  # first come; ties: lower id (ids are unique: the vehicles are never compared)
         self.ego_granted = True
         held_get = held.get
         for _, uid, v in pending:
@@ -844,21 +841,23 @@ class Traffic:
             s = v.s
             speed = v.speed
             path = v.path
-            ahead = 30.0 + speed * speed / (2.0 * CURVE_DECEL)
-            if length - s + v.plan_len < ahead + APPROACH or (path[-1] if path else rec).junction:
-                self._plan(v, ahead + APPROACH)
+            ahead = 30.0 + speed * speed / _TWO_CURVE_DECEL
+            reach = ahead + APPROACH
+            if length - s + v.plan_len < reach or (path[-1] if path else rec).junction:
+                self._plan(v, reach)
             next_junction = bool(path) and path[0].junction
             hl = 0.5 * v.length
+            passage = v.passage
             # ask for the junction passage ahead when near
-            if not v.passage and not rec.junction and next_junction:
-                stop = APPROACH + speed * speed / (2.0 * IDM_DECEL)
+            if next_junction and not passage and not rec.junction:
+                stop = APPROACH + speed * speed / _TWO_IDM_DECEL
                 if length - s < stop + hl:
-                    p = []
+                    passage = []
                     for r in path:
                         if not r.junction:
                             break
-                        p.append(r)
-                    v.passage = p
+                        passage.append(r)
+                    v.passage = passage
                     v.granted = False
                     arrival[v.id] = now
             # the leader (as _leader(v, rec, s, ahead, path))
@@ -873,7 +872,7 @@ class Traffic:
                         g = rear - front
                         if g < gap:
                             gap, v_lead, who = g, sp, uid
-            if v.passage and not v.granted and next_junction:
+            if next_junction and passage and not v.granted:
                 g = length - STOP_MARGIN - front
                 if g < gap:
                     gap, v_lead, who = g, 0.0, -3
@@ -901,7 +900,7 @@ class Traffic:
                     rest = d - hl
                     if rest < 0.0:
                         rest = 0.0
-                    cap = math.sqrt(vm * vm + 2.0 * CURVE_DECEL * rest)
+                    cap = math.sqrt(vm * vm + _TWO_CURVE_DECEL * rest)
                     if cap < des:
                         des = cap
                 d += r.length
@@ -913,14 +912,15 @@ class Traffic:
                 star = JAM_GAP + speed * IDM_TIME_GAP + speed * (speed - v_lead) / _IDM_BRAKE_TERM
                 if star > 0.0:
                     a -= IDM_ACCEL * (star / (gap if gap >= 0.05 else 0.05)) ** 2
-            if v.timer >= LANE_CHANGE_DELAY and v.lat == 0.0:
-                v.timer = 0.0
+            timer = v.timer
+            if timer >= LANE_CHANGE_DELAY and v.lat == 0.0:
+                timer = 0.0
                 self._mobil(v, a, des)
                 if v.rec is not rec:  # changed lanes: the new lane's values
                     rec = v.rec
                     length = rec.length
                     s = v.s
-            v.timer += dt
+            v.timer = timer + dt
             if a > MAX_ACCEL:
                 a = MAX_ACCEL
             elif a < -MAX_DECEL:
