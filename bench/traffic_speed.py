@@ -5,6 +5,10 @@ the settings are measured in interleaved rounds of ``--chunk`` steps, so that a 
 machine's load hits all of them alike, and each rate is also given as a ratio to traffic off and
 per second of the process's CPU time (less sensitive to other load on the machine).
 Pedestrians are off unless ``--pedestrians`` is given. Prints a Markdown table and the load.
+After the warm-up the objects built so far (towns, lane indexes, caches) are moved out of the
+garbage collector's way (``gc.freeze``): otherwise one full collection of that heap (about 0.2 s
+with two towns) lands in whichever cell happens to trigger it and moves its rate by more than the
+effects measured.
 
 ``--baseline CHECKOUT`` compares this checkout with another one (e.g. ``/work/main``) side by
 side: two worker processes, one importing ``town_gym`` from each checkout, run the same settings
@@ -17,6 +21,7 @@ both and its ratio, baseline over this checkout.
     python bench/traffic_speed.py --baseline /work/main --observations state
 """
 import argparse
+import gc
 import json
 import math
 import os
@@ -77,6 +82,8 @@ def worker(args):
         r.run(200)
         r.timed = r.cpu = 0.0
         r.steps = r.near = 0
+    gc.collect()
+    gc.freeze()
     print("ready", flush=True)
     for line in sys.stdin:
         n = int(line)
@@ -171,6 +178,8 @@ def main():
                 r.run(200)
                 r.timed = r.cpu = 0.0
                 r.steps = r.near = 0
+            gc.collect()
+            gc.freeze()
             while runners[0].steps < args.steps:
                 for r in runners:
                     r.run(args.chunk)

@@ -323,6 +323,11 @@ class SampleGrid:
         return block, (xs - x) ** 2 + (ys - y) ** 2
 
 
+def _cell_key(ix: int, iy: int) -> int:
+    """One integer for a grid cell (unique while ``|iy| < 2**19``, 2,000 km of 4 m cells)."""
+    return (ix << 20) + iy
+
+
 class TownRoads:
     """What traffic needs of a town, computed once per town: lane graph, conflicts, levels, spawn grid.
 
@@ -373,10 +378,12 @@ class TownRoads:
         self.junction_cells = self._junction_cells()
 
     def _junction_cells(self) -> frozenset:
-        """``(ix, iy)`` of the :data:`JUNCTION_CELL` cells a junction lane's surface may touch.
+        """Keys (:func:`_cell_key`) of the :data:`JUNCTION_CELL` cells a junction lane's surface may touch.
 
         A superset: every cell within the half width plus 1 m of a junction lane's centre line
         (the lane index's own polyline and half widths), found from points at most 0.5 m apart.
+        Integer keys, not ``(ix, iy)`` tuples: thousands of tuples kept for good would make every
+        full garbage collection of the process slower.
         """
         cells = set()
         for lid in self.junction:
@@ -390,7 +397,7 @@ class TownRoads:
                     c = JUNCTION_CELL
                     ix0, ix1 = math.floor((x - reach) / c), math.floor((x + reach) / c)
                     iy0, iy1 = math.floor((y - reach) / c), math.floor((y + reach) / c)
-                    cells.update((ix, iy) for ix in range(ix0, ix1 + 1) for iy in range(iy0, iy1 + 1))
+                    cells.update(_cell_key(i, j) for i in range(ix0, ix1 + 1) for j in range(iy0, iy1 + 1))
         return frozenset(cells)
 
     def _conflicts(self, cl: dict) -> dict:
@@ -642,7 +649,8 @@ class Traffic:
         self._ego_lanes = lanes
         on = {lid for lid, _, _ in lanes if lid in junction}
         fx, fy = ego.x + hl * c, ego.y + hl * s  # the front, which enters first
-        if (math.floor(fx / JUNCTION_CELL), math.floor(fy / JUNCTION_CELL)) in self.roads.junction_cells:
+        cell = _cell_key(math.floor(fx / JUNCTION_CELL), math.floor(fy / JUNCTION_CELL))
+        if cell in self.roads.junction_cells:
             on.update(lid for lid in index.lanes_at(fx, fy) if lid in junction)
         self._ego_junction = frozenset(on)
 
