@@ -86,6 +86,46 @@ def test_lane_pose_matches_highway_env():
                 assert abs(math.remainder(h - lane.heading_at(s), 2 * math.pi)) < 1e-9
 
 
+@pytest.mark.parametrize("town", ["Town03", "Town05"])
+def test_the_junction_cell_map_covers_every_junction_lane(town):
+    """The ego's front is looked up on the lanes only in marked cells: wherever the lane index finds
+    a junction lane (on and just beyond each junction lane's edges), the cell must be marked."""
+    from town_gym.traffic import JUNCTION_CELL, TownRoads, _cell_key
+
+    t = get_town(town)
+    roads = TownRoads(t)
+    rng = np.random.default_rng(0)
+    hits = 0
+    for lid in sorted(roads.junction):
+        lane = t.lane(lid)
+        hw = 0.5 * float(lane.width_at(0.0))
+        points = zip(rng.uniform(0.0, lane.length, 40), rng.uniform(-hw - 0.3, hw + 0.3, 40), strict=True)
+        for s, lat in points:
+            x, y, _ = lane_pose(roads.geom[lid], s, lat)
+            if any(m in roads.junction for m in t.lanes_at(x, y)):
+                hits += 1
+                key = _cell_key(math.floor(x / JUNCTION_CELL), math.floor(y / JUNCTION_CELL))
+                assert key in roads.junction_cells, (lid, s, lat)
+    assert hits > 1000
+
+
+def test_traffic_follows_idm_exactly_behind_a_leader():
+    """A vehicle told to stop (desired speed 0) behind a slower one accelerates by IDM to the bit."""
+    from town_gym.traffic import JAM_GAP, MAX_DECEL, VEHICLE_LENGTH, idm_acceleration
+
+    town, route, s0 = _straight_start()
+    env = TownDrivingEnv(towns=(town,), observation="state", traffic_density=0.01)
+    env.reset(seed=0, options={"route": route})
+    lane = env.route.lanes[0]
+    back = env.traffic.add_vehicle(lane, s0 + 40.0, 6.0, 0.0)
+    front = env.traffic.add_vehicle(lane, s0 + 40.0 + VEHICLE_LENGTH + JAM_GAP + 9.0, 3.0, 3.0)
+    gap = front.s - back.s - VEHICLE_LENGTH
+    a = max(-MAX_DECEL, idm_acceleration(6.0, 0.0, gap, 3.0))
+    env.traffic.step(env.ego, env.dt)
+    assert back.speed == max(0.0, 6.0 + a * env.dt)
+    assert back.s == s0 + 40.0 + 0.5 * (6.0 + back.speed) * env.dt
+
+
 def _straight_start():
     """A town and route whose first lane runs on for 70 m or more, and the remaining length."""
     for name in TOWN_NAMES:
