@@ -329,6 +329,8 @@ class TownDrivingEnv(gym.Env):
             reach = 0.5 * math.hypot(ego.length, ego.width) + 0.01  # the ego's circumcircle (+ 1 cm)
             for other in self.vehicles:
                 dx, dy = other.x - ex, other.y - ey
+                if not (-8.0 < dx < 8.0 and -8.0 < dy < 8.0):
+                    continue
                 # boxes whose circumcircles are apart cannot overlap: the exact test only for the others
                 r = reach + 0.5 * math.hypot(other.length, other.width)
                 if (dx * dx + dy * dy < r * r and boxes_overlap(ego, other)

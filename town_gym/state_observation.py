@@ -151,7 +151,13 @@ def neighbour_values(ego, users) -> list[float]:
     r2 = NEIGHBOUR_RANGE * NEIGHBOUR_RANGE
     ex, ey = ego.x, ego.y
     for k, u in enumerate(users):
-        d2 = (u.x - ex) ** 2 + (u.y - ey) ** 2
+        dx = u.x - ex
+        if dx > NEIGHBOUR_RANGE or dx < -NEIGHBOUR_RANGE:  # then d2 > r2 too: skip the squares
+            continue
+        dy = u.y - ey
+        if dy > NEIGHBOUR_RANGE or dy < -NEIGHBOUR_RANGE:
+            continue
+        d2 = dx ** 2 + dy ** 2
         if d2 <= r2:
             near.append((d2, getattr(u, "id", 0), k, u))  # k: ties keep the users' order, never compare u
     near.sort()
