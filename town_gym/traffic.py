@@ -731,8 +731,9 @@ class Traffic:
         town = self.roads.town
         far = -math.inf  # "rear" of a lane that is held but not entered yet: the whole lane
         hl = 0.5 * ego.length
-        for lid in self._ego_junction:
-            held[recs[lid]].append((-1, town.lane_coordinates(lid, ego.x, ego.y)[0] - hl))
+        for lid in self._ego_junction:  # the ego's rear on them: looked up when a request needs it
+            held[recs[lid]].append((-1, None))
+        ego_rear: dict = {}
         if claim:
             pending.append((self._ego_arrival, -1, None))
             claim = tuple(recs[lid] for lid in claim)
@@ -746,7 +747,13 @@ class Traffic:
                 hs = held_get(c)
                 if hs:
                     for who, rear in hs:
-                        if who != uid and rear < zone_end:  # not yet clear of the conflict zone
+                        if who == uid:
+                            continue
+                        if rear is None:
+                            rear = ego_rear.get(c)
+                            if rear is None:
+                                rear = ego_rear[c] = town.lane_coordinates(c.id, ego.x, ego.y)[0] - hl
+                        if rear < zone_end:  # not yet clear of the conflict zone
                             free = False
                             break
                     if not free:
