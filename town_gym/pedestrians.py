@@ -305,7 +305,7 @@ class Crowd:
         for _ in range(2 * max(target - have, 0)):
             if have >= target or not len(near):
                 break
-            x, y, k, s = block[near[int(rng.integers(len(near)))]]
+            x, y, k, s = block[near[int(rng.integers(len(near)))]].tolist()  # Python floats: faster tests
             if math.hypot(x - ego.x, y - ego.y) < 3.0 + ego.length:
                 continue
             line = self.walks.lines[int(k)]

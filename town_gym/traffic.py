@@ -628,10 +628,10 @@ class Traffic:
         return v
 
     def _publish(self) -> None:
-        users: list = list(self.vehicles)
-        if self.crowd is not None:
-            users.extend(self.crowd.walkers)
-        self.road_users = tuple(users)
+        if self.crowd is None:
+            self.road_users = tuple(self.vehicles)
+        else:
+            self.road_users = (*self.vehicles, *self.crowd.walkers)
 
     def interacts(self, ego_lane: LaneId | None, user: RoadUser) -> bool:
         """Whether the ego on ``ego_lane`` and ``user`` are on one level (a box overlap is a collision)."""
@@ -1075,9 +1075,9 @@ class Traffic:
         for _ in range(3 * (target - have)):
             if have >= target:
                 break
-            x, y, k, s = block[near[int(rng.integers(len(near)))]]
+            # Python floats (the same values): numpy scalars made every test below several times slower
+            x, y, k, s = block[near[int(rng.integers(len(near)))]].tolist()
             rec = roads.rec[roads.spawn_lanes[int(k)]]
-            s = float(s)
             if self._blocked(x, y, ego):
                 continue
             v0 = DESIRED_SPEED * float(rng.uniform(0.8, 1.2))
