@@ -12,10 +12,12 @@ effects measured.
 
 ``--baseline CHECKOUT`` compares this checkout with another one (e.g. ``/work/main``) side by
 side: two worker processes, one importing ``town_gym`` from each checkout, run the same settings
-with the same seeds in alternating rounds of ``--chunk`` steps (one process at a time, so the
-machine's load hits both alike). The table then gives, per town, observation and density, the
-traffic's cost per step (time per step minus traffic off's, per CPU second, in microseconds) in
-both and its ratio, baseline over this checkout.
+with the same seeds in alternating rounds of ``--chunk`` steps (one process at a time, which one
+goes first alternating, so the machine's load hits both alike). The table then gives, per town,
+observation and density, the traffic's cost per step (CPU time per step minus traffic off's, in
+microseconds) in both and its ratio, baseline over this checkout; and the same ratio from the
+median over the rounds of each setting's CPU time per step (less moved by a burst of other load
+in one round, but it leaves out most rounds with an episode reset).
 
     python bench/traffic_speed.py [--steps 3000] [--towns Town05 Town03] [--densities 5 10 20]
     python bench/traffic_speed.py --baseline /work/main --observations state
@@ -26,6 +28,7 @@ import json
 import math
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import time
@@ -112,31 +115,41 @@ def compare(args):
     for name, proc in procs.items():
         if proc.stdout.readline().strip() != "ready":
             sys.exit(f"the {name} worker did not start (see its error above)")
-    last = {}
+    last = {name: None for name in procs}
+    rounds: dict = {name: [] for name in procs}  # per round and setting: CPU s per step
     done = 0
     while done < args.steps:
-        for name, proc in procs.items():
+        order = list(procs) if (done // args.chunk) % 2 == 0 else list(procs)[::-1]  # first: alternates
+        for name in order:
+            proc = procs[name]
             proc.stdin.write(f"{args.chunk}\n")
             proc.stdin.flush()
-            last[name] = json.loads(proc.stdout.readline())
+            now = json.loads(proc.stdout.readline())
+            prev = last[name] or [[0, 0, 0, 0, 0.0, 0.0, 0] for _ in now]
+            rounds[name].append([(c[5] - p[5]) / (c[3] - p[3]) for c, p in zip(now, prev, strict=True)])
+            last[name] = now
         done += args.chunk
     for proc in procs.values():
         proc.stdin.write("0\n")
         proc.stdin.close()
         proc.wait()
     print("| town | observation | traffic (veh/km) | vehicles within 80 m | baseline steps per CPU-s | this "
-          "| traffic cost per step, baseline (us) | this (us) | ratio baseline / this |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "| traffic cost per step, baseline (us) | this (us) | ratio baseline / this "
+          "| ratio of the rounds' medians |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     off = {}
-    for b, h in zip(last["baseline"], last["this"], strict=True):
+    for k, (b, h) in enumerate(zip(last["baseline"], last["this"], strict=True)):
         town, obs, d = b[0], b[1], b[2]
         per_b, per_h = b[5] / b[3], h[5] / h[3]  # CPU s per step
+        med_b = statistics.median(r[k] for r in rounds["baseline"])
+        med_h = statistics.median(r[k] for r in rounds["this"])
         if d == 0.0:
-            off[(town, obs)] = (per_b, per_h)
-            cost = "- | - | -"
+            off[(town, obs)] = (per_b, per_h, med_b, med_h)
+            cost = "- | - | - | -"
         else:
-            cb, ch = (per_b - off[(town, obs)][0]) * 1e6, (per_h - off[(town, obs)][1]) * 1e6
-            cost = f"{cb:.0f} | {ch:.0f} | {cb / ch:.2f}"
+            ob, oh, omb, omh = off[(town, obs)]
+            cb, ch = (per_b - ob) * 1e6, (per_h - oh) * 1e6
+            cost = f"{cb:.0f} | {ch:.0f} | {cb / ch:.2f} | {(med_b - omb) / (med_h - omh):.2f}"
         near = h[6] / h[3]
         print(f"| {town} | {obs} | {d:g} | {near:.1f} | {1 / per_b:,.0f} | {1 / per_h:,.0f} | {cost} |",
               flush=True)
