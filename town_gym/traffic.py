@@ -64,6 +64,7 @@ from highway_env.road.lane import CircularLane, StraightLane
 from highway_env.vehicle.behavior import IDMVehicle
 
 from town_gym.collision import box_corners
+from town_gym.lane_index import _centreline_and_half_widths
 
 if TYPE_CHECKING:  # pragma: no cover
     from town_gym.dynamics import EgoState
@@ -134,6 +135,9 @@ SAMPLE_STEP = 2.0
 """Spacing of the lane samples the spawn search draws from, m."""
 GRID_CELL = 40.0
 """Cell of the spawn grid, m."""
+JUNCTION_CELL = 4.0
+"""Cell of the map of where junction lanes lie, m: the ego's front is looked up on the lanes only in
+the cells it marks (elsewhere no junction lane can contain it)."""
 LEVEL_ANGLE = math.radians(30.0)
 """Ordinary lanes crossing at more than this angle are on different levels (an overpass)."""
 
@@ -175,33 +179,62 @@ class RoadUser:
 class Vehicle(RoadUser):
     """A traffic vehicle: a place on the lane graph, its speed and its plan."""
 
-    __slots__ = ("s", "lat", "lat_rate", "v0", "path", "plan_len", "prev", "old_lane", "timer", "stopped",
-                 "passage", "granted", "dead_end")
+    __slots__ = ("rec", "s", "lat", "lat_rate", "v0", "path", "plan_len", "prev", "old_lane", "timer",
+                 "stopped", "passage", "granted", "dead_end")
 
-    def __init__(self, uid: int, lane: LaneId, s: float, speed: float, v0: float, timer: float) -> None:
+    def __init__(self, uid: int, rec: LaneRec, s: float, speed: float, v0: float, timer: float) -> None:
         super().__init__(uid, "vehicle", VEHICLE_LENGTH, VEHICLE_WIDTH, 1.5, -1)
-        self.lane = lane
+        self.lane = rec.id
+        self.rec = rec  # the record of ``lane`` (the two change together)
         self.s = s
         self.speed = speed
         self.v0 = v0
         self.lat = 0.0
         self.lat_rate = 0.0
-        self.path: list = []  # planned lanes after ``lane``
+        self.path: list = []  # the records of the planned lanes after ``lane``
         self.plan_len = 0.0  # their total length, m
-        self.prev = None  # the lane the rear may still be on
-        self.old_lane = None  # the lane a lane change started from
+        self.prev = None  # the record of the lane the rear may still be on
+        self.old_lane = None  # the record of the lane a lane change started from
         self.timer = timer  # s since the last lane-change decision
         self.stopped = 0.0  # s at rest
-        self.passage: list = []  # junction lanes asked for or held (in order)
+        self.passage: list = []  # records of the junction lanes asked for or held (in order)
         self.granted = False
         self.dead_end = False
 
 
+class LaneRec:
+    """A lane as the per-vehicle step reads it.
+
+    Attributes, because a look-up by lane id (a tuple, hashed at every look-up) cost more than the
+    arithmetic of the step. Traffic keeps a vehicle's lane, plan and occupancy table in records.
+
+    Attributes:
+        id: the lane id.
+        length: m.
+        junction: whether it is a junction lane.
+        vmax: the curve's speed cap ``sqrt(CURVE_ACCEL * radius)``, m/s (inf on a straight).
+        geom: its geometry for :func:`lane_pose`.
+        succ: the successors' records.
+        side: the records of the parallel lanes ``(left, right)`` (None where none), or None.
+    """
+
+    __slots__ = ("id", "length", "junction", "vmax", "geom", "succ", "side")
+
+    def __init__(self, lid: LaneId, length: float, junction: bool, vmax: float, geom: tuple) -> None:
+        self.id = lid
+        self.length = length
+        self.junction = junction
+        self.vmax = vmax
+        self.geom = geom
+        self.succ: tuple = ()
+        self.side: tuple | None = None
+
+
 # ---- lane geometry without highway-env's generic calls (they dominate the step otherwise) ----
 def _lane_geometry(lane) -> tuple:
-    if isinstance(lane, StraightLane):
-        return (0, float(lane.start[0]), float(lane.start[1]), float(lane.direction[0]),
-                float(lane.direction[1]))
+    if isinstance(lane, StraightLane):  # the heading is a constant of the lane: computed once
+        ux, uy = float(lane.direction[0]), float(lane.direction[1])
+        return (0, float(lane.start[0]), float(lane.start[1]), ux, uy, math.atan2(uy, ux))
     if isinstance(lane, CircularLane):
         return (1, float(lane.center[0]), float(lane.center[1]), float(lane.radius),
                 float(lane.start_phase), float(lane.direction))
@@ -211,8 +244,8 @@ def _lane_geometry(lane) -> tuple:
 def lane_pose(geom: tuple, s: float, lat: float) -> tuple[float, float, float]:
     """Position (m) and heading (rad) at ``(s, lat)`` on a lane (highway-env's position and heading_at)."""
     if geom[0] == 0:
-        _, x0, y0, ux, uy = geom
-        return x0 + s * ux - lat * uy, y0 + s * uy + lat * ux, math.atan2(uy, ux)
+        _, x0, y0, ux, uy, h = geom
+        return x0 + s * ux - lat * uy, y0 + s * uy + lat * ux, h
     if geom[0] == 1:
         _, cx, cy, r, phi0, d = geom
         phi = d * s / r + phi0
@@ -223,11 +256,16 @@ def lane_pose(geom: tuple, s: float, lat: float) -> tuple[float, float, float]:
     return float(p[0]), float(p[1]), float(lane.heading_at(s))
 
 
+_IDM_BRAKE_TERM = 2.0 * math.sqrt(IDM_ACCEL * IDM_DECEL)  # IDM's 2 sqrt(a b), m/s^2
+_TWO_CURVE_DECEL = 2.0 * CURVE_DECEL  # m/s^2, in v^2 / (2 b) (the same product the formulas wrote)
+_TWO_IDM_DECEL = 2.0 * IDM_DECEL  # m/s^2
+
+
 def _idm(v: float, v_des: float, gap: float, v_lead: float) -> float:
     """IDM acceleration, m/s^2, with a leader ``gap`` m ahead (bumper to bumper) at ``v_lead`` m/s."""
     a = IDM_ACCEL * (1.0 - (v / v_des) ** IDM_DELTA) if v_des > 0.1 else -IDM_ACCEL
     if gap < math.inf:
-        star = JAM_GAP + v * IDM_TIME_GAP + v * (v - v_lead) / (2.0 * math.sqrt(IDM_ACCEL * IDM_DECEL))
+        star = JAM_GAP + v * IDM_TIME_GAP + v * (v - v_lead) / _IDM_BRAKE_TERM
         g = max(gap, 0.05)
         if star > 0.0:
             a -= IDM_ACCEL * (star / g) ** 2
@@ -261,15 +299,33 @@ class SampleGrid:
 
     def near(self, x: float, y: float, radius: float) -> np.ndarray:
         """The points within ``radius`` m of ``(x, y)``, ``(n, 4)``."""
+        block, d2 = self.block_d2(x, y, radius)
+        return block[d2 <= radius * radius]
+
+    def block_d2(self, x: float, y: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """The points :meth:`near` filters (those of the cells around ``(x, y)``) and their distances.
+
+        Returns:
+            The points, ``(n, 4)``, in :meth:`near`'s order, and their squared distances to
+            ``(x, y)``, m^2. Callers that only count or sample the points within ``radius`` skip
+            copying them (the copy cost more than the rest).
+        """
         r = int(math.ceil(radius / GRID_CELL))
         cx, cy = int(math.floor(x / GRID_CELL)), int(math.floor(y / GRID_CELL))
-        block = self._block.get((cx, cy, r))
-        if block is None:  # the points of the cells around this one, gathered once per cell
+        hit = self._block.get((cx, cy, r))
+        if hit is None:  # the points of the cells around this one, gathered once per cell
             parts = [self.samples[b:e] for ix in range(cx - r, cx + r + 1) for iy in range(cy - r, cy + r + 1)
-                     if (hit := self.cells.get((ix, iy))) is not None for b, e in (hit,)]
-            block = self._block[(cx, cy, r)] = np.concatenate(parts) if parts else np.zeros((0, 4))
-        d2 = (block[:, 0] - x) ** 2 + (block[:, 1] - y) ** 2
-        return block[d2 <= radius * radius]
+                     if (cell := self.cells.get((ix, iy))) is not None for b, e in (cell,)]
+            block = np.concatenate(parts) if parts else np.zeros((0, 4))
+            hit = self._block[(cx, cy, r)] = (block, np.ascontiguousarray(block[:, 0]),
+                                               np.ascontiguousarray(block[:, 1]))
+        block, xs, ys = hit
+        return block, (xs - x) ** 2 + (ys - y) ** 2
+
+
+def _cell_key(ix: int, iy: int) -> int:
+    """One integer for a grid cell (unique while ``|iy| < 2**19``, 2,000 km of 4 m cells)."""
+    return (ix << 20) + iy
 
 
 class TownRoads:
@@ -284,8 +340,10 @@ class TownRoads:
         ids = town.lane_ids
         self.geom = {lid: _lane_geometry(town.lane(lid)) for lid in ids}
         self.length = {lid: float(town.lane(lid).length) for lid in ids}
-        self.junction = town.junction_lanes
-        self.succ = {lid: tuple(town.successors(lid)) for lid in ids}
+        # every lane id below is the one object of ``town.lane_ids``: a look-up then compares by identity
+        canon = {lid: lid for lid in ids}
+        self.junction = frozenset(canon.get(lid, lid) for lid in town.junction_lanes)
+        self.succ = {lid: tuple(canon[n] for n in town.successors(lid)) for lid in ids}
         pred: dict = defaultdict(list)
         for lid, nxt in self.succ.items():
             for n in nxt:
@@ -296,19 +354,51 @@ class TownRoads:
         for a, b, i in ids:
             if (a, b, i) in self.junction:
                 continue
-            left = (a, b, i - 1) if (a, b, i - 1) in self.length else None
-            right = (a, b, i + 1) if (a, b, i + 1) in self.length else None
+            left = canon.get((a, b, i - 1))
+            right = canon.get((a, b, i + 1))
             if left or right:
                 self.side[(a, b, i)] = (left, right)
         self.vmax = {}
         for lid in ids:
             g = self.geom[lid]
             self.vmax[lid] = math.sqrt(CURVE_ACCEL * g[3]) if g[0] == 1 else math.inf
+        self.rec = {lid: LaneRec(lid, self.length[lid], lid in self.junction, self.vmax[lid], self.geom[lid])
+                    for lid in ids}
+        for lid, r in self.rec.items():
+            r.succ = tuple(self.rec[n] for n in self.succ[lid])
+            sides = self.side.get(lid)
+            if sides is not None:
+                r.side = tuple(None if n is None else self.rec[n] for n in sides)
         cl = dict(zip(ids, town.lane_index.centrelines, strict=True))
         self.conflicts = self._conflicts(cl)
+        self._zones: dict = {}
         self.other_level = self._levels(cl)
         self._reach: dict = {}
         self._grid(cl)
+        self.junction_cells = self._junction_cells()
+
+    def _junction_cells(self) -> frozenset:
+        """Keys (:func:`_cell_key`) of the :data:`JUNCTION_CELL` cells a junction lane's surface may touch.
+
+        A superset: every cell within the half width plus 1 m of a junction lane's centre line
+        (the lane index's own polyline and half widths), found from points at most 0.5 m apart.
+        Integer keys, not ``(ix, iy)`` tuples: thousands of tuples kept for good would make every
+        full garbage collection of the process slower.
+        """
+        cells = set()
+        for lid in self.junction:
+            pts, half = _centreline_and_half_widths(self.town.lane(lid))
+            for (x0, y0), (x1, y1), h in zip(pts[:-1], pts[1:], half, strict=True):
+                reach = float(h) + 1.0 + 0.25  # + half the spacing of the points
+                n = int(math.ceil(math.hypot(x1 - x0, y1 - y0) / 0.5))
+                for k in range(n + 1):
+                    f = k / max(n, 1)
+                    x, y = x0 + f * (x1 - x0), y0 + f * (y1 - y0)
+                    c = JUNCTION_CELL
+                    ix0, ix1 = math.floor((x - reach) / c), math.floor((x + reach) / c)
+                    iy0, iy1 = math.floor((y - reach) / c), math.floor((y + reach) / c)
+                    cells.update(_cell_key(i, j) for i in range(ix0, ix1 + 1) for j in range(iy0, iy1 + 1))
+        return frozenset(cells)
 
     def _conflicts(self, cl: dict) -> dict:
         """Junction lane ``a`` -> ``{b: end of the conflict zone on b, m}`` for the lanes ``b`` in conflict.
@@ -400,6 +490,24 @@ class TownRoads:
                 rows.append((x, y, k, s))
         self.grid = SampleGrid(rows)
 
+    def zone_ends(self, lanes: tuple) -> tuple:
+        """``((lane record, end of its conflict zone, m), ...)`` of the lanes in conflict with ``lanes``.
+
+        ``lanes`` are records (a request). A lane in conflict with several of them has the farthest
+        end: a vehicle on it stands in the way of the request while its rear is short of any of
+        their zones. Cached per request.
+        """
+        hit = self._zones.get(lanes)
+        if hit is None:
+            ends: dict = {}
+            for r in lanes:
+                for c, end in self.conflicts.get(r.id, {}).items():
+                    c = self.rec[c]
+                    if c not in ends or end > ends[c]:
+                        ends[c] = end
+            hit = self._zones[lanes] = tuple(ends.items())
+        return hit
+
     def reachable(self, lid: LaneId) -> frozenset:
         """Junction lanes reachable from ``lid`` without leaving the junction (``lid`` included if one)."""
         hit = self._reach.get(lid)
@@ -471,11 +579,10 @@ class Traffic:
         """Advance every road user by ``dt`` s around the ego's new state."""
         self._t += 1
         self._locate_ego(ego)
-        self._build_occupancy(ego)
-        self._grant(ego)
-        for v in self.vehicles:
-            self._drive(v, dt)
-        self.vehicles = [v for v in self.vehicles if not v.dead_end]
+        held: dict = defaultdict(list)
+        self._grant(ego, held, self._build_occupancy(ego, held))
+        if self._drive(dt):
+            self.vehicles = [v for v in self.vehicles if not v.dead_end]
         if self.crowd is not None:
             self.crowd.step(self, ego, dt)
         if self._t % SPAWN_EVERY == 0:
@@ -512,7 +619,7 @@ class Traffic:
         lane = tuple(lane)
         if lane not in self.roads.length:
             raise ValueError(f"{self.roads.town.name} has no lane {lane!r}")
-        v = Vehicle(self._next_id, lane, float(s), float(speed), float(desired_speed), 0.0)
+        v = Vehicle(self._next_id, self.roads.rec[lane], float(s), float(speed), float(desired_speed), 0.0)
         self._next_id += 1
         self._plan(v, 60.0)
         self._pose(v)
@@ -521,10 +628,10 @@ class Traffic:
         return v
 
     def _publish(self) -> None:
-        users: list = list(self.vehicles)
-        if self.crowd is not None:
-            users.extend(self.crowd.walkers)
-        self.road_users = tuple(users)
+        if self.crowd is None:
+            self.road_users = tuple(self.vehicles)
+        else:
+            self.road_users = (*self.vehicles, *self.crowd.walkers)
 
     def interacts(self, ego_lane: LaneId | None, user: RoadUser) -> bool:
         """Whether the ego on ``ego_lane`` and ``user`` are on one level (a box overlap is a collision)."""
@@ -534,89 +641,129 @@ class Traffic:
 
     # ---- the ego on the lane graph ------------------------------------------------------------
     def _locate_ego(self, ego: EgoState) -> None:
-        town = self.roads.town
+        index = self.roads.town.lane_index
+        junction = self.roads.junction
         c, s = math.cos(ego.yaw), math.sin(ego.yaw)
         hl = 0.5 * ego.length
-        lanes = town.locate(ego.x, ego.y)
+        lanes = index.locate(ego.x, ego.y)
         self._ego_lanes = lanes
-        on = {lid for lid, _, _ in lanes}
-        on.update(town.lanes_at(ego.x + hl * c, ego.y + hl * s))  # the front, which enters first
-        self._ego_junction = frozenset(lid for lid in on if lid in self.roads.junction)
+        on = {lid for lid, _, _ in lanes if lid in junction}
+        fx, fy = ego.x + hl * c, ego.y + hl * s  # the front, which enters first
+        cell = _cell_key(math.floor(fx / JUNCTION_CELL), math.floor(fy / JUNCTION_CELL))
+        if cell in self.roads.junction_cells:
+            on.update(lid for lid in index.lanes_at(fx, fy) if lid in junction)
+        self._ego_junction = frozenset(on)
 
-    def _build_occupancy(self, ego: EgoState) -> None:
-        """Lane -> list of ``(rear s, front s, speed along the lane, id)`` of everything on it."""
-        occ: dict = defaultdict(list)
-        length = self.roads.length
+    def _build_occupancy(self, ego: EgoState, held: dict | None = None) -> list:
+        """Lane record -> list of ``(rear s, front s, speed along the lane, id)`` of everything on it.
+
+        Args:
+            ego: the ego's state.
+            held: when given (a ``defaultdict(list)``), also filled, in the same pass over the
+                vehicles, with what :meth:`_grant` holds against requests: junction lane record ->
+                ``[(id, rear s on it)]`` of the vehicles on it and the lanes of granted passages.
+
+        Returns:
+            With ``held``: the waiting requests ``(arrival step, id, vehicle)``; else empty.
+        """
+        occ: dict = defaultdict(list)  # keyed by lane record
+        pending: list = []
+        arrival = self._arrival
+        now = self._t
+        far = -math.inf  # "rear" of a lane that is held but not entered yet: the whole lane
         for v in self.vehicles:
+            rec = v.rec
+            prev = v.prev
+            s = v.s
             hl = 0.5 * v.length
-            occ[v.lane].append((v.s - hl, v.s + hl, v.speed, v.id))
-            if v.s - hl < 0.0 and v.prev is not None:
-                p = length[v.prev]
-                occ[v.prev].append((v.s - hl + p, v.s + hl + p, v.speed, v.id))
+            rear = s - hl
+            vid = v.id
+            entry = (rear, s + hl, v.speed, vid)
+            occ[rec].append(entry)
+            if rear < 0.0 and prev is not None:
+                p = prev.length
+                occ[prev].append((rear + p, s + hl + p, v.speed, vid))
             if v.old_lane is not None:
-                occ[v.old_lane].append((v.s - hl, v.s + hl, v.speed, v.id))
+                occ[v.old_lane].append(entry)
+            if held is not None:
+                if rec.junction:
+                    held[rec].append((vid, rear))
+                if rear < 0.0 and prev is not None and prev.junction:
+                    held[prev].append((vid, rear + prev.length))
+                passage = v.passage
+                if passage:
+                    if v.granted:
+                        for r in passage:
+                            if r is not rec:
+                                held[r].append((vid, far))
+                    else:
+                        pending.append((arrival.get(vid, now), vid, v))
         hl = 0.5 * ego.length
+        recs = self.roads.rec
         for lid, s, _ in self._ego_lanes:
-            h = self.roads.geom[lid]
-            _, _, heading = lane_pose(h, s, 0.0)
+            rec = recs[lid]
+            g = rec.geom
+            heading = g[5] if g[0] == 0 else lane_pose(g, s, 0.0)[2]
             va = ego.speed * math.cos(ego.yaw - heading)
             if va > -1.0:  # not driving against the lane
-                occ[lid].append((s - hl, s + hl, va, -1))
+                occ[rec].append((s - hl, s + hl, va, -1))
         if self.crowd is not None:
             for lid, s in self.crowd.obstacles():
-                occ[lid].append((s - 0.5, s + 0.5, 0.0, -2))
+                occ[recs[lid]].append((s - 0.5, s + 0.5, 0.0, -2))
         self._occ = occ
+        return pending
 
     # ---- junctions ----------------------------------------------------------------------------
-    def _grant(self, ego: EgoState) -> None:
-        """First come, first served grants of junction passages (the ego's included)."""
-        roads = self.roads
+    def _grant(self, ego: EgoState, held: dict, pending: list) -> None:
+        """First come, first served grants of junction passages (the ego's included).
+
+        Args:
+            ego: the ego's state.
+            held: what the vehicles hold (from :meth:`_build_occupancy`); the requests are added.
+            pending: the vehicles' waiting requests (from :meth:`_build_occupancy`).
+        """
         claim = self._ego_request(ego)
-        if not claim and not any(v.passage and not v.granted for v in self.vehicles):
+        if not claim and not pending:
             self.ego_granted = True  # nobody waits: nothing to decide
             return
-        conflicts = roads.conflicts
-        town = roads.town
+        zones = self.roads.zone_ends
+        recs = self.roads.rec
+        town = self.roads.town
         far = -math.inf  # "rear" of a lane that is held but not entered yet: the whole lane
-        held: dict = defaultdict(list)  # lane -> [(id, rear s on it)]
         hl = 0.5 * ego.length
-        for lid in self._ego_junction:
-            held[lid].append((-1, town.lane_coordinates(lid, ego.x, ego.y)[0] - hl))
-        for v in self.vehicles:
-            r = v.s - 0.5 * v.length
-            if v.lane in roads.junction:
-                held[v.lane].append((v.id, r))
-            if r < 0.0 and v.prev in roads.junction:
-                held[v.prev].append((v.id, r + roads.length[v.prev]))
-            if v.granted:
-                for lid in v.passage:
-                    if lid != v.lane:
-                        held[lid].append((v.id, far))
-        pending = [(self._arrival.get(v.id, self._t), v.id, v) for v in self.vehicles
-                   if v.passage and not v.granted]
+        for lid in self._ego_junction:  # the ego's rear on them: looked up when a request needs it
+            held[recs[lid]].append((-1, None))
+        ego_rear: dict = {}
         if claim:
             pending.append((self._ego_arrival, -1, None))
-        pending.sort(key=lambda p: (p[0], p[1]))
+            claim = tuple(recs[lid] for lid in claim)
+        pending.sort()  # first come; ties: lower id (ids are unique: the vehicles are never compared)
         self.ego_granted = True
+        held_get = held.get
         for _, uid, v in pending:
-            lanes = claim if v is None else v.passage
+            lanes = claim if v is None else tuple(v.passage)
             free = True
-            for lid in lanes:
-                for c, zone_end in conflicts.get(lid, {}).items():
-                    for who, rear in held.get(c, ()):
-                        if who != uid and rear < zone_end:  # not yet clear of the conflict zone
+            for c, zone_end in zones(lanes):
+                hs = held_get(c)
+                if hs:
+                    for who, rear in hs:
+                        if who == uid:
+                            continue
+                        if rear is None:
+                            rear = ego_rear.get(c)
+                            if rear is None:
+                                rear = ego_rear[c] = town.lane_coordinates(c.id, ego.x, ego.y)[0] - hl
+                        if rear < zone_end:  # not yet clear of the conflict zone
                             free = False
                             break
                     if not free:
                         break
-                if not free:
-                    break
             if v is None:
                 self.ego_granted = free
             else:
                 v.granted = free
-            for lid in lanes:  # granted or not, later requests wait behind it
-                held[lid].append((uid, far))
+            for r in lanes:  # granted or not, later requests wait behind it
+                held[r].append((uid, far))
 
     def _ego_request(self, ego: EgoState) -> frozenset:
         """The ego's request: every junction lane it can reach from where it is (see the module doc)."""
@@ -641,26 +788,24 @@ class Traffic:
     # ---- one vehicle --------------------------------------------------------------------------
     def _plan(self, v: Vehicle, ahead: float) -> None:
         """Extend the plan to ``ahead`` m past the vehicle and past any junction it enters."""
-        roads = self.roads
-        dist = roads.length[v.lane] - v.s + v.plan_len
-        last = v.path[-1] if v.path else v.lane
-        while dist < ahead or last in roads.junction:
-            nxt = roads.succ[last]
+        dist = v.rec.length - v.s + v.plan_len
+        last = v.path[-1] if v.path else v.rec
+        while dist < ahead or last.junction:
+            nxt = last.succ
             if not nxt:
                 return
             last = nxt[int(self.rng.integers(len(nxt)))] if len(nxt) > 1 else nxt[0]
             v.path.append(last)
-            dist += roads.length[last]
-            v.plan_len += roads.length[last]
+            dist += last.length
+            v.plan_len += last.length
 
-    def _leader(self, v: Vehicle, lane: LaneId, s: float, ahead: float,
+    def _leader(self, v: Vehicle, lane: LaneRec, s: float, ahead: float,
                 path: Sequence) -> tuple[float, float, int]:
-        """``(gap, leader speed, leader id)`` of the nearest thing ahead on ``lane`` then ``path``.
+        """``(gap, leader speed, leader id)`` of the nearest thing ahead on ``lane`` then ``path`` (records).
 
         The id is -1 for the ego and -3 for the line of a junction passage not granted yet.
         """
         occ_get = self._occ.get
-        length = self.roads.length
         vid = v.id
         front = s + 0.5 * v.length
         best, spd, who = math.inf, 0.0, 0
@@ -670,113 +815,201 @@ class Traffic:
                 g = rear - front
                 if g < best:
                     best, spd, who = g, sp, uid
-        if v.passage and not v.granted and path and path[0] in self.roads.junction:
-            g = length[lane] - STOP_MARGIN - front
+        if v.passage and not v.granted and path and path[0].junction:
+            g = lane.length - STOP_MARGIN - front
             if g < best:
                 best, spd, who = g, 0.0, -3
         if best < math.inf:
             return best, spd, who
-        base = length[lane] - front  # gap to the start of the next lane
-        for lid in path:
+        base = lane.length - front  # gap to the start of the next lane
+        for rec in path:
             if base > ahead:
                 break
-            entries = occ_get(lid)
+            entries = occ_get(rec)
             if entries:
                 for rear, _, sp, uid in entries:
                     if uid != vid and base + rear < best:
                         best, spd, who = base + rear, sp, uid
                 if best < math.inf:
                     return best, spd, who
-            base += length[lid]
+            base += rec.length
         return math.inf, 0.0, 0
 
-    def _desired(self, v: Vehicle) -> float:
-        """Own desired speed, capped by the curves on the plan, m/s."""
-        roads = self.roads
-        des = min(v.v0, roads.vmax[v.lane])
-        d = roads.length[v.lane] - v.s
-        for lid in v.path:
-            vm = roads.vmax[lid]
-            if vm < des:
-                des = min(des, math.sqrt(vm * vm + 2.0 * CURVE_DECEL * max(d - 0.5 * v.length, 0.0)))
-            d += roads.length[lid]
-            if d > 60.0:
-                break
-        return des
+    def _drive(self, dt: float) -> bool:
+        """Move every vehicle by ``dt`` s; True when one of them left the town (a dead end).
 
-    def _drive(self, v: Vehicle, dt: float) -> None:
-        roads = self.roads
-        ahead = 30.0 + v.speed * v.speed / (2.0 * CURVE_DECEL)
-        path = v.path
-        if (roads.length[v.lane] - v.s + v.plan_len < ahead + APPROACH
-                or (path[-1] if path else v.lane) in roads.junction):
-            self._plan(v, ahead + APPROACH)
-        # ask for the junction passage ahead when near
-        if not v.passage and v.lane not in roads.junction and v.path and v.path[0] in roads.junction:
-            stop = APPROACH + v.speed * v.speed / (2.0 * IDM_DECEL)
-            if roads.length[v.lane] - v.s < stop + 0.5 * v.length:
-                p = []
-                for lid in v.path:
-                    if lid not in roads.junction:
+        Each vehicle extends its plan, asks for the junction passage ahead, follows its leader by
+        IDM with its desired speed (its own, capped by the curves ahead), may change lanes (MOBIL)
+        and moves along its lanes. The leader search (:meth:`_leader` on the vehicle's own lane and
+        plan), :func:`_idm` and :meth:`_pose` are written out here with the same arithmetic in the
+        same order (the trajectories are bit-identical to calling them): this runs for every
+        vehicle every step, and the calls were a large part of its cost.
+        """
+        occ_get = self._occ.get
+        arrival = self._arrival
+        now = self._t
+        inf = math.inf
+        dead = False
+        for v in self.vehicles:
+            rec = v.rec
+            length = rec.length
+            s = v.s
+            speed = v.speed
+            path = v.path
+            ahead = 30.0 + speed * speed / _TWO_CURVE_DECEL
+            reach = ahead + APPROACH
+            if length - s + v.plan_len < reach or (path[-1] if path else rec).junction:
+                self._plan(v, reach)
+            next_junction = bool(path) and path[0].junction
+            hl = 0.5 * v.length
+            passage = v.passage
+            # ask for the junction passage ahead when near
+            if next_junction and not passage and not rec.junction:
+                stop = APPROACH + speed * speed / _TWO_IDM_DECEL
+                if length - s < stop + hl:
+                    passage = []
+                    for r in path:
+                        if not r.junction:
+                            break
+                        passage.append(r)
+                    v.passage = passage
+                    v.granted = False
+                    arrival[v.id] = now
+            # the leader (as _leader(v, rec, s, ahead, path))
+            vid = v.id
+            front = s + hl
+            gap, v_lead, who = inf, 0.0, 0
+            entries = occ_get(rec)
+            if entries:
+                two_s = 2.0 * s
+                for rear, fr, sp, uid in entries:
+                    if uid != vid and rear + fr > two_s:  # its centre is ahead of ours
+                        g = rear - front
+                        if g < gap:
+                            gap, v_lead, who = g, sp, uid
+            if next_junction and passage and not v.granted:
+                g = length - STOP_MARGIN - front
+                if g < gap:
+                    gap, v_lead, who = g, 0.0, -3
+            if gap == inf:
+                base = length - front  # gap to the start of the next lane
+                for r in path:
+                    if base > ahead:
                         break
-                    p.append(lid)
-                v.passage = p
+                    entries = occ_get(r)
+                    if entries:
+                        for rear, _, sp, uid in entries:
+                            if uid != vid and base + rear < gap:
+                                gap, v_lead, who = base + rear, sp, uid
+                        if gap < inf:
+                            break
+                    base += r.length
+            # the desired speed: its own, capped by the curves on the plan (reached at CURVE_DECEL)
+            des = v.v0
+            if rec.vmax < des:
+                des = rec.vmax
+            d = length - s
+            for r in path:
+                vm = r.vmax
+                if vm < des:
+                    rest = d - hl
+                    if rest < 0.0:
+                        rest = 0.0
+                    cap = math.sqrt(vm * vm + _TWO_CURVE_DECEL * rest)
+                    if cap < des:
+                        des = cap
+                d += r.length
+                if d > 60.0:
+                    break
+            # IDM (as _idm(speed, des, gap, v_lead))
+            a = IDM_ACCEL * (1.0 - (speed / des) ** IDM_DELTA) if des > 0.1 else -IDM_ACCEL
+            if gap < inf:
+                star = JAM_GAP + speed * IDM_TIME_GAP + speed * (speed - v_lead) / _IDM_BRAKE_TERM
+                if star > 0.0:
+                    a -= IDM_ACCEL * (star / (gap if gap >= 0.05 else 0.05)) ** 2
+            timer = v.timer
+            if timer >= LANE_CHANGE_DELAY and v.lat == 0.0:
+                timer = 0.0
+                self._mobil(v, a, des)
+                if v.rec is not rec:  # changed lanes: the new lane's values
+                    rec = v.rec
+                    length = rec.length
+                    s = v.s
+            v.timer = timer + dt
+            if a > MAX_ACCEL:
+                a = MAX_ACCEL
+            elif a < -MAX_DECEL:
+                a = -MAX_DECEL
+            new = speed + a * dt
+            if not new > 0.0:
+                new = 0.0
+            ds = 0.5 * (speed + new) * dt
+            if who != -1 and gap < inf and ds > gap - 0.3:  # never into the thing ahead (but the ego)
+                ds = gap - 0.3
+                if not ds > 0.0:
+                    ds = 0.0
+                if v_lead < new:
+                    new = v_lead
+            v.speed = new
+            v.stopped = v.stopped + dt if new < 0.1 else 0.0
+            s += ds
+            lat = v.lat
+            if lat != 0.0:
+                step = LANE_CHANGE_RATE * dt
+                lat = v.lat = 0.0 if abs(lat) <= step else lat - math.copysign(step, lat)
+                v.lat_rate = 0.0 if lat == 0.0 else -math.copysign(LANE_CHANGE_RATE, lat)
+                if abs(lat) < 0.8:  # clear of the old lane (0.95 m half width, 1.75 m half lane)
+                    v.old_lane = None
+            if s > length:
+                path = v.path
+                passage = v.passage
+                while s > length:
+                    s -= length
+                    v.prev = rec
+                    if rec in passage:
+                        passage.remove(rec)
+                    if not path:
+                        v.lane, v.rec, v.s = rec.id, rec, s
+                        v.dead_end = dead = True
+                        break
+                    rec = path.pop(0)
+                    length = rec.length
+                    v.plan_len -= length
+                if v.dead_end:
+                    continue
+                v.lane, v.rec = rec.id, rec
+            v.s = s
+            if not v.passage:  # every lane of the passage left (the rear on it still counts as occupying)
                 v.granted = False
-                self._arrival[v.id] = self._t
-        gap, v_lead, who = self._leader(v, v.lane, v.s, ahead, v.path)
-        des = self._desired(v)
-        a = _idm(v.speed, des, gap, v_lead)
-        if v.timer >= LANE_CHANGE_DELAY and v.lat == 0.0:
-            v.timer = 0.0
-            self._mobil(v, a, des)
-        v.timer += dt
-        a = max(-MAX_DECEL, min(MAX_ACCEL, a))
-        speed = max(0.0, v.speed + a * dt)
-        ds = 0.5 * (v.speed + speed) * dt
-        if who != -1 and gap < math.inf and ds > gap - 0.3:  # never into the thing ahead (but the ego)
-            ds = max(0.0, gap - 0.3)
-            speed = min(speed, v_lead)
-        v.speed = speed
-        v.stopped = v.stopped + dt if speed < 0.1 else 0.0
-        v.s += ds
-        if v.lat != 0.0:
-            step = LANE_CHANGE_RATE * dt
-            v.lat = 0.0 if abs(v.lat) <= step else v.lat - math.copysign(step, v.lat)
-            v.lat_rate = 0.0 if v.lat == 0.0 else -math.copysign(LANE_CHANGE_RATE, v.lat)
-            if abs(v.lat) < 0.8:  # clear of the old lane (0.95 m half width, 1.75 m half lane)
-                v.old_lane = None
-        while v.s > roads.length[v.lane]:
-            v.s -= roads.length[v.lane]
-            v.prev = v.lane
-            if v.lane in v.passage:
-                v.passage.remove(v.lane)
-            if not v.path:
-                v.dead_end = True
-                return
-            v.lane = v.path.pop(0)
-            v.plan_len -= roads.length[v.lane]
-        if not v.passage:  # every lane of the passage left (the rear on it still counts as occupying)
-            v.granted = False
-        self._pose(v)
+            # the pose (as _pose(v))
+            geom = rec.geom
+            if geom[0] == 0:
+                _, x0, y0, ux, uy, h = geom
+                v.x, v.y = x0 + s * ux - lat * uy, y0 + s * uy + lat * ux
+            else:
+                v.x, v.y, h = lane_pose(geom, s, lat)
+            rate = v.lat_rate
+            v.yaw = h + (math.atan2(rate, new) if rate and new > 0.5 else 0.0)
+        return dead
 
     def _pose(self, v: Vehicle) -> None:
-        x, y, h = lane_pose(self.roads.geom[v.lane], v.s, v.lat)
+        x, y, h = lane_pose(v.rec.geom, v.s, v.lat)
         v.x, v.y = x, y
         v.yaw = h + (math.atan2(v.lat_rate, v.speed) if v.lat_rate and v.speed > 0.5 else 0.0)
 
     def _mobil(self, v: Vehicle, a_now: float, des: float) -> None:
         """highway-env's MOBIL decision between the parallel lanes of the vehicle's road piece."""
-        roads = self.roads
-        sides = roads.side.get(v.lane)
+        rec = v.rec
+        sides = rec.side
         if sides is None or v.speed < 1.0 or v.passage:
             return
-        length = roads.length[v.lane]
+        length = rec.length
         if v.s < 5.0 or length - v.s < LANE_CHANGE_END:
             return
         for k, target in enumerate(sides):
-            if target is None or (not roads.succ[target] and roads.succ[v.lane]):
+            if target is None or (not target.succ and rec.succ):
                 continue
-            st = v.s * roads.length[target] / length
+            st = v.s * target.length / length
             gap, v_lead, _ = self._leader(v, target, st, 60.0, ())
             if gap < JAM_GAP:
                 continue
@@ -790,16 +1023,16 @@ class Traffic:
             a_new = _idm(v.speed, des, gap, v_lead)
             if a_new - a_now < MOBIL_GAIN:  # politeness 0: only the own gain counts
                 continue
-            v.old_lane = v.lane
-            v.lane = target
+            v.old_lane = rec
+            v.lane, v.rec = target.id, target
             v.s = st
             v.lat = (1.0 if k == 1 else -1.0) * 3.5  # the old lane is left (right) of the new one
             v.path = []
             v.plan_len = 0.0
             return
 
-    def _follower(self, v: Vehicle, lane: LaneId, s: float) -> tuple[float, float] | None:
-        """``(gap, speed)`` of the nearest thing behind ``s`` on ``lane`` (that lane only)."""
+    def _follower(self, v: Vehicle, lane: LaneRec, s: float) -> tuple[float, float] | None:
+        """``(gap, speed)`` of the nearest thing behind ``s`` on ``lane`` (a record; that lane only)."""
         rear = s - 0.5 * v.length
         best = None
         for r, fr, sp, uid in self._occ.get(lane, ()):
@@ -826,14 +1059,15 @@ class Traffic:
 
     def _spawn(self, ego: EgoState, inner: float) -> None:
         roads = self.roads
-        near = roads.grid.near(ego.x, ego.y, SPAWN_RADIUS)
-        target = int(round(self.density * len(near) * SAMPLE_STEP / 1000.0))
+        block, d2 = roads.grid.block_d2(ego.x, ego.y, SPAWN_RADIUS)
+        inside = d2 <= SPAWN_RADIUS * SPAWN_RADIUS  # the samples of grid.near(ego, SPAWN_RADIUS)
+        target = int(round(self.density * int(np.count_nonzero(inside)) * SAMPLE_STEP / 1000.0))
         have = sum(1 for v in self.vehicles if math.hypot(v.x - ego.x, v.y - ego.y) <= SPAWN_RADIUS)
         if have >= target:
             return
         if inner > 0.0:
-            d2 = (near[:, 0] - ego.x) ** 2 + (near[:, 1] - ego.y) ** 2
-            near = near[d2 >= inner * inner]
+            inside &= d2 >= inner * inner
+        near = np.flatnonzero(inside)  # rows of block, in grid.near's order
         if not len(near):
             return
         rng = self.rng
@@ -841,17 +1075,17 @@ class Traffic:
         for _ in range(3 * (target - have)):
             if have >= target:
                 break
-            x, y, k, s = near[int(rng.integers(len(near)))]
-            lid = roads.spawn_lanes[int(k)]
-            s = float(s)
+            # Python floats (the same values): numpy scalars made every test below several times slower
+            x, y, k, s = block[near[int(rng.integers(len(near)))]].tolist()
+            rec = roads.rec[roads.spawn_lanes[int(k)]]
             if self._blocked(x, y, ego):
                 continue
             v0 = DESIRED_SPEED * float(rng.uniform(0.8, 1.2))
-            probe = Vehicle(self._next_id, lid, s, 0.0, v0, float(rng.uniform(0.0, LANE_CHANGE_DELAY)))
+            probe = Vehicle(self._next_id, rec, s, 0.0, v0, float(rng.uniform(0.0, LANE_CHANGE_DELAY)))
             self._plan(probe, 40.0 + APPROACH)
-            gap, v_lead, _ = self._leader(probe, lid, s, 40.0, probe.path)
-            speed = min(v0, roads.vmax[lid], max(0.0, (gap - JAM_GAP) / IDM_TIME_GAP))
-            back = self._follower(probe, lid, s)
+            gap, v_lead, _ = self._leader(probe, rec, s, 40.0, probe.path)
+            speed = min(v0, rec.vmax, max(0.0, (gap - JAM_GAP) / IDM_TIME_GAP))
+            back = self._follower(probe, rec, s)
             if back is not None and back[0] < JAM_GAP + back[1] * IDM_TIME_GAP:
                 continue
             if gap < JAM_GAP:
@@ -861,7 +1095,7 @@ class Traffic:
             self._next_id += 1
             self.vehicles.append(probe)
             hl = 0.5 * probe.length
-            self._occ[lid].append((s - hl, s + hl, speed, probe.id))
+            self._occ[rec].append((s - hl, s + hl, speed, probe.id))
             have += 1
 
     def _blocked(self, x: float, y: float, ego: EgoState) -> bool:
