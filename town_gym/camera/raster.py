@@ -46,7 +46,15 @@ _SURFACES = (
     "bridge",
     "other_surface",
 )
-_MARKINGS = ("broken_white", "solid_white", "double_yellow", "solid_yellow", "broken_yellow", "stop_line", "crosswalk")
+_MARKINGS = (
+    "broken_white",
+    "solid_white",
+    "double_yellow",
+    "solid_yellow",
+    "broken_yellow",
+    "stop_line",
+    "crosswalk",
+)
 _STRUCTURES = ("building", "barrier", "tunnel_wall", "pole", "pillar", "wall", "other_structure")
 GROUND_CLASSES: tuple[str, ...] = ("offroad",) + _SURFACES + _MARKINGS + _STRUCTURES
 """Ground classes of the raster, in index order (0 ``offroad``: terrain outside every surface).
