@@ -84,7 +84,6 @@ class ReferencePath:
             ln.append(length)
             ds.append((self.s[j + 1] - self.s[j]) / length)
         self.tx, self.ty, self.seg_len, self.seg_scale = tx, ty, ln, ds
-        self.min_seg = min(ln)
         self.dh = [wrap_angle(self.h[j + 1] - self.h[j]) for j in range(self.n_seg)]
         # curvature at vertices: heading change over the arc between the neighbouring vertices
         kappa = []

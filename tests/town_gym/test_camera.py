@@ -9,12 +9,13 @@ import pytest
 from highway_env.road.lane import StraightLane
 from highway_env.road.road import RoadNetwork
 
+from town_gym.camera import raster as raster_module
 from town_gym.camera.config import CameraConfig, make_camera_config
 from town_gym.camera.projection import ground_row, horizon_row, project_vehicle, project_world
 from town_gym.camera.raster import CLASS_INDEX, RasterParams, load_or_build_raster
 from town_gym.camera.renderer import BirdviewRenderer, CameraRenderer
 from town_gym.camera.style import STYLES, randomize_style, town_style
-from town_gym.town import Ceiling, Marking, Structure, Surface, Town
+from town_gym.town import TWO_LINE_MARKINGS, Ceiling, Marking, Structure, Surface, Town
 
 LANE = 3.5
 EGO_Y = -LANE / 2  # the ego drives east in the right-hand lane next to the centre line
@@ -198,6 +199,8 @@ def test_solid_broken_yellow_is_solid_on_the_left_and_dashed_on_the_right():
     assert set(left.tolist()) == {CLASS_INDEX["solid_yellow"]}
     dashes = right == CLASS_INDEX["broken_yellow"]
     assert 0.3 < dashes.mean() < 0.7 and set(right[~dashes].tolist()) == {CLASS_INDEX["road"]}
+    # the raster draws every two-line kind of the town model as two lines
+    assert set(raster_module._TWO_LINES) == TWO_LINE_MARKINGS
 
 
 def test_ceiling_and_vehicle_visible():

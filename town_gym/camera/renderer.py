@@ -895,9 +895,8 @@ class CameraRenderer:
         m = self.hl / self.hf
         self.col_lo = np.ascontiguousarray(m.min(axis=0))
         self.col_hi = np.ascontiguousarray(m.max(axis=0))
-        self.pal = style.palette()
         # float64: the kernel blends in float64, so the float32 palette's values convert exactly, once
-        self.pal64 = self.pal.astype(np.float64)
+        self.pal = style.palette().astype(np.float64)
         self.haze_col = np.asarray(style.haze_color, dtype=np.float32)
         self.win_col = np.asarray(style.window_color, dtype=np.float32)
         self.ceil_col = np.asarray(style.ceiling_color, dtype=np.float32)
@@ -957,7 +956,7 @@ class CameraRenderer:
             r.widths,
             r.heights,
             r.offsets,
-            self.pal64,
+            self.pal,
             sc.edges,
             sc.e_struct,
             sc.e_along,
