@@ -24,6 +24,15 @@ presets:
       size: debug
       prefill: 500
       train_ratio: 32
+  cpu_state:           # the driving learning check (docs/dreamer.md): privileged state vector, debug model
+    torch_threads: 1
+    steps: 100000
+    eval_every: 5000
+    val_episodes: 12
+    env: {observation: state}
+    algo:
+      size: debug
+      train_ratio: 64    # one 16 x 32 update per 8 env steps: about 12K updates, 1.5-2 h of one core
   demo:                # the README's main job: a few minutes on a CPU (OpenCLIP targets dominate)
     torch_threads: 1
     steps: 1000
