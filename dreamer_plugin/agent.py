@@ -284,12 +284,18 @@ class DreamerV3(BaseAlgorithm):
 
     # ------------------------------------------------------------------ acting
     def _obs_to_batch(self, obs: np.ndarray | dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
-        """Observations (n, ...) -> device tensors keyed "obs/<key>" with a time axis of 1."""
+        """The encoder's observation keys (n, ...) -> device tensors keyed "obs/<key>" with a time axis of 1.
+
+        Keys the encoder does not consume (``DreamerConfig.encoder_keys``) are left out: acting
+        never reads them, so they are not copied to the device.
+        """
         items = obs.items() if isinstance(obs, dict) else [("obs", obs)]
+        encoded = self.policy.wm.layout.keys
         out = {}
         for key, val in items:
-            t = torch.as_tensor(np.asarray(val), device=self.device)
-            out[f"obs/{key}"] = t[:, None]
+            if key in encoded:
+                t = torch.as_tensor(np.asarray(val), device=self.device)
+                out[f"obs/{key}"] = t[:, None]
         return out
 
     def _initial_act_state(self, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

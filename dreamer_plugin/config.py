@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import re
 from dataclasses import dataclass, fields
 from typing import Any, TypeVar
 
@@ -87,6 +88,17 @@ class DreamerConfig:
         replay_capacity: Transitions kept in replay (shared over the vectorised envs).
         train_ratio: Replayed steps per environment step (updates = env_steps * ratio / (B * T)).
         prefill: Environment steps collected with random actions before the first update.
+
+    Observation keys (regexes matched with ``re.fullmatch`` against the observation keys: a Dict
+    space's keys, or ``"obs"`` for any other space; DreamerV3's ``enc.spaces`` / ``dec.spaces``):
+        encoder_keys: Keys the world model's encoder consumes (``".*"`` = all). Keys it leaves
+            out are still stored in replay as ``obs/<key>`` for loss terms to read, e.g. the camera
+            frame of the semantic variants' OpenCLIP targets beside a state-only world model
+            (``encoder_keys="state"`` on town_gym's ``observation="dict"``).
+        decoder_keys: Keys the decoder reconstructs, matched against the encoder's keys only
+            (``".*"`` = every encoded key): each reconstruction target is also an input, as in the
+            paper's world model; reconstructing a key the model never sees would be privileged
+            supervision, which no variant uses.
 
     Augmentation (encoder input only; the paper's Dreamer-Aug):
         augment: Switch the image augmentation on.
@@ -168,6 +180,9 @@ class DreamerConfig:
     aug_gamma: float = 0.2
     aug_blur_prob: float = 0.2
     aug_noise_std: float = 0.01
+    # observation keys
+    encoder_keys: str = ".*"
+    decoder_keys: str = ".*"
     # runtime
     log_every: int = 100
     precision: str = "float32"
@@ -216,6 +231,16 @@ class DreamerConfig:
             raise ValueError("DreamerConfig.replay_capacity must be at least batch_length")
         if self.train_ratio < 0 or self.prefill < 0:
             raise ValueError("DreamerConfig.train_ratio and prefill must be >= 0")
+        for name in ("encoder_keys", "decoder_keys"):
+            value = getattr(self, name)
+            try:
+                re.compile(value)
+            except (re.error, TypeError) as err:
+                raise ValueError(
+                    f"DreamerConfig.{name}={value!r} is not a regular expression ({err}); give a Python "
+                    "regex that re.fullmatch matches against the observation keys (a Dict space's keys, "
+                    "'obs' for any other space), e.g. 'state' or 'camera|state', or '.*' for all"
+                ) from None
 
 
 #: Size presets (ordered small to large). Only sizes and, for ``debug``, the batch length and the

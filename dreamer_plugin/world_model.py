@@ -11,6 +11,7 @@ environment's observations and infos) and provide named features for the actor a
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -27,7 +28,17 @@ from .config import DreamerConfig
 from .nets import MLP, ConvDecoder, ConvEncoder, TwoHot, symlog
 from .rssm import RSSM, State
 
-__all__ = ["ObsLayout", "FieldSpec", "PosteriorContext", "TermOutput", "LossTerm", "WorldModel", "action_dim"]
+__all__ = [
+    "ObsLayout",
+    "observation_keys",
+    "select_keys",
+    "FieldSpec",
+    "PosteriorContext",
+    "TermOutput",
+    "LossTerm",
+    "WorldModel",
+    "action_dim",
+]
 
 
 @dataclass(frozen=True)
@@ -138,6 +149,46 @@ def action_dim(space: spaces.Space) -> int:
     raise TypeError(f"DreamerV3 supports Discrete and 1-D Box action spaces, got {space}")
 
 
+def observation_keys(space: spaces.Space) -> tuple[str, ...]:
+    """The keys of an observation space: a Dict's keys in order, ``("obs",)`` for any other space."""
+    return tuple(space.spaces) if isinstance(space, spaces.Dict) else ("obs",)
+
+
+def select_keys(
+    pattern: str, keys: Sequence[str], option: str, among: str = "the observation keys", note: str = ""
+) -> tuple[str, ...]:
+    """The ``keys`` that ``re.fullmatch`` matches with ``pattern``, in their order.
+
+    Args:
+        pattern: The regex (``DreamerConfig.encoder_keys`` or ``decoder_keys``).
+        keys: The keys to choose from.
+        option: The config field's name (for the error message).
+        among: What ``keys`` are, for the error message (e.g. ``"the encoder's keys"``).
+        note: Text the error message adds after the keys.
+
+    Raises:
+        ValueError: One line naming the value and the keys, if ``pattern`` is not a regex or
+            matches none of ``keys``.
+    """
+    what = f"DreamerConfig.{option}={pattern!r}"
+    examples = [keys[0], "|".join(keys[:2])] if len(keys) > 1 else [keys[0]]
+    fix = "give a regex that re.fullmatch matches against one or more of them, e.g. "
+    fix += ", ".join(map(repr, examples)) + ","
+    try:
+        regex = re.compile(pattern)
+    except (re.error, TypeError) as err:
+        raise ValueError(
+            f"{what} is not a regular expression ({err}); {among} are {list(keys)}{note}: {fix} "
+            "or '.*' for all"
+        ) from None
+    chosen = tuple(k for k in keys if regex.fullmatch(k))
+    if not chosen:
+        raise ValueError(
+            f"{what} matches none of {among} {list(keys)}{note}; {fix} or '.*' for all"
+        )
+    return chosen
+
+
 @dataclass(frozen=True)
 class ObsLayout:
     """Which observation keys are images (CNN) and which vectors (MLP).
@@ -159,10 +210,25 @@ class ObsLayout:
     vector_dims: tuple[int, ...]
     is_dict: bool
 
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """The image keys, then the vector keys."""
+        return self.image_keys + self.vector_keys
+
     @staticmethod
-    def from_space(space: spaces.Space) -> ObsLayout:
-        """Derive the layout from an observation space (Box or Dict of Box)."""
-        items = list(space.spaces.items()) if isinstance(space, spaces.Dict) else [("obs", space)]
+    def from_space(space: spaces.Space, keys: Sequence[str] | None = None) -> ObsLayout:
+        """Derive the layout from an observation space (Box or Dict of Box).
+
+        Args:
+            space: The observation space.
+            keys: The keys to lay out (see :func:`select_keys`), in any order; None = all.
+        """
+        every = observation_keys(space)
+        subs = dict(space.spaces) if isinstance(space, spaces.Dict) else {"obs": space}
+        unknown = [k for k in keys or () if k not in subs]
+        if unknown:
+            raise KeyError(f"Observation keys {unknown} are not in the space's keys {list(every)}")
+        items = [(k, subs[k]) for k in every if keys is None or k in keys]
         img, vec, cf, vdims, chans, hw = [], [], [], [], 0, None
         for key, sub in items:
             if not isinstance(sub, spaces.Box):
@@ -188,6 +254,21 @@ class ObsLayout:
             tuple(img), tuple(vec), tuple(cf), shape, tuple(vdims), isinstance(space, spaces.Dict)
         )
 
+    @staticmethod
+    def for_model(space: spaces.Space, cfg: DreamerConfig) -> tuple[ObsLayout, ObsLayout]:
+        """The encoder's and the decoder's layouts that ``cfg.encoder_keys`` / ``decoder_keys`` select.
+
+        The decoder's keys are chosen among the encoder's.
+
+        Raises:
+            ValueError: If a pattern is not a regex or matches no key (one line, see
+                :func:`select_keys`).
+        """
+        enc = select_keys(cfg.encoder_keys, observation_keys(space), "encoder_keys")
+        note = f" (encoder_keys={cfg.encoder_keys!r}; the decoder reconstructs encoder keys only)"
+        dec = select_keys(cfg.decoder_keys, enc, "decoder_keys", "the encoder's keys", note)
+        return ObsLayout.from_space(space, enc), ObsLayout.from_space(space, dec)
+
 
 class WorldModel(nn.Module):
     """Encoder, RSSM, decoder, reward and continue heads, plus registered loss terms.
@@ -208,10 +289,12 @@ class WorldModel(nn.Module):
     ) -> None:
         super().__init__()
         self.cfg = cfg
-        self.layout = ObsLayout.from_space(obs_space)
+        # the keys the encoder consumes and the decoder reconstructs (DreamerConfig.encoder_keys /
+        # decoder_keys); the replay stores every key of the space either way
+        self.layout, self.dec_layout = ObsLayout.for_model(obs_space, cfg)
         self.act_dim = action_dim(act_space)
         self.twohot = TwoHot(cfg.bins)
-        lay = self.layout
+        lay, dec = self.layout, self.dec_layout
         embed = 0
         if lay.image_shape is not None:
             c, h, w = lay.image_shape
@@ -229,15 +312,17 @@ class WorldModel(nn.Module):
         self.rssm = RSSM(embed, self.act_dim, cfg.deter, cfg.hidden, cfg.stoch, cfg.classes, cfg.unimix)
         feat = self.rssm.feat_dim
         self.cnn_dec = (
-            ConvDecoder(feat, lay.image_shape[0], lay.image_shape[1:], cfg.cnn_depth, cfg.cnn_minres)
-            if lay.image_shape is not None
+            ConvDecoder(feat, dec.image_shape[0], dec.image_shape[1:], cfg.cnn_depth, cfg.cnn_minres)
+            if dec.image_shape is not None
             else None
         )
         if cfg.channels_last and self.cnn is not None:
             self.cnn.to(memory_format=torch.channels_last)
+        if cfg.channels_last and self.cnn_dec is not None:
             self.cnn_dec.to(memory_format=torch.channels_last)
             self.cnn_dec.channels_last = True
-        self.mlp_dec = MLP(feat, vdim, cfg.mlp_layers, cfg.units) if vdim else None
+        dec_vdim = sum(dec.vector_dims)
+        self.mlp_dec = MLP(feat, dec_vdim, cfg.mlp_layers, cfg.units) if dec_vdim else None
         self.reward_head = MLP(feat, cfg.bins, cfg.head_layers, cfg.units, zero_out=True)
         self.cont_head = MLP(feat, 1, cfg.head_layers, cfg.units)
         self.terms = nn.ModuleDict()
@@ -278,12 +363,18 @@ class WorldModel(nn.Module):
         return out
 
     # ----- encoder / decoder -----
-    def images(self, batch: dict[str, torch.Tensor]) -> torch.Tensor | None:
-        """Stack the image keys channel-first as float in [0, 1]: (B, T, C, H, W)."""
-        if self.cnn is None:
+    def images(self, batch: dict[str, torch.Tensor], layout: ObsLayout | None = None) -> torch.Tensor | None:
+        """Stack the image keys channel-first as float in [0, 1]: (B, T, C, H, W).
+
+        Args:
+            batch: Tensors keyed ``obs/<key>`` (other keys are ignored).
+            layout: Whose image keys: the encoder's (None) or ``self.dec_layout``.
+        """
+        lay = self.layout if layout is None else layout
+        if lay.image_shape is None:
             return None
         parts = []
-        for key, first in zip(self.layout.image_keys, self.layout.channel_first, strict=True):
+        for key, first in zip(lay.image_keys, lay.channel_first, strict=True):
             x = batch[f"obs/{key}"]
             if not first:
                 x = x.permute(0, 1, 4, 2, 3)
@@ -292,11 +383,17 @@ class WorldModel(nn.Module):
         x = parts[0].contiguous() if len(parts) == 1 else torch.cat(parts, 2)
         return x.float().div_(255.0)
 
-    def vectors(self, batch: dict[str, torch.Tensor]) -> torch.Tensor | None:
-        """Concatenate the vector keys as float: (B, T, D)."""
-        if self.mlp_enc is None:
+    def vectors(self, batch: dict[str, torch.Tensor], layout: ObsLayout | None = None) -> torch.Tensor | None:
+        """Concatenate the vector keys as float: (B, T, D).
+
+        Args:
+            batch: Tensors keyed ``obs/<key>`` (other keys are ignored).
+            layout: Whose vector keys: the encoder's (None) or ``self.dec_layout``.
+        """
+        lay = self.layout if layout is None else layout
+        if not lay.vector_keys:
             return None
-        parts = [batch[f"obs/{k}"].float().flatten(2) for k in self.layout.vector_keys]
+        parts = [batch[f"obs/{k}"].float().flatten(2) for k in lay.vector_keys]
         return parts[0] if len(parts) == 1 else torch.cat(parts, -1)
 
     def encode(self, images: torch.Tensor | None, vectors: torch.Tensor | None) -> torch.Tensor:
@@ -337,9 +434,16 @@ class WorldModel(nn.Module):
         prev_action = prev_action * (~is_first)[..., None].to(action.dtype)
         images = self.images(batch)
         vectors = self.vectors(batch)
-        # pixels in [-0.5, 0.5]: the reconstruction target, and the encoder input unless augmented
-        target = None if images is None else images - 0.5
-        enc_input = target
+        # pixels in [-0.5, 0.5]: the encoder input unless augmented, and the reconstruction target
+        # when the decoder reconstructs the encoder's image keys (else those decoder_keys select)
+        enc_input = None if images is None else images - 0.5
+        lay, dec_lay = self.layout, self.dec_layout
+        if dec_lay.image_keys == lay.image_keys:
+            target = enc_input
+        else:
+            dec_images = self.images(batch, dec_lay)
+            target = None if dec_images is None else dec_images - 0.5
+        dec_vectors = vectors if dec_lay.vector_keys == lay.vector_keys else self.vectors(batch, dec_lay)
         if images is not None and cfg.augment:
             enc_input = (
                 augment_images(
@@ -364,12 +468,12 @@ class WorldModel(nn.Module):
         flat = feat.reshape(B * T, -1)
         dec = torch.zeros((), device=feat.device)
         if self.cnn_dec is not None:
-            pred = self.cnn_dec(flat).float().reshape(B, T, *images.shape[2:])
+            pred = self.cnn_dec(flat).float().reshape(B, T, *target.shape[2:])
             # summed squared error per frame, averaged over frames (one fused pass over the pixels)
             dec = dec + F.mse_loss(pred, target, reduction="sum") / (B * T)
         if self.mlp_dec is not None:
             pred = self.mlp_dec(feat).float()
-            dec = dec + ((pred - symlog(vectors)) ** 2).sum(-1).mean()
+            dec = dec + ((pred - symlog(dec_vectors)) ** 2).sum(-1).mean()
         losses["dec"] = dec
         rew_logits = self.reward_head(feat)
         losses["reward"] = -self.twohot.log_prob(rew_logits, batch["reward"]).mean()

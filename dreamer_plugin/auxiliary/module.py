@@ -282,13 +282,13 @@ def encoder_embed_dim(obs_space: spaces.Space, cfg: AuxConfig) -> int:
     """Size of the world model's encoder embedding ``e_t`` for ``obs_space`` (the input of ``M_ctx``).
 
     Built as the learner's :class:`~dreamer_plugin.world_model.WorldModel` builds its encoders, on
-    the meta device (no memory). A mismatch with the real embedding is caught on the first update
-    by ``M_ctx``'s input check.
+    the meta device (no memory), from the keys ``cfg.encoder_keys`` selects. A mismatch with the
+    real embedding is caught on the first update by ``M_ctx``'s input check.
     """
     from ..nets import MLP, ConvEncoder
     from ..world_model import ObsLayout
 
-    layout = ObsLayout.from_space(obs_space)
+    layout, _ = ObsLayout.for_model(obs_space, cfg)
     dim = 0
     with torch.device("meta"):
         if layout.image_shape is not None:
