@@ -83,6 +83,9 @@ variants:
     cpu:
       algo:
         clip_pretrained: null   # randomly initialised OpenCLIP ViT-B-32: no weights can be downloaded here
+    cpu_state:         # with --set env.observation=dict --set algo.encoder_keys=state --set algo.decoder_keys=state
+      algo:            # the world model is on the state vector; the camera frames feed only OpenCLIP
+        clip_pretrained: null
     demo:
       algo:
         sem_dim: 128

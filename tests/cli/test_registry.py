@@ -141,8 +141,11 @@ def test_one_file_serves_the_dreamer_variants_with_their_own_differences():
     assert ours["algo"] == {**std["algo"], "sem_dim": 32, "ctx_dim": 32, "aux_hidden": 32, "adv_hidden": 32,
                             "clip_pretrained": None}
     assert {k: v for k, v in ours.items() if k != "algo"} == {k: v for k, v in std.items() if k != "algo"}
-    presets = ["paper", "cpu", "demo", "debug"]
+    presets = ["paper", "cpu", "cpu_state", "demo", "debug"]
     assert registry.presets("sem_adv_aux") == registry.presets("dreamer_std") == presets
+    for preset in ("cpu", "cpu_state"):  # no OpenCLIP weights can be downloaded on a CPU run
+        assert registry.resolve_hyperparams("sem_adv_aux", preset)["algo"]["clip_pretrained"] is None
+        assert "clip_pretrained" not in registry.resolve_hyperparams("dreamer_std", preset)["algo"]
 
 
 def test_shared_hyperparameter_file_errors_name_the_file(tmp_path, monkeypatch):
