@@ -3,6 +3,7 @@
     .venv/bin/python bench/aux_speed.py                    # all of it, all CPU cores
     .venv/bin/python bench/aux_speed.py --threads 1 --updates 5
     .venv/bin/python bench/aux_speed.py --skip-updates     # OpenCLIP only
+    .venv/bin/python bench/aux_speed.py --threads 1 --skip-updates --state   # + the state-only check
 
 1. OpenCLIP ViT-B-32 image embeddings per second on CPU, batched (batch sizes 1, 16, 64), for
    128 x 128 uint8 frames through the full target path (PIL conversion, the evaluation
@@ -18,6 +19,13 @@
 3. The OpenCLIP cost per environment step (one frame per step, embedded in batches of 64) next to
    the update cost per environment step at the paper's train ratio (512 replayed steps per env
    step, i.e. 0.5 updates per env step at batch 16 x 64).
+
+4. With ``--state``: the CPU driving check (``cpu_state`` preset, docs/dreamer.md) on Town05,
+   ``dreamer_std`` on ``observation="state"`` against ``sem_adv_aux`` on ``observation="dict"``
+   with ``encoder_keys = decoder_keys = "state"`` (the world model on the state vector, the
+   camera frame kept in replay for OpenCLIP): milliseconds per env step of the two envs, per
+   gradient update at the debug size (replay batch 16 x 32), alternating, and the cost per env
+   step at the preset's train ratio 64 (0.125 updates per env step) with the OpenCLIP frame.
 
 Figures are printed, never asserted. Timings on a shared machine are noisy.
 """
@@ -116,12 +124,57 @@ def update_ms(names: tuple[str, ...], threads: int, updates: int) -> dict[str, l
     return times
 
 
+def state_check_ms(
+    threads: int, updates: int, env_steps: int
+) -> tuple[dict[str, float], dict[str, list[float]]]:
+    """Env step and update milliseconds of the state-only driving check (section 4), alternating."""
+    import town_gym  # noqa: F401  (registers the ids)
+    from dreamer_plugin.variants import VARIANT_CLASSES
+
+    torch.set_num_threads(threads)
+    runs = {
+        "dreamer_std": ("MlpPolicy", "state", {}),
+        "sem_adv_aux": ("MultiInputPolicy", "dict", dict(encoder_keys="state", decoder_keys="state")),
+    }
+    models, step_ms = {}, {}
+    for name, (policy, observation, keys) in runs.items():
+        env = gym.make("TownGym/Town05-v0", observation=observation)
+        env.reset(seed=0)
+        start = time.perf_counter()
+        for _ in range(env_steps):
+            if any(env.step(env.action_space.sample())[2:4]):
+                env.reset()
+        step_ms[name] = 1000.0 * (time.perf_counter() - start) / env_steps
+        model = VARIANT_CLASSES[name](policy, env, seed=0, size="debug", prefill=10**9, clip_pretrained=None,
+                                      **keys)
+        model.learn(model.cfg.batch_length * 3)              # fill replay (real OpenCLIP targets), no update
+        model.train_step()                                   # warm-up
+        models[name] = model
+    times: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(updates):
+        for name, model in models.items():
+            start = time.perf_counter()
+            model.train_step()
+            times[name].append(1000.0 * (time.perf_counter() - start))
+    for name, model in models.items():
+        start = time.perf_counter()
+        for _ in range(10):
+            model.replay_buffer.sample(model.cfg.batch_size, model.cfg.batch_length)
+        print(f"{name}: replay batch sampling {100.0 * (time.perf_counter() - start):.1f} ms of each update")
+    wm = models["sem_adv_aux"].policy.wm
+    print(f"sem_adv_aux world model: encoder keys {wm.layout.keys}, decoder keys {wm.dec_layout.keys}, "
+          f"CNN {wm.cnn is not None}; replay fields {sorted(models['sem_adv_aux'].replay_buffer.fields)}")
+    return step_ms, times
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="torch CPU threads")
     parser.add_argument("--seconds", type=float, default=8.0, help="time per OpenCLIP batch size")
     parser.add_argument("--updates", type=int, default=8, help="timed updates per variant")
     parser.add_argument("--skip-updates", action="store_true")
+    parser.add_argument("--state", action="store_true", help="also time the state-only driving check")
+    parser.add_argument("--env-steps", type=int, default=200, help="timed env steps per observation type")
     args = parser.parse_args()
     print(f"torch {torch.__version__}, {args.threads} CPU thread(s), {os.cpu_count()} core(s) here")
     rates = clip_rate(args.threads, args.seconds)
@@ -130,6 +183,8 @@ def main() -> None:
     print("| --- | --- | --- |")
     for batch, rate in rates.items():
         print(f"| {batch} | {rate:.1f} | {1000.0 / rate:.1f} |")
+    if args.state:
+        state_check(args, 1000.0 / rates[64])
     if args.skip_updates:
         return
     print("\nGradient update at the debug size (batch 16 x 64, 128x128 frames)")
@@ -148,6 +203,28 @@ def main() -> None:
     print(f"per env step at train ratio 512 (0.5 updates/step): dreamer_std {per_step_std:.0f} ms, "
           f"sem_adv_aux {per_step_ours:.0f} ms ({0.5 * ours:.0f} update + {clip_ms:.0f} OpenCLIP) "
           f"= {per_step_ours / per_step_std:.2f}x")
+
+
+def state_check(args: argparse.Namespace, clip_ms: float) -> None:
+    """Print section 4."""
+    print("\nCPU driving check on Town05: dreamer_std on the state vs sem_adv_aux on dict, keys 'state'")
+    step_ms, times = state_check_ms(args.threads, args.updates, args.env_steps)
+    print("| variant | observation | ms/env step | median ms/update | min ms/update |")
+    print("| --- | --- | --- | --- | --- |")
+    for name, obs in (("dreamer_std", "state"), ("sem_adv_aux", "dict")):
+        values = times[name]
+        med, low = statistics.median(values), min(values)
+        print(f"| {name} | {obs} | {step_ms[name]:.1f} | {med:.0f} | {low:.0f} |")
+    std, ours = statistics.median(times["dreamer_std"]), statistics.median(times["sem_adv_aux"])
+    pairs = [b / a for a, b in zip(times["dreamer_std"], times["sem_adv_aux"], strict=True)]
+    print(f"sem_adv_aux / dreamer_std per update: {ours / std:.2f}x by medians, "
+          f"{statistics.median(pairs):.2f}x median of back-to-back pairs")
+    per_std = step_ms["dreamer_std"] + 0.125 * std
+    per_ours = step_ms["sem_adv_aux"] + 0.125 * ours + clip_ms
+    print(f"per env step at train ratio 64 (0.125 updates/step): dreamer_std {per_std:.0f} ms "
+          f"({step_ms['dreamer_std']:.0f} env + {0.125 * std:.0f} update), sem_adv_aux {per_ours:.0f} ms "
+          f"({step_ms['sem_adv_aux']:.0f} env + {0.125 * ours:.0f} update + {clip_ms:.0f} OpenCLIP) "
+          f"= {per_ours / per_std:.2f}x")
 
 
 if __name__ == "__main__":
