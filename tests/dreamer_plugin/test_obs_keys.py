@@ -128,6 +128,15 @@ def test_decoder_keys_default_to_the_encoder_keys():
     assert both._n_updates >= 2
 
 
+def test_channels_last_with_an_encoded_image_that_is_not_reconstructed():
+    model = DreamerV3("MultiInputPolicy", CameraStateEnv(), seed=0, **TINY, decoder_keys="state",
+                      channels_last=True)
+    wm = model.policy.wm
+    assert wm.cnn is not None and wm.cnn_dec is None
+    model.learn(STEPS)
+    assert model._n_updates >= 2
+
+
 @pytest.mark.parametrize("field,value,says", [
     ("encoder_keys", "speed", "matches none of the observation keys ['camera', 'state']"),
     ("decoder_keys", "camera", "matches none of the encoder's keys ['state'] (encoder_keys='state'"),
