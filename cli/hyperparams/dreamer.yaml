@@ -33,6 +33,7 @@ presets:
     algo:
       size: debug
       train_ratio: 64    # one 16 x 32 update per 8 env steps: about 12K updates, 1.5-2 h of one core
+      actor_lr: 3.0e-4   # 10x the recipe's: at 3e-5 the actor stayed uniform over 2,900 updates (docs/dreamer.md)
   demo:                # the README's main job: a few minutes on a CPU (OpenCLIP targets dominate)
     torch_threads: 1
     steps: 1000
