@@ -1,0 +1,105 @@
+"""Curves of the Dreamer driving learning check (docs/dreamer.md, "Driving check").
+
+Reads each run directory's ``selection.csv`` (the source-town validations that ``town-gym train``
+writes) and ``config.yaml``, and draws validation success, mean return and mean speed against
+training steps, one line per run; ``--summary-csv`` also writes one row per run (preset, seed,
+steps reached, best validation success and its step, wall time of the last validation).
+
+    .venv/bin/python examples/plot_driving_check.py runs/drive_std_s0 runs/drive_sem_s0 \
+        --png docs/images/dreamer_driving_curve.png --summary-csv docs/dreamer_driving_summary.csv
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+
+import yaml
+
+
+def read_run(run: Path) -> tuple[dict, list[dict]]:
+    """The run's config and its validation rows (one per validation, in step order)."""
+    table, cfg_file = run / "selection.csv", run / "config.yaml"
+    for f in (table, cfg_file):
+        if not f.is_file():
+            raise SystemExit(f"{f}: not found; give run directories that `town-gym train` wrote")
+    cfg = yaml.safe_load(cfg_file.read_text()) or {}
+    with table.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        raise SystemExit(f"{table}: no validation rows yet; wait for the first validation")
+    return cfg, rows
+
+
+def label(run: Path, cfg: dict, names: dict[Path, str]) -> str:
+    if run in names:
+        return names[run]
+    return f"{cfg.get('algo', '?')} seed {cfg.get('seed', '?')} ({run.name})"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("runs", nargs="+", type=Path, help="run directories of `town-gym train`")
+    p.add_argument("--labels", nargs="+", default=None, help="legend labels, one per run")
+    p.add_argument("--png", type=Path, default=Path("driving_check.png"))
+    p.add_argument("--summary-csv", type=Path, default=None)
+    p.add_argument("--title", default="Dreamer driving check: source-town validation (Town05, Town06)")
+    args = p.parse_args(argv)
+    if args.labels is not None and len(args.labels) != len(args.runs):
+        raise SystemExit(f"--labels: {len(args.labels)} labels for {len(args.runs)} runs; give one per run")
+    names = dict(zip(args.runs, args.labels, strict=True)) if args.labels else {}
+    data = [(run, *read_run(run)) for run in args.runs]
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = (("success_pct", "validation success [%]"), ("mean_return", "mean episode return"),
+              ("mean_speed_kmh", "mean speed [km/h]"))
+    fig, axes = plt.subplots(1, len(panels), figsize=(14, 4))
+    for run, cfg, rows in data:
+        steps = [int(r["step"]) for r in rows]
+        for ax, (key, _) in zip(axes, panels, strict=True):
+            ax.plot(steps, [float(r[key]) for r in rows], marker="o", ms=3, label=label(run, cfg, names))
+    for ax, (key, ylabel) in zip(axes, panels, strict=True):
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylim(-2, 102)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(args.title)
+    fig.tight_layout()
+    args.png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.png, dpi=110)
+    print(f"wrote {args.png}")
+
+    if args.summary_csv is not None:
+        fields = ["run", "algo", "preset", "seed", "steps_reached", "best_success_pct", "best_step",
+                  "last_success_pct", "wall_min", "success_by_step"]
+        args.summary_csv.parent.mkdir(parents=True, exist_ok=True)
+        with args.summary_csv.open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=fields)
+            w.writeheader()
+            for run, cfg, rows in data:
+                best = max(rows, key=lambda r: (float(r["success_pct"]), -int(r["step"])))
+                w.writerow({
+                    "run": names.get(run, run.name),
+                    "algo": cfg.get("algo"),
+                    "preset": cfg.get("preset"),
+                    "seed": cfg.get("seed"),
+                    "steps_reached": rows[-1]["step"],
+                    "best_success_pct": f"{float(best['success_pct']):.1f}",
+                    "best_step": best["step"],
+                    "last_success_pct": f"{float(rows[-1]['success_pct']):.1f}",
+                    "wall_min": f"{float(rows[-1]['wall_s']) / 60:.1f}",
+                    "success_by_step": " ".join(f"{r['step']}:{float(r['success_pct']):.0f}" for r in rows),
+                })
+        print(f"wrote {args.summary_csv}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
