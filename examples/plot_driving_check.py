@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         steps = [int(r["step"]) for r in rows]
         for ax, (key, _) in zip(axes, panels, strict=True):
             ax.plot(steps, [float(r[key]) for r in rows], marker="o", ms=3, label=label(run, cfg, names))
-    for ax, (key, ylabel) in zip(axes, panels, strict=True):
+    for ax, (_, ylabel) in zip(axes, panels, strict=True):
         ax.set_xlabel("environment steps")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
