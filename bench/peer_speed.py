@@ -3,12 +3,22 @@
     .venv/bin/python bench/peer_speed.py --peer-dir ~/src/dreamerv3-torch
     .venv/bin/python bench/peer_speed.py --presets debug small --alternations 3 --threads 1
     .venv/bin/python bench/peer_speed.py --params-only          # parameter counts, part by part
+    .venv/bin/python bench/peer_speed.py --peer-malloc          # also the peer with our allocator setting
+    .venv/bin/python bench/peer_speed.py --profile --updates 2 1  # world model / behaviour split, top ops
 
 The peer is not part of this repository (nor installed by it): get it with
 ``git clone https://github.com/NM512/dreamerv3-torch`` and pass the directory with ``--peer-dir``
 or the environment variable ``DREAMER_PEER_DIR``. Only its ``models.py``, ``networks.py`` and
 ``tools.py`` are imported (``tools.py`` pulls in ``torch.utils.tensorboard``); nothing of the
 peer is copied here.
+
+Version: :func:`peer_config` is the peer's mid-2023 flat configuration (``actor_layers``,
+``dyn_input_layers``, ``dyn_cell``, ...), as ``models.py`` b576ede and ``networks.py`` 0faa10f
+take it. The checkout measured in docs/benchmarks.md was rebuilt from those two files and
+``tools.py`` 7433d1e. It needed two bridges: ``WorldModel`` passes ``batch_size`` and
+``batch_length`` to an ``RSSM`` that does not take them, and ``tools.schedule`` is a float
+constant. Later upstream versions nest the actor, critic and head settings (``config.actor["layers"]``)
+and change the ``RSSM`` arguments; for those, ``peer_config`` needs the same sizes in the new keys.
 
 For each size preset of ours (``debug``, ``small``), the peer's ``WorldModel`` and
 ``ImagBehavior`` are built with the matching sizes (deter, hidden, stoch x classes, units, head
@@ -141,12 +151,19 @@ def peer_sequences(seed: int = 0) -> list[dict[str, np.ndarray]]:
     return out
 
 
-def peer_update(wm, behavior, seqs: list[dict[str, np.ndarray]]) -> None:
-    """One update as the peer's ``Dreamer._train`` runs it (after its dataset stacks a batch)."""
+def peer_update(wm, behavior, seqs: list[dict[str, np.ndarray]]) -> tuple[float, float]:
+    """One update as the peer's ``Dreamer._train`` runs it (after its dataset stacks a batch).
+
+    Returns the wall seconds of the world-model part (batch stacking included) and of the
+    behaviour part.
+    """
+    t0 = time.perf_counter()
     data = {k: np.stack([s[k] for s in seqs], 0) for k in seqs[0]}
     post, _context, _mets = wm._train(data)
+    t1 = time.perf_counter()
     reward = lambda f, s, a: wm.heads["reward"](wm.dynamics.get_feat(s)).mode()  # noqa: E731
     behavior._train(post, reward)
+    return t1 - t0, time.perf_counter() - t1
 
 
 def run_peer(preset: str, updates: int, threads: int, path: Path, malloc: bool = False) -> dict:
@@ -195,6 +212,92 @@ def run_ours(preset: str, updates: int, threads: int) -> dict:
     keys = ("preset", "updates", "s_per_update", "cpu_s_per_update", "sys_s_per_update", "warmup_s")
     keys += ("peak_MiB",)
     return {"learner": "ours", **{k: r[k] for k in keys}, "load": [round(x, 2) for x in os.getloadavg()]}
+
+
+def _build_ours(preset: str):
+    """Our learner with a replay of random frames, as ``bench/dreamer_speed.py`` builds it."""
+    from dreamer_speed import _fill, _image_env
+
+    from dreamer_plugin import DreamerV3
+
+    model = DreamerV3(
+        "CnnPolicy", _image_env(IMAGE), seed=0, size=preset, batch_size=BATCH, batch_length=LENGTH,
+        replay_capacity=2000, device="cpu",
+    )
+    _fill(model, 300)
+    return model
+
+
+def profile_one(learner: str, preset: str, updates: int, threads: int, path: Path) -> dict:
+    """Phase split (world model / behaviour) of ``updates`` updates, then a profile of one more."""
+    import torch
+
+    sys.path.insert(0, str(HERE))
+    torch.set_num_threads(threads)
+    torch.manual_seed(0)
+    if learner == "ours":
+        model = _build_ours(preset)
+        ac, marks = model.policy.ac, []
+        loss = ac.loss
+
+        def timed_loss(*a, **k):  # the behaviour part of train_step starts with ac.loss
+            marks.append(time.perf_counter())
+            return loss(*a, **k)
+
+        ac.loss = timed_loss
+
+        def update() -> tuple[float, float]:
+            t0 = time.perf_counter()
+            model.train_step()
+            return marks[-1] - t0, time.perf_counter() - marks[-1]
+    else:
+        wm, behavior = build_peer(preset, path)
+        seqs = peer_sequences()
+
+        def update() -> tuple[float, float]:
+            return peer_update(wm, behavior, seqs)
+
+    update()  # warm-up
+    split = [update() for _ in range(updates)]
+    with torch.profiler.profile(record_shapes=True) as prof:
+        update()
+    ops = sorted(prof.key_averages(), key=lambda e: -e.self_cpu_time_total)
+    convs = [e for e in prof.key_averages(group_by_input_shape=True) if "convolution" in e.key]
+    return {
+        "learner": learner,
+        "preset": preset,
+        "world_model_s": round(statistics.mean(a for a, _ in split), 3),
+        "behaviour_s": round(statistics.mean(b for _, b in split), 3),
+        "load": [round(x, 2) for x in os.getloadavg()],
+        "self_cpu_total_ms": round(sum(e.self_cpu_time_total for e in ops) / 1e3),
+        "ops": {e.key: [round(e.self_cpu_time_total / 1e3, 1), e.count] for e in ops[:80]},
+        "convs": {f"{e.key} {e.input_shapes[:2]}": round(e.self_cpu_time_total / 1e3, 1) for e in convs},
+    }
+
+
+def print_profiles(ours: dict, peer: dict, rows: int = 15) -> None:
+    """Phase split side by side, the biggest ops of ours, the ops where ours spends more, convolutions."""
+    for r in (ours, peer):
+        load = " ".join(f"{x:.2f}" for x in r["load"])
+        print(
+            f"  {r['learner']:4} world model {r['world_model_s']:.3f} s  behaviour {r['behaviour_s']:.3f} s"
+            f"  profiled self CPU {r['self_cpu_total_ms']} ms  load {load}"
+        )
+    names = set(ours["ops"]) | set(peer["ops"])
+    get = lambda r, n: r["ops"].get(n, [0.0, 0])  # noqa: E731
+    diff = {n: get(ours, n)[0] - get(peer, n)[0] for n in names}
+    head = f"{'ours':>9} {'calls':>6} {'peer':>9} {'calls':>6}"
+    biggest = sorted(names, key=lambda n: -get(ours, n)[0])[:rows]
+    more = [n for n in sorted(names, key=lambda n: -diff[n]) if diff[n] > 0][:rows]
+    for title, sel in (("biggest in ours", biggest), ("ours spends more than the peer", more)):
+        print(f"  {title + ' (self CPU ms, one update)':48} {head}")
+        for n in sel:
+            a, b = get(ours, n), get(peer, n)
+            print(f"    {n[:46]:46} {a[0]:>9.1f} {a[1]:>6} {b[0]:>9.1f} {b[1]:>6}")
+    print(f"  {'convolutions by input shapes (self CPU ms)':48} {'ours':>9} {'peer':>9}")
+    for r in (ours, peer):
+        for k, v in sorted(r["convs"].items(), key=lambda kv: -kv[1])[:8]:
+            print(f"    {r['learner']:4} {k[:90]:90} {v:>8.1f}")
 
 
 def _count(module) -> int:
@@ -256,9 +359,30 @@ def main() -> None:
         help="also time the peer with our glibc allocator setting (tune_malloc) applied to its process",
     )
     p.add_argument("--params-only", action="store_true")
-    p.add_argument("--child", nargs=3, metavar=("LEARNER", "PRESET", "UPDATES"), help=argparse.SUPPRESS)
+    p.add_argument(
+        "--profile",
+        action="store_true",
+        help="per preset: world-model / behaviour split and torch.profiler ops, ours against the peer",
+    )
+    hidden = dict(nargs=3, metavar=("LEARNER", "PRESET", "UPDATES"), help=argparse.SUPPRESS)
+    p.add_argument("--profile-child", **hidden)
+    p.add_argument("--child", **hidden)
     args = p.parse_args()
     path = peer_dir(args.peer_dir)
+    if args.profile_child:
+        learner, preset, n = args.profile_child[0], args.profile_child[1], int(args.profile_child[2])
+        print(json.dumps(profile_one(learner, preset, n, args.threads, path)))
+        return
+    if args.profile:
+        for i, preset in enumerate(args.presets):
+            n = args.updates[min(i, len(args.updates) - 1)]
+            print(f"\n## {preset}: world model / behaviour s per update (mean of {n}), one profiled update")
+            cmd = ["--profile-child", "{}", preset, str(n), "--threads", str(args.threads)]
+            cmd += ["--peer-dir", str(path)]
+            res = [_child([c.format(who) for c in cmd]) for who in ("ours", "peer")]
+            if None not in res:
+                print_profiles(*res)
+        return
     if args.child:
         learner, preset, n = args.child[0], args.child[1], int(args.child[2])
         if learner == "ours":
@@ -309,6 +433,7 @@ def main() -> None:
             print(
                 f"  {'':6} peer+malloc {med['peer+malloc']:.3f} s (CPU {cpu['peer+malloc']:.3f} s): "
                 f"ratio ours / peer+malloc {med['ours'] / med['peer+malloc']:.3f}"
+                f" (CPU {cpu['ours'] / cpu['peer+malloc']:.3f})"
             )
     print(f"  load averages now: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
