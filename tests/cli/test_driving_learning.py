@@ -4,8 +4,8 @@
 `debug` size, train ratio 64 (one 16 x 32 update per 8 env steps), 100,000 env steps (about 12,400
 updates, 1.5-2 hours of one core), source-town validation every 5,000 steps on 12 episodes with
 the protocol's start noise. The check is issue 10's: the selected checkpoint's source-town
-validation success is at least 50 %. The recorded runs, their curves and what they show are in
-docs/dreamer.md ("Driving check"); it is not met yet.
+validation success is at least 50 %. The recorded run (seed 0: 50 % at 50,000 steps, 100 % from
+70,000 on, 1.8 h of one core), its curve and what it took are in docs/dreamer.md ("Driving check").
 """
 
 import json
