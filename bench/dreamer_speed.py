@@ -107,17 +107,9 @@ def one(
     from dreamer_plugin import DreamerV3
 
     torch.set_num_threads(threads)
-    model = DreamerV3(
-        "CnnPolicy",
-        _image_env(size),
-        seed=0,
-        size=preset,
-        batch_size=16,
-        batch_length=64,
-        replay_capacity=2000,
-            device=device,
-        **(overrides or {}),
-    )
+    # the bench's batch (16 x 64) unless --set overrides it
+    kwargs = {"batch_size": 16, "batch_length": 64, "replay_capacity": 2000, **(overrides or {})}
+    model = DreamerV3("CnnPolicy", _image_env(size), seed=0, size=preset, device=device, **kwargs)
     _fill(model, 300)
     params = sum(p.numel() for p in model.policy.parameters())
     sync = torch.cuda.synchronize if model.device.type == "cuda" else (lambda: None)
