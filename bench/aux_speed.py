@@ -36,10 +36,12 @@ import argparse
 import os
 import statistics
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import torch
+import yaml
 from gymnasium import spaces
 
 from dreamer_plugin.auxiliary.clip_targets import OpenClipEmbedder
@@ -122,6 +124,12 @@ def update_ms(names: tuple[str, ...], threads: int, updates: int) -> dict[str, l
             model.train_step()
             times[name].append(1000.0 * (time.perf_counter() - start))
     return times
+
+
+#: The ``cpu_state`` preset's train ratio (cli/hyperparams/dreamer.yaml), read from there.
+STATE_TRAIN_RATIO = yaml.safe_load(
+    (Path(__file__).resolve().parents[1] / "cli" / "hyperparams" / "dreamer.yaml").read_text()
+)["presets"]["cpu_state"]["algo"]["train_ratio"]
 
 
 def state_check_ms(
@@ -219,11 +227,13 @@ def state_check(args: argparse.Namespace, clip_ms: float) -> None:
     pairs = [b / a for a, b in zip(times["dreamer_std"], times["sem_adv_aux"], strict=True)]
     print(f"sem_adv_aux / dreamer_std per update: {ours / std:.2f}x by medians, "
           f"{statistics.median(pairs):.2f}x median of back-to-back pairs")
-    per_std = step_ms["dreamer_std"] + 0.125 * std
-    per_ours = step_ms["sem_adv_aux"] + 0.125 * ours + clip_ms
-    print(f"per env step at train ratio 64 (0.125 updates/step): dreamer_std {per_std:.0f} ms "
-          f"({step_ms['dreamer_std']:.0f} env + {0.125 * std:.0f} update), sem_adv_aux {per_ours:.0f} ms "
-          f"({step_ms['sem_adv_aux']:.0f} env + {0.125 * ours:.0f} update + {clip_ms:.0f} OpenCLIP) "
+    per = STATE_TRAIN_RATIO / (16 * 32)  # updates per env step at the preset's ratio, debug batch 16 x 32
+    per_std = step_ms["dreamer_std"] + per * std
+    per_ours = step_ms["sem_adv_aux"] + per * ours + clip_ms
+    print(f"per env step at train ratio {STATE_TRAIN_RATIO} ({per:g} updates/step): "
+          f"dreamer_std {per_std:.0f} ms ({step_ms['dreamer_std']:.0f} env + {per * std:.0f} update), "
+          f"sem_adv_aux {per_ours:.0f} ms "
+          f"({step_ms['sem_adv_aux']:.0f} env + {per * ours:.0f} update + {clip_ms:.0f} OpenCLIP) "
           f"= {per_ours / per_std:.2f}x")
 
 
