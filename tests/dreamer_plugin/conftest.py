@@ -41,3 +41,27 @@ def make_memo_clip():
     torch.set_num_threads(1)
     yield lambda batch_size: MemoEmbedder(pretrained=None, batch_size=batch_size)
     torch.set_num_threads(old)
+
+
+class RecordingEmbedder:
+    """Wraps an embedder and keeps a copy of every batch of frames it was given (``frames``)."""
+
+    def __init__(self, inner):
+        self.inner, self.frames = inner, []
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def embed(self, frames):
+        self.frames.append(np.array(frames, copy=True))
+        return self.inner.embed(frames)
+
+
+@pytest.fixture
+def recording_clip(make_memo_clip):
+    """A memoising random-init OpenCLIP embedder (batch 16) that records the frames it embeds.
+
+    Set it as ``agent.auxiliaries._embedder`` (``set_embedder`` checks the type; the wrapper only
+    records the calls).
+    """
+    return RecordingEmbedder(make_memo_clip(batch_size=16))

@@ -184,29 +184,14 @@ def test_old_checkpoints_without_the_fields_load_with_all_keys(state_model, tmp_
     assert old.policy.wm.layout.keys == ("camera", "state") and old.policy.wm.cnn is not None
 
 
-class RecordingEmbedder:
-    """Wraps the memoising random-init OpenCLIP embedder and records the frames it was given."""
-
-    def __init__(self, inner):
-        self.inner, self.frames = inner, []
-
-    def __getattr__(self, name):
-        return getattr(self.inner, name)
-
-    def embed(self, frames):
-        self.frames.append(np.array(frames, copy=True))
-        return self.inner.embed(frames)
-
-
-def test_sem_adv_aux_on_the_state_takes_its_semantic_targets_from_the_camera(make_memo_clip):
+def test_sem_adv_aux_on_the_state_takes_its_semantic_targets_from_the_camera(recording_clip):
     env = town_env()
     # every Town05 frame is new to OpenCLIP (several frames/s on a CPU core): 8 prefill steps, 4 updates
     model = SemAdvAux("MultiInputPolicy", env, seed=0, **{**TINY, "prefill": 8}, **AUX_TINY, **STATE_ONLY)
     wm, aux = model.policy.wm, model.auxiliaries
     assert wm.cnn is None and wm.cnn_dec is None and aux.clip_key == "camera"
     assert encoder_embed_dim(model.observation_space, model.cfg) == wm.embed_dim == wm.mlp_enc.out_dim
-    clip = RecordingEmbedder(make_memo_clip(batch_size=16))
-    aux._embedder = clip  # set_embedder checks the type; the wrapper only records the calls
+    clip = aux._embedder = recording_clip
     model.learn(16)
     assert model._n_updates >= 2
     # the deferred embedding read every stored camera frame from replay, once

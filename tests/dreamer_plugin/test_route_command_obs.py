@@ -120,34 +120,20 @@ def test_policy_acts_on_dict_observations(std_model):
     assert env.action_space.contains(int(np.asarray(action).reshape(-1)[0]))
 
 
-class RecordingEmbedder:
-    """Wraps the memoising random-init OpenCLIP embedder and records what it was given."""
-
-    def __init__(self, inner):
-        self.inner, self.calls = inner, []
-
-    def __getattr__(self, name):
-        return getattr(self.inner, name)
-
-    def embed(self, frames):
-        self.calls.append((np.asarray(frames).shape, np.asarray(frames).dtype))
-        return self.inner.embed(frames)
-
-
-def test_sem_adv_aux_embeds_the_camera_key_and_trains_beside_the_command(make_memo_clip):
+def test_sem_adv_aux_embeds_the_camera_key_and_trains_beside_the_command(recording_clip):
     model = SemAdvAux("MultiInputPolicy", command_env(), seed=0, **TINY, **AUX_TINY)
     aux = model.auxiliaries
     assert aux is not None and aux.clip_key == "camera"
-    clip = RecordingEmbedder(make_memo_clip(batch_size=16))
-    aux._embedder = clip  # set_embedder checks the type; the wrapper only records the calls
+    clip = aux._embedder = recording_clip
     model.learn(STEPS)
     assert model._n_updates >= 2
-    assert clip.calls and all(
+    calls = [(f.shape, f.dtype) for f in clip.frames]
+    assert calls and all(
         dtype == np.uint8 and len(shape) == 4 and shape[1:] in ((SIZE, SIZE, 3), (3, SIZE, SIZE))
-        for shape, dtype in clip.calls
-    ), clip.calls
+        for shape, dtype in calls
+    ), calls
     # every stored frame once (an episode's end stores its last frame as a step of its own)
-    assert sum(shape[0] for shape, _ in clip.calls) == len(model.replay_buffer) >= STEPS
+    assert sum(shape[0] for shape, _ in calls) == len(model.replay_buffer) >= STEPS
     batch = _batch(model)
     norms = batch["clip_embed"].float().norm(dim=-1)
     assert torch.allclose(norms, torch.ones_like(norms), atol=1e-2)  # every replayed step has a target
