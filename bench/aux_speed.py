@@ -4,6 +4,7 @@
     .venv/bin/python bench/aux_speed.py --threads 1 --updates 5
     .venv/bin/python bench/aux_speed.py --skip-updates     # OpenCLIP only
     .venv/bin/python bench/aux_speed.py --threads 1 --skip-updates --state   # + the state-only check
+    .venv/bin/python bench/aux_speed.py --threads 1 --skip-updates --pipeline  # + clip_pipeline
 
 1. OpenCLIP ViT-B-32 image embeddings per second on CPU, batched (batch sizes 1, 16, 64), for
    128 x 128 uint8 frames through the full target path (PIL conversion, the evaluation
@@ -26,6 +27,12 @@
    camera frame kept in replay for OpenCLIP): milliseconds per env step of the two envs, per
    gradient update at the debug size (replay batch 16 x 32), alternating, and the cost per env
    step at the preset's train ratio 64 (0.125 updates per env step) with the OpenCLIP frame.
+
+5. With ``--pipeline``: the same state-only ``sem_adv_aux`` agent at the ``cpu_state`` train ratio,
+   timed end to end through ``learn`` (acting, storing, OpenCLIP targets, updates) after an
+   untimed prefill, with ``clip_pipeline`` off and on in alternating rounds: wall and CPU
+   milliseconds per env step. The pipeline runs OpenCLIP in a second thread, so its gain needs a
+   second free core; on a busy machine it shows the contention instead.
 
 Figures are printed, never asserted. Timings on a shared machine are noisy.
 """
@@ -175,6 +182,46 @@ def state_check_ms(
     return step_ms, times
 
 
+def pipeline_ms(threads: int, steps: int, rounds: int) -> dict[bool, list[tuple[float, float]]]:
+    """(wall, CPU) ms per env step of ``learn`` with ``clip_pipeline`` off and on, alternating (section 5)."""
+    import town_gym  # noqa: F401  (registers the ids)
+    from dreamer_plugin.variants import SemAdvAux
+
+    torch.set_num_threads(threads)
+    models = {}
+    for piped in (False, True):
+        env = gym.make("TownGym/Town05-v0", observation="dict")
+        model = SemAdvAux("MultiInputPolicy", env, seed=0, size="debug", clip_pretrained=None,
+                          encoder_keys="state", decoder_keys="state", train_ratio=STATE_TRAIN_RATIO,
+                          prefill=256, clip_pipeline=piped)
+        model.learn(256)                                     # prefill (random actions), untimed
+        models[piped] = model
+    times: dict[bool, list[tuple[float, float]]] = {False: [], True: []}
+    for _ in range(rounds):
+        for piped, model in models.items():
+            wall, cpu = time.perf_counter(), time.process_time()
+            model.learn(steps, reset_num_timesteps=False)
+            times[piped].append((1000.0 * (time.perf_counter() - wall) / steps,
+                                 1000.0 * (time.process_time() - cpu) / steps))
+    return times
+
+
+def pipeline_check(args: argparse.Namespace) -> None:
+    """Print section 5."""
+    print(f"\nsem_adv_aux state-only learn() on Town05, train ratio {STATE_TRAIN_RATIO}, "
+          f"{args.pipeline_steps} env steps a round, clip_pipeline off / on alternating")
+    times = pipeline_ms(args.threads, args.pipeline_steps, args.rounds)
+    print("| clip_pipeline | wall ms/env step (rounds) | CPU ms/env step (rounds) |")
+    print("| --- | --- | --- |")
+    for piped, values in times.items():
+        walls = ", ".join(f"{w:.0f}" for w, _ in values)
+        cpus = ", ".join(f"{c:.0f}" for _, c in values)
+        print(f"| {piped} | {walls} | {cpus} |")
+    ratios = [on[0] / off[0] for off, on in zip(times[False], times[True], strict=True)]
+    print(f"wall time on / off: {', '.join(f'{r:.2f}x' for r in ratios)}; "
+          f"load average {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="torch CPU threads")
@@ -183,6 +230,9 @@ def main() -> None:
     parser.add_argument("--skip-updates", action="store_true")
     parser.add_argument("--state", action="store_true", help="also time the state-only driving check")
     parser.add_argument("--env-steps", type=int, default=200, help="timed env steps per observation type")
+    parser.add_argument("--pipeline", action="store_true", help="also time learn() with clip_pipeline off/on")
+    parser.add_argument("--pipeline-steps", type=int, default=512, help="timed env steps per pipeline round")
+    parser.add_argument("--rounds", type=int, default=2, help="alternating rounds of the pipeline timing")
     args = parser.parse_args()
     print(f"torch {torch.__version__}, {args.threads} CPU thread(s), {os.cpu_count()} core(s) here")
     rates = clip_rate(args.threads, args.seconds)
@@ -193,6 +243,8 @@ def main() -> None:
         print(f"| {batch} | {rate:.1f} | {1000.0 / rate:.1f} |")
     if args.state:
         state_check(args, 1000.0 / rates[64])
+    if args.pipeline:
+        pipeline_check(args)
     if args.skip_updates:
         return
     print("\nGradient update at the debug size (batch 16 x 64, 128x128 frames)")

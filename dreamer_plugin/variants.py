@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -191,6 +192,7 @@ class AuxDreamer(DreamerV3):
         if not self.cfg.has_aux:
             return []
         self._clip_pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._clip_inflight: tuple[np.ndarray, np.ndarray, Future] | None = None
         return [
             PaperAuxiliaries(
                 self.cfg,
@@ -227,29 +229,48 @@ class AuxDreamer(DreamerV3):
         frames = obs[aux.clip_key] if isinstance(obs, dict) else obs
         self._clip_pending.append((rows, positions, np.array(frames, copy=True)))
         queued = sum(len(r) for r, _, _ in self._clip_pending)
-        if queued >= min(self.cfg.clip_batch_size, self.replay_buffer.cap):
+        if queued < min(self.cfg.clip_batch_size, self.replay_buffer.cap):
+            return
+        if not self.cfg.clip_pipeline:
             self.flush_clip_targets()
+            return
+        # pipelined: the previous batch's targets land now, this batch is embedded in the background
+        self._collect_clip_targets()
+        rows, positions, frames = self._take_clip_pending()
+        self._clip_inflight = (rows, positions, _clip_worker().submit(aux.embedder.embed, frames))
+
+    def _take_clip_pending(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The queued (replay rows, positions, frames), concatenated; empties the queue."""
+        pending, self._clip_pending = self._clip_pending, []
+        return tuple(np.concatenate(part) for part in zip(*pending, strict=True))  # type: ignore[return-value]
+
+    def _collect_clip_targets(self) -> int:
+        """Wait for the batch being embedded in the background (if any) and write it into replay."""
+        inflight, self._clip_inflight = getattr(self, "_clip_inflight", None), None
+        if inflight is None:
+            return 0
+        rows, positions, future = inflight
+        embeds = future.result()  # re-raises an error of the embedding here, in the agent's thread
+        self.replay_buffer.data["clip_embed"][rows, positions] = embeds
+        return len(embeds)
 
     def flush_clip_targets(self) -> int:
-        """Embed every queued frame in one batched OpenCLIP pass and write it into replay.
+        """Embed every queued frame and write it into replay, with any batch in the background.
 
-        Called automatically whenever ``clip_batch_size`` frames are queued, at the end of
-        :meth:`learn` and before :meth:`save_replay`. Until then the newest steps carry no
-        target (an all-zero row), and the semantic loss skips them.
+        Called automatically whenever ``clip_batch_size`` frames are queued (without
+        ``clip_pipeline``), at the end of :meth:`learn` and before :meth:`save_replay`. Until
+        then the newest steps carry no target (an all-zero row), and the semantic loss skips them.
 
         Returns:
-            The number of frames embedded.
+            The number of frames written.
         """
-        pending = getattr(self, "_clip_pending", [])
+        written = self._collect_clip_targets()
         aux = self.auxiliaries
-        if not pending or aux is None:
-            return 0
-        rows = np.concatenate([r for r, _, _ in pending])
-        positions = np.concatenate([p for _, p, _ in pending])
-        frames = np.concatenate([f for _, _, f in pending])
+        if not getattr(self, "_clip_pending", []) or aux is None:
+            return written
+        rows, positions, frames = self._take_clip_pending()
         self.replay_buffer.data["clip_embed"][rows, positions] = aux.embedder.embed(frames)
-        self._clip_pending = []
-        return len(frames)
+        return written + len(frames)
 
     def save_replay(self, path: str | os.PathLike) -> Path:
         """As :meth:`DreamerV3.save_replay`, after embedding any queued frames."""
@@ -273,6 +294,17 @@ class AuxDreamer(DreamerV3):
             return super().learn(total_timesteps, *args, **kwargs)
         finally:
             self.flush_clip_targets()
+
+
+_CLIP_WORKER: ThreadPoolExecutor | None = None
+
+
+def _clip_worker() -> ThreadPoolExecutor:
+    """The process's one OpenCLIP thread (``clip_pipeline``); PyTorch releases the GIL in its ops."""
+    global _CLIP_WORKER
+    if _CLIP_WORKER is None:
+        _CLIP_WORKER = ThreadPoolExecutor(max_workers=1, thread_name_prefix="openclip")
+    return _CLIP_WORKER
 
 
 def _variant_class(spec: VariantSpec) -> type[AuxDreamer]:

@@ -87,6 +87,7 @@ variants:
     cpu_state:         # with --set env.observation=dict --set algo.encoder_keys=state --set algo.decoder_keys=state
       algo:            # the world model is on the state vector; the camera frames feed only OpenCLIP
         clip_pretrained: null
+        clip_pipeline: true   # OpenCLIP in a second thread: on 2 cores it overlaps the learner (docs/auxiliaries.md)
     demo:
       algo:
         sem_dim: 128

@@ -69,6 +69,13 @@ class AuxConfig(DreamerConfig):
         clip_device: Device of the OpenCLIP encoder (``"cpu"``, ``"cuda"``; ``"auto"`` = the
             agent's device).
         clip_batch_size: Frames per OpenCLIP forward pass.
+        clip_pipeline: Embed each full batch of frames in a background thread while the agent
+            acts and learns (a second CPU core, or the GPU beside the host's work). The batch's
+            targets enter replay when the next batch is queued or at any flush, a fixed point of
+            the run, so runs stay reproducible; they land ``clip_batch_size`` steps later than
+            without it (the semantic loss skips steps without a target). Needs
+            ``replay_capacity >= 2 * clip_batch_size`` so that no embedded slot is overwritten
+            before its target is written.
         clip_obs_key: Observation key of the camera frame to embed (``None``: the only image key,
             or ``"camera"`` when there are several).
     """
@@ -97,6 +104,7 @@ class AuxConfig(DreamerConfig):
     clip_cache_dir: str | None = None
     clip_device: str = "auto"
     clip_batch_size: int = 64
+    clip_pipeline: bool = False
     clip_obs_key: str | None = None
 
     def __post_init__(self) -> None:
@@ -129,6 +137,12 @@ class AuxConfig(DreamerConfig):
         for name in ("sem_dim", "ctx_dim", "aux_hidden", "adv_hidden", "clip_batch_size"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"AuxConfig.{name} must be > 0, got {getattr(self, name)}")
+        if self.clip_pipeline and self.replay_capacity < 2 * self.clip_batch_size:
+            raise ValueError(
+                f"AuxConfig.clip_pipeline needs replay_capacity >= 2 * clip_batch_size "
+                f"({2 * self.clip_batch_size}), got {self.replay_capacity}; lower clip_batch_size or "
+                "set clip_pipeline=False"
+            )
         if self.num_towns < 2:
             raise ValueError(f"AuxConfig.num_towns must be >= 2, got {self.num_towns}")
         if not 0.0 <= self.ctx_alpha < 1.0:

@@ -146,6 +146,7 @@ def test_one_file_serves_the_dreamer_variants_with_their_own_differences():
     for preset in ("cpu", "cpu_state"):  # no OpenCLIP weights can be downloaded on a CPU run
         assert registry.resolve_hyperparams("sem_adv_aux", preset)["algo"]["clip_pretrained"] is None
         assert "clip_pretrained" not in registry.resolve_hyperparams("dreamer_std", preset)["algo"]
+    assert registry.resolve_hyperparams("sem_adv_aux", "cpu_state")["algo"]["clip_pipeline"] is True
 
 
 def test_shared_hyperparameter_file_errors_name_the_file(tmp_path, monkeypatch):

@@ -1,5 +1,7 @@
 """Shared fixtures of the dreamer_plugin tests."""
 
+import threading
+
 import numpy as np
 import pytest
 import torch
@@ -44,16 +46,23 @@ def make_memo_clip():
 
 
 class RecordingEmbedder:
-    """Wraps an embedder and keeps a copy of every batch of frames it was given (``frames``)."""
+    """Wraps an embedder and keeps a copy of every batch of frames it was given (``frames``).
 
-    def __init__(self, inner):
-        self.inner, self.frames = inner, []
+    It also keeps the name of the thread of every call (``threads``) and, with ``fail_on=k``,
+    raises on the k-th call.
+    """
+
+    def __init__(self, inner, fail_on=None):
+        self.inner, self.frames, self.threads, self.fail_on = inner, [], [], fail_on
 
     def __getattr__(self, name):
         return getattr(self.inner, name)
 
     def embed(self, frames):
         self.frames.append(np.array(frames, copy=True))
+        self.threads.append(threading.current_thread().name)
+        if self.fail_on is not None and len(self.threads) == self.fail_on:
+            raise RuntimeError("embedding failed on purpose")
         return self.inner.embed(frames)
 
 
@@ -65,3 +74,9 @@ def recording_clip(make_memo_clip):
     records the calls).
     """
     return RecordingEmbedder(make_memo_clip(batch_size=16))
+
+
+@pytest.fixture
+def wrap_recording():
+    """Wrap any embedder in a :class:`RecordingEmbedder`: ``wrap_recording(inner, fail_on=None)``."""
+    return RecordingEmbedder

@@ -1,14 +1,17 @@
 """The auxiliaries wired into the learner: losses, gradient paths, GRL schedule, labels, logging."""
 
 import csv
+import threading
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch
 from gymnasium import spaces
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
 
+from dreamer_plugin.auxiliary.config import AuxConfig
 from dreamer_plugin.auxiliary.domain import HeldOutTownError
 from dreamer_plugin.auxiliary.module import encoder_embed_dim
 from dreamer_plugin.variants import VARIANT_CLASSES, AuxDreamer, DreamerDANN, SemAdvAux, SemRolloutAux
@@ -270,3 +273,69 @@ def test_learner_rollout_mask_equals_the_episode_mask(clip):
         rollout = wm.rssm.rollout_logged(post, action, is_first, 5)
     for h in range(1, 6):
         assert torch.equal(rollout.mask[h - 1].float(), episode_mask(is_first, h)), h
+
+
+# ----- clip_pipeline: targets embedded in a background thread, written at fixed points -----
+BATCH = TINY["clip_batch_size"]
+
+
+class EmbeddedCount(BaseCallback):
+    """After every env step: how many stored steps carry an OpenCLIP target (a non-zero row)."""
+
+    def __init__(self):
+        super().__init__()
+        self.counts = []
+
+    def _on_step(self):
+        replay = self.model.replay_buffer
+        emb = replay.data["clip_embed"][0, : int(replay.count[0])]
+        self.counts.append(int(np.any(emb != 0, axis=1).sum()))
+        return True
+
+
+def _pipeline_run(clip, wrap, steps, callback=None, fail_on=None, **kw):
+    model = SemAdvAux("CnnPolicy", TownImageEnv(), seed=0, **{**TINY, **kw})
+    recorder = wrap(clip, fail_on=fail_on)
+    model.auxiliaries._embedder = recorder  # set_embedder checks the type; the wrapper only records
+    model.learn(steps, callback=callback)
+    return model, recorder
+
+
+def test_pipelined_targets_land_one_batch_later_from_the_openclip_thread(clip, wrap_recording):
+    sync_count, piped_count = EmbeddedCount(), EmbeddedCount()
+    sync, sync_rec = _pipeline_run(clip, wrap_recording, 70, sync_count, prefill=10_000)
+    piped, piped_rec = _pipeline_run(
+        clip, wrap_recording, 70, piped_count, prefill=10_000, clip_pipeline=True
+    )
+    # prefill only: the same random steps, so the same replay once learn has flushed
+    for key in ("clip_embed", "obs/obs", "reward", "is_first"):
+        assert np.array_equal(sync.replay_buffer.data[key], piped.replay_buffer.data[key]), key
+    assert set(sync_rec.threads) == {threading.main_thread().name}
+    # every full batch is embedded off the main thread; the final flush's remainder on it
+    assert len(piped_rec.threads) >= 4
+    assert all(name.startswith("openclip") for name in piped_rec.threads[:-1])
+    assert piped_rec.threads[-1] == threading.main_thread().name
+    # a batch's targets enter replay exactly when the next batch is queued
+    sync_counts, piped_counts = np.array(sync_count.counts), np.array(piped_count.counts)
+    assert sync_counts.max() > 2 * BATCH
+    assert np.array_equal(piped_counts, np.maximum(sync_counts - BATCH, 0))
+
+
+def test_pipelined_runs_with_updates_are_reproducible(clip, wrap_recording):
+    a, _ = _pipeline_run(clip, wrap_recording, 90, clip_pipeline=True)
+    b, _ = _pipeline_run(clip, wrap_recording, 90, clip_pipeline=True)
+    assert a._n_updates > 0
+    for (name, pa), pb in zip(a.policy.state_dict().items(), b.policy.state_dict().values(), strict=True):
+        assert torch.equal(pa, pb), name
+    assert np.array_equal(a.replay_buffer.data["clip_embed"], b.replay_buffer.data["clip_embed"])
+
+
+def test_an_error_in_the_openclip_thread_reaches_learn(clip, wrap_recording):
+    with pytest.raises(RuntimeError, match="embedding failed on purpose"):
+        _pipeline_run(clip, wrap_recording, 70, prefill=10_000, clip_pipeline=True, fail_on=2)
+
+
+def test_pipeline_needs_room_for_two_batches_in_replay():
+    with pytest.raises(ValueError, match="replay_capacity >= 2 \\* clip_batch_size"):
+        AuxConfig(clip_pipeline=True, clip_batch_size=64, replay_capacity=100)
+    AuxConfig(clip_pipeline=True, clip_batch_size=64, replay_capacity=128)
