@@ -1,7 +1,7 @@
 """Train DreamerV3 (debug size, CPU) on CartPole-v1, evaluate it, and plot the learning curve.
 
-    .venv/bin/python examples/train_dreamer_cartpole.py --steps 20000 --stop-at 450 --seed 0 \
-        --out runs/cartpole_s0
+    .venv/bin/python examples/train_dreamer_cartpole.py --steps 20000 --stop-at 450 --stop-evals 2 \
+        --seed 0 --out runs/cartpole_s0
     .venv/bin/python examples/train_dreamer_cartpole.py --plot-only --out runs/cartpole_s0 \
         --extra-runs runs/cartpole_s1 runs/cartpole_s2 --png docs/images/dreamer_cartpole_curve.png \
         --summary-csv docs/dreamer_cartpole_summary.csv
@@ -23,12 +23,13 @@ import gymnasium as gym
 import matplotlib
 import numpy as np
 import torch
-from stable_baselines3.common.callbacks import EvalCallback, StopTrainingOnRewardThreshold
+from stable_baselines3.common.callbacks import EvalCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.monitor import Monitor
 
 from dreamer_plugin import DreamerV3
+from dreamer_plugin.stop_rule import StopOnConsecutiveEvals
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -49,7 +50,15 @@ def main() -> None:
         default=10,
         help="episodes per evaluation (as many as the final one: --stop-at decides on the same evidence)",
     )
-    p.add_argument("--stop-at", type=float, default=None, help="stop once the eval mean return reaches this")
+    p.add_argument(
+        "--stop-at", type=float, default=None, help="stop once --stop-evals evaluations in a row reach this mean"
+    )
+    p.add_argument(
+        "--stop-evals",
+        type=int,
+        default=2,
+        help="with --stop-at: evaluations in a row that must reach it (1 stops on the first, as SB3's threshold stop)",
+    )
     p.add_argument("--out", type=Path, default=Path("runs/dreamer_cartpole"))
     p.add_argument("--png", type=Path, default=None, help="also save the curve here")
     p.add_argument(
@@ -84,7 +93,7 @@ def main() -> None:
     model = DreamerV3("MlpPolicy", env, seed=args.seed, size="debug", **extra, **args.override)
     model.set_logger(configure(str(args.out), ["stdout", "csv"]))
     eval_env = Monitor(gym.make("CartPole-v1"))
-    stop = StopTrainingOnRewardThreshold(args.stop_at, verbose=1) if args.stop_at else None
+    stop = StopOnConsecutiveEvals(args.stop_at, args.stop_evals, verbose=1) if args.stop_at else None
     eval_cb = EvalCallback(
         eval_env,
         n_eval_episodes=args.eval_episodes,
@@ -92,7 +101,7 @@ def main() -> None:
         log_path=str(args.out),
         best_model_save_path=None,
         deterministic=True,
-        callback_on_new_best=stop,
+        callback_after_eval=stop,
         verbose=1,
     )
     t0 = time.time()
@@ -110,6 +119,8 @@ def main() -> None:
         "threads": args.threads,
         "train_ratio": model.cfg.train_ratio,
         "override": args.override,
+        "stop_at": args.stop_at,
+        "stop_evals": args.stop_evals if args.stop_at else None,
     }
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(json.dumps(summary))
@@ -139,7 +150,7 @@ def write_summary_csv(runs: list[Path], path: Path) -> None:
         curve = " ".join(f"{int(t)}:{m:.0f}" for t, m in zip(evals["timesteps"], means, strict=True))
         row = {"run": run.name, "status": "stopped", "seed": "", "env_steps": int(evals["timesteps"][-1])}
         row.update(updates="", wall_min="", final_eval_mean="", final_eval_std="", train_ratio="")
-        row.update(threads="", override="", evaluations_step_mean=curve)
+        row.update(threads="", override="", stop_rule="", evaluations_step_mean=curve)
         if sp.exists():
             sm = json.loads(sp.read_text())
             row.update(
@@ -153,6 +164,7 @@ def write_summary_csv(runs: list[Path], path: Path) -> None:
                 train_ratio=sm["train_ratio"],
                 threads=sm["threads"],
                 override=json.dumps(sm.get("override", {})),
+                stop_rule=_stop_rule(sm),
             )
         rows.append(row)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -160,6 +172,15 @@ def write_summary_csv(runs: list[Path], path: Path) -> None:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
+
+
+def _stop_rule(summary: dict) -> str:
+    """How a run was allowed to stop, in words (runs from before the field was recorded: empty)."""
+    if "stop_at" not in summary:
+        return ""
+    if summary["stop_at"] is None:
+        return "whole budget"
+    return f"{summary['stop_evals']} evaluation(s) in a row >= {summary['stop_at']:g}"
 
 
 def plot(out: Path, png: Path | None, note: str, extra: list[Path] = ()) -> None:
