@@ -51,13 +51,13 @@ def main() -> None:
         help="episodes per evaluation (as many as the final one: --stop-at decides on the same evidence)",
     )
     p.add_argument(
-        "--stop-at", type=float, default=None, help="stop once --stop-evals evaluations in a row reach this mean"
+        "--stop-at", type=float, default=None, help="stop once --stop-evals evaluations in a row reach this"
     )
     p.add_argument(
         "--stop-evals",
         type=int,
         default=2,
-        help="with --stop-at: evaluations in a row that must reach it (1 stops on the first, as SB3's threshold stop)",
+        help="with --stop-at: evaluations in a row that must reach it (1: SB3's threshold stop)",
     )
     p.add_argument("--out", type=Path, default=Path("runs/dreamer_cartpole"))
     p.add_argument("--png", type=Path, default=None, help="also save the curve here")
