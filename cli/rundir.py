@@ -30,7 +30,6 @@ import io
 import json
 import os
 import pickle
-import secrets
 import shutil
 import zipfile
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -39,6 +38,8 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
+
+from town_gym.atomic_write import atomic_write, is_temporary, temporary_path
 
 STATUS_ORDER = ("configured", "training", "trained", "evaluated")
 
@@ -99,32 +100,9 @@ def read_run_file(path: Path, parse: Callable[[Path], T], what: str, fix: str) -
         raise RunFileError(f"{path}: unreadable {what} ({reason}); {fix}") from e
 
 
-def temporary_path(path: Path) -> Path:
-    """A fresh temporary name next to ``path`` (``.<name>.<random>.tmp``), the pattern cleaned up later."""
-    path = Path(path)
-    return path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-
-
-def is_temporary(path: Path) -> bool:
-    """Whether ``path`` is named like a temporary of an atomic write."""
-    name = Path(path).name
-    return name.startswith(".") and name.endswith(".tmp")
-
-
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file and a rename (mode from the umask)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = temporary_path(path)
-    try:
-        with open(tmp, "xb") as f:  # not mkstemp: that creates 0600 whatever the umask says
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    atomic_write(path, lambda f: f.write(data))
 
 
 def atomic_write_text(path: Path, text: str) -> None:

@@ -47,10 +47,12 @@ from stable_baselines3.common.utils import set_random_seed as sb3_set_random_see
 from stable_baselines3.common.vec_env import VecEnv
 from torch import nn
 
+from town_gym.atomic_write import atomic_write
+
 from .behavior import ActorCritic
 from .config import PRESETS, DreamerConfig, _check_keys, config_from_dict, config_to_dict, make_config
 from .nets import init_stream
-from .replay import Replay, atomic_write
+from .replay import Replay
 from .rssm import State
 from .world_model import FieldSpec, LossTerm, ObsLayout, WorldModel, action_dim
 

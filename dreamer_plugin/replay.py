@@ -22,13 +22,14 @@ from __future__ import annotations
 import json
 import os
 import re
-import secrets
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from dataclasses import asdict
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
+
+from town_gym.atomic_write import atomic_write
 
 from .world_model import FieldSpec
 
@@ -39,27 +40,6 @@ __all__ = ["Replay", "atomic_write", "prune_chunks", "CHUNK_STEPS"]
 CHUNK_STEPS = 1000
 _MANIFEST_FORMAT = 1
 _CHUNK_NAME = re.compile(r"^env(\d+)_(\d+)_(\d+)\.npz$")
-
-
-def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], Any]) -> Path:
-    """Call ``write(f)`` on a temporary file next to ``path``, then rename it to ``path``.
-
-    The temporary is ``.<name>.<random>.tmp`` (the pattern the CLI cleans up after a crash) and is
-    created with ``open``, so its mode follows the process's umask (``mkstemp`` would make it 0600).
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-    try:
-        with open(tmp, "xb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
 
 
 def chunk_dir(manifest: str | os.PathLike) -> Path:

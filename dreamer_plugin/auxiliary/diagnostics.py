@@ -19,11 +19,15 @@ from pathlib import Path
 
 import numpy as np
 
+from town_gym.atomic_write import atomic_write
+
 __all__ = ["read_progress", "plot_training_diagnostics"]
 
 STEP_KEY = "time/total_timesteps"
-PANELS = (("train/aux/sem", "semantic rollout loss (1 - cos)"),
-          ("train/aux/probe_gain", "source-town predictability gain (nats)"))
+PANELS = (
+    ("train/aux/sem", "semantic rollout loss (1 - cos)"),
+    ("train/aux/probe_gain", "source-town predictability gain (nats)"),
+)
 
 
 def read_progress(path: str | os.PathLike, keys: tuple[str, ...]) -> dict[str, np.ndarray]:
@@ -69,8 +73,10 @@ def plot_training_diagnostics(runs: Mapping[str, str | os.PathLike], out: str | 
                 drawn += 1
     if drawn == 0:
         plt.close(fig)
-        raise ValueError(f"none of the runs logged {[k for k, _ in PANELS]}; log with SB3's csv format "
-                         "(model.set_logger(configure(folder, ['csv'])))")
+        raise ValueError(
+            f"none of the runs logged {[k for k, _ in PANELS]}; log with SB3's csv format "
+            "(model.set_logger(configure(folder, ['csv'])))"
+        )
     for ax, (_, title) in zip(axes, PANELS, strict=True):
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("environment steps")
@@ -79,10 +85,7 @@ def plot_training_diagnostics(runs: Mapping[str, str | os.PathLike], out: str | 
             ax.legend(fontsize=8)
     axes[1].axhline(0.0, color="grey", lw=0.8)
     fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    os.replace(tmp, out)
-    return out
+    try:
+        return atomic_write(out, lambda f: fig.savefig(f, format="png", dpi=120))
+    finally:
+        plt.close(fig)

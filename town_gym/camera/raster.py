@@ -21,7 +21,6 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +28,8 @@ from typing import Any
 
 import numba
 import numpy as np
+
+from town_gym.atomic_write import atomic_write
 
 RASTER_VERSION = 3
 CACHE_KEEP_PER_TOWN = 3  # cached rasters kept per town name (other parameters or older geometry)
@@ -453,15 +454,7 @@ def load_or_build_raster(
         (npy, lambda f: np.save(f, data)),
         (js, lambda f: f.write(json.dumps(meta).encode())),
     ):
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=target.name, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                writer(f)
-            os.replace(tmp, target)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        atomic_write(target, writer)
     _prune(folder, town.name, keep=CACHE_KEEP_PER_TOWN)
     return _from_parts(np.asarray(np.load(npy, mmap_mode="r")), meta, key, npy)
 

@@ -26,12 +26,12 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
-import tempfile
 from functools import cache
 from pathlib import Path
 
 import highway_env
 
+from town_gym.atomic_write import atomic_write
 from town_gym.opendrive import CARLA_TOWN_NAMES, CARLA_TOWNS
 from town_gym.opendrive.convert import build_opendrive_town
 from town_gym.opendrive.network import OpenDriveNetwork, build_network
@@ -158,20 +158,15 @@ def load_opendrive_town(
             pass  # a damaged or stale entry is rebuilt below
     net = build_network(parse_opendrive(text, source=path.name))
     town = build_opendrive_town(
-        net, name, domain_label, description=f"{name}: road network of {ATTRIBUTION} (OpenDRIVE {path.name})",
+        net,
+        name,
+        domain_label,
+        description=f"{name}: road network of {ATTRIBUTION} (OpenDRIVE {path.name})",
         style=style,
     )
     if cache:
         folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=target.name, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                pickle.dump((net, town), f, protocol=pickle.HIGHEST_PROTOCOL)
-            os.replace(tmp, target)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        atomic_write(target, lambda f: pickle.dump((net, town), f, protocol=pickle.HIGHEST_PROTOCOL))
         for old in folder.glob(f"{name}-*.pkl"):
             if old != target:
                 try:

@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import sys
-import tempfile
 
+from town_gym.atomic_write import atomic_write
 from town_gym.layouts import CARLA_TOWN_NAMES, TOWN_NAMES, check_town_name
 from town_gym.routes import (
     ROUTE_NAMES,
@@ -28,8 +27,12 @@ from town_gym.routes import (
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     parser = argparse.ArgumentParser(prog="python -m town_gym.routes", description=__doc__.splitlines()[0])
-    parser.add_argument("towns", nargs="*", default=list(TOWN_NAMES),
-                        help="towns (default: the built-in ones; real towns: CarlaTown01 ...)")
+    parser.add_argument(
+        "towns",
+        nargs="*",
+        default=list(TOWN_NAMES),
+        help="towns (default: the built-in ones; real towns: CarlaTown01 ...)",
+    )
     parser.add_argument("--write-waypoints", action="store_true", help="rewrite the files' waypoints")
     args = parser.parse_args(argv)
     for name in args.towns:
@@ -52,15 +55,15 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         if args.write_waypoints:
             path = route_file(name)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.name)
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                f.write(format_route_file(town, routes))
-            os.replace(tmp, path)
+            text = format_route_file(town, routes)
+            atomic_write(path, lambda f, text=text: f.write(text.encode("utf-8")))
             print(f"wrote {path}")
             continue
         for r, route in routes.items():
-            print(f"{name} {r}: {route.length:5.1f} m, turn {route_turn_deg(route):3.0f} deg, "
-                  f"{', '.join(route.tags)}: {route.description}")
+            print(
+                f"{name} {r}: {route.length:5.1f} m, turn {route_turn_deg(route):3.0f} deg, "
+                f"{', '.join(route.tags)}: {route.description}"
+            )
     return 0
 
 
