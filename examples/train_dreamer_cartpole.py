@@ -92,7 +92,8 @@ def main() -> None:
     extra = {} if args.train_ratio is None else {"train_ratio": args.train_ratio}
     model = DreamerV3("MlpPolicy", env, seed=args.seed, size="debug", **extra, **args.override)
     model.set_logger(configure(str(args.out), ["stdout", "csv"]))
-    eval_env = Monitor(gym.make("CartPole-v1"))
+    ends = EpisodeEnds(gym.make("CartPole-v1"))
+    eval_env = Monitor(ends)
     stop = StopOnConsecutiveEvals(args.stop_at, args.stop_evals, verbose=1) if args.stop_at else None
     eval_cb = EvalCallback(
         eval_env,
@@ -108,6 +109,7 @@ def main() -> None:
     model.learn(args.steps, callback=eval_cb, log_interval=10)
     wall = time.time() - t0
     model.save(args.out / "final")
+    during = len(ends.ends)
     mean, std = evaluate_policy(model, eval_env, n_eval_episodes=10, deterministic=True)
     summary = {
         "seed": args.seed,
@@ -121,6 +123,9 @@ def main() -> None:
         "override": args.override,
         "stop_at": args.stop_at,
         "stop_evals": args.stop_evals if args.stop_at else None,
+        # why the episodes ended: one count per evaluation during training, and the final one
+        "evaluation_episode_ends": ends_by_evaluation(ends.ends[:during], args.eval_episodes),
+        "final_episode_ends": ends_by_evaluation(ends.ends[during:], 10)[0],
     }
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(json.dumps(summary))
@@ -129,6 +134,48 @@ def main() -> None:
         f", {k} {v:g}" for k, v in args.override.items()
     )
     plot(args.out, args.png, note)
+
+
+class EpisodeEnds(gym.Wrapper):
+    """Record why each episode of the wrapped CartPole ends: cart position, pole angle or 500 steps.
+
+    CartPole-v1 terminates when ``|x| > 2.4`` (cart position) or ``|theta| > 12 deg`` (pole angle)
+    and truncates at 500 steps; ``ends`` gets one ``(length, cause)`` per finished episode.
+    """
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        self.ends: list[tuple[int, str]] = []
+        self._length = 0
+
+    def reset(self, **kwargs):
+        self._length = 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._length += 1
+        if terminated or truncated:
+            base = self.env.unwrapped
+            if truncated and not terminated:
+                cause = "500 steps"
+            elif abs(obs[0]) > base.x_threshold:
+                cause = "cart position"
+            else:
+                cause = "pole angle"
+            self.ends.append((self._length, cause))
+        return obs, reward, terminated, truncated, info
+
+
+def ends_by_evaluation(ends: list[tuple[int, str]], episodes: int) -> list[dict[str, int]]:
+    """Count the causes per block of ``episodes`` episodes (one block per evaluation, the final last)."""
+    out = []
+    for i in range(0, len(ends) - episodes + 1, episodes):
+        counts: dict[str, int] = {}
+        for _, cause in ends[i : i + episodes]:
+            counts[cause] = counts.get(cause, 0) + 1
+        out.append(counts)
+    return out
 
 
 def write_summary_csv(runs: list[Path], path: Path) -> None:
