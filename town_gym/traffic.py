@@ -275,6 +275,12 @@ def _idm(v: float, v_des: float, gap: float, v_lead: float) -> float:
 idm_acceleration = _idm  # the route follower brakes by the same law
 
 
+def _cross_check(v: Vehicle, what: str, inline: object, called: object) -> None:
+    """Raise if :meth:`Traffic._drive`'s inline copy of a helper gave another result than the helper."""
+    if inline != called:
+        raise AssertionError(f"vehicle {v.id} on {v.lane}: inline {what} {inline} != {called} (helper)")
+
+
 class SampleGrid:
     """Points ``(x, y, item, s)`` bucketed in ``GRID_CELL`` cells, for searches around the ego.
 
@@ -551,6 +557,9 @@ class Traffic:
         self._next_id = 0
         self.rng: np.random.Generator | None = None
         self.crowd = crowd
+        #: When True, :meth:`_drive` also calls :meth:`_leader`, :func:`_idm` and :meth:`_pose` for
+        #: every vehicle and raises if its inline copies of them give another result (tests).
+        self.cross_check = False
 
     # ---- episode --------------------------------------------------------------------------------
     def reset(self, town: Town, ego: EgoState, rng: np.random.Generator) -> None:
@@ -843,8 +852,10 @@ class Traffic:
         and moves along its lanes. The leader search (:meth:`_leader` on the vehicle's own lane and
         plan), :func:`_idm` and :meth:`_pose` are written out here with the same arithmetic in the
         same order (the trajectories are bit-identical to calling them): this runs for every
-        vehicle every step, and the calls were a large part of its cost.
+        vehicle every step, and the calls were a large part of its cost. With ``cross_check`` on,
+        each inline result is compared with the call's.
         """
+        check = self.cross_check
         occ_get = self._occ.get
         arrival = self._arrival
         now = self._t
@@ -904,6 +915,8 @@ class Traffic:
                         if gap < inf:
                             break
                     base += r.length
+            if check:
+                _cross_check(v, "leader", (gap, v_lead, who), self._leader(v, rec, s, ahead, path))
             # the desired speed: its own, capped by the curves on the plan (reached at CURVE_DECEL)
             des = v.v0
             if rec.vmax < des:
@@ -927,6 +940,8 @@ class Traffic:
                 star = JAM_GAP + speed * IDM_TIME_GAP + speed * (speed - v_lead) / _IDM_BRAKE_TERM
                 if star > 0.0:
                     a -= IDM_ACCEL * (star / (gap if gap >= 0.05 else 0.05)) ** 2
+            if check:
+                _cross_check(v, "IDM acceleration", a, _idm(speed, des, gap, v_lead))
             timer = v.timer
             if timer >= LANE_CHANGE_DELAY and v.lat == 0.0:
                 timer = 0.0
@@ -990,6 +1005,10 @@ class Traffic:
                 v.x, v.y, h = lane_pose(geom, s, lat)
             rate = v.lat_rate
             v.yaw = h + (math.atan2(rate, new) if rate and new > 0.5 else 0.0)
+            if check:
+                inline = (v.x, v.y, v.yaw)
+                self._pose(v)
+                _cross_check(v, "pose", inline, (v.x, v.y, v.yaw))
         return dead
 
     def _pose(self, v: Vehicle) -> None:

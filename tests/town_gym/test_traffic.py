@@ -335,3 +335,26 @@ def test_traffic_is_seeded():
     assert np.array_equal(first, run(TownDrivingEnv(towns=("Town03",), observation="state",
                                                     traffic_density=10, pedestrians=20)))
     assert first[:, len(STATE_FIELDS)].max() == 1.0  # a road user was in the first slot
+
+
+@pytest.mark.parametrize("town", ["Town03", "Town05"])
+def test_the_inline_leader_idm_and_pose_equal_the_helpers(town):
+    """_drive writes _leader, _idm and _pose out for speed; with cross_check on it compares every
+    vehicle's inline results with the calls', at every step of dense traffic through junctions.
+    """
+    env = TownDrivingEnv(towns=(town,), observation="state", traffic_density=25)
+    env.reset(seed=5, options={"route": "R0"})
+    env.traffic.cross_check = True
+    follower = RouteFollower()
+    follower.reset()
+    moved = waited = 0
+    for t in range(400):
+        _, _, term, trunc, _ = env.step(follower.act(env))
+        vs = env.traffic.vehicles
+        moved += sum(v.speed > 1.0 for v in vs)
+        waited += sum(bool(v.passage) and not v.granted for v in vs)
+        if term or trunc:
+            env.reset(seed=6 + t, options={"route": "R0"})
+            env.traffic.cross_check = True
+            follower.reset()
+    assert moved > 400 * 5 and waited > 0  # vehicles drove, and some waited at a junction line
