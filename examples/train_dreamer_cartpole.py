@@ -6,7 +6,8 @@
         --extra-runs runs/cartpole_s1 runs/cartpole_s2 --png docs/images/dreamer_cartpole_curve.png \
         --summary-csv docs/dreamer_cartpole_summary.csv
 
-Writes to --out: SB3 logs (stdout + csv), EvalCallback's evaluations.npz, the final checkpoint
+Writes to --out: SB3 logs (stdout + csv), every training episode (train.monitor.csv),
+EvalCallback's evaluations.npz, the final checkpoint
 (+ its config JSON), summary.json and curve.png (copied to --png when given). With --plot-only,
 --summary-csv writes one row per run (the --out run and every --extra-runs one).
 """
@@ -88,7 +89,7 @@ def main() -> None:
 
     args.out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(args.threads)
-    env = Monitor(gym.make("CartPole-v1"))
+    env = Monitor(gym.make("CartPole-v1"), filename=str(args.out / "train"))  # train.monitor.csv
     extra = {} if args.train_ratio is None else {"train_ratio": args.train_ratio}
     model = DreamerV3("MlpPolicy", env, seed=args.seed, size="debug", **extra, **args.override)
     model.set_logger(configure(str(args.out), ["stdout", "csv"]))
@@ -237,16 +238,25 @@ def plot(out: Path, png: Path | None, note: str, extra: list[Path] = ()) -> None
     """
     ev = np.load(out / "evaluations.npz")
     fig, ax = plt.subplots(figsize=(6.5, 4.4), dpi=120)
-    prog = np.genfromtxt(out / "progress.csv", delimiter=",", names=True, invalid_raise=False)
-    if prog.size and "rolloutep_rew_mean" in prog.dtype.names:
-        ok = ~np.isnan(prog["rolloutep_rew_mean"])
-        ax.plot(
-            prog["timetotal_timesteps"][ok],
-            prog["rolloutep_rew_mean"][ok],
-            color="0.6",
-            lw=1,
-            label="training episodes (sampled actions, mean of last 100)",
-        )
+    monitor = out / "train.monitor.csv"
+    if monitor.exists():
+        # every training episode (sampled actions): SB3's rollout/ep_rew_mean averages the last 100,
+        # which after the policy is solved spans most of the run (the 100 episodes before 500-step
+        # ones are short) and lags it by thousands of steps
+        eps = np.atleast_1d(np.genfromtxt(monitor, delimiter=",", names=True, skip_header=1))
+        ends = np.cumsum(eps["l"])
+        ax.plot(ends, eps["r"], ".", color="0.6", ms=3, label="training episodes (sampled actions)")
+    else:
+        prog = np.genfromtxt(out / "progress.csv", delimiter=",", names=True, invalid_raise=False)
+        if prog.size and "rolloutep_rew_mean" in prog.dtype.names:
+            ok = ~np.isnan(prog["rolloutep_rew_mean"])
+            ax.plot(
+                prog["timetotal_timesteps"][ok],
+                prog["rolloutep_rew_mean"][ok],
+                color="0.6",
+                lw=1,
+                label="training episodes (sampled actions, mean of last 100: lags)",
+            )
     res = ev["results"]
     main_label = ""
     if (out / "summary.json").exists():
