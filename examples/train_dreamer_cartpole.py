@@ -138,10 +138,10 @@ def main() -> None:
 
 
 class EpisodeEnds(gym.Wrapper):
-    """Record why each episode of the wrapped CartPole ends: cart position, pole angle or 500 steps.
+    """Record why each episode of the wrapped CartPole ends: cart position, pole angle or time limit.
 
     CartPole-v1 terminates when ``|x| > 2.4`` (cart position) or ``|theta| > 12 deg`` (pole angle)
-    and truncates at 500 steps; ``ends`` gets one ``(length, cause)`` per finished episode.
+    and truncates at its time limit (500 steps); ``ends`` gets one ``(length, cause)`` per finished episode.
     """
 
     def __init__(self, env: gym.Env):
@@ -159,7 +159,7 @@ class EpisodeEnds(gym.Wrapper):
         if terminated or truncated:
             base = self.env.unwrapped
             if truncated and not terminated:
-                cause = "500 steps"
+                cause = "time limit"
             elif abs(obs[0]) > base.x_threshold:
                 cause = "cart position"
             else:
