@@ -1,20 +1,13 @@
 """examples/train_dreamer_cartpole.py records why each evaluation episode ended."""
 
-import importlib.util
-from pathlib import Path
-
 import gymnasium as gym
 import numpy as np
 import pytest
 
 
 @pytest.fixture(scope="module")
-def example():
-    path = Path(__file__).resolve().parents[2] / "examples" / "train_dreamer_cartpole.py"
-    spec = importlib.util.spec_from_file_location("train_dreamer_cartpole", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def example(load_example):
+    return load_example("train_dreamer_cartpole")
 
 
 def _end(env, state, action):

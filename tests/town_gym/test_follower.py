@@ -134,15 +134,10 @@ def test_speed_plan_brakes_in_time_for_a_curve():
     assert follower.target_speed(ref, 35.0) == pytest.approx(v_curve, rel=0.02)
 
 
-def test_drive_all_routes_example_writes_summary(tmp_path, capsys):
-    import importlib.util
+def test_drive_all_routes_example_writes_summary(tmp_path, capsys, load_example):
     import json
-    from pathlib import Path
 
-    path = Path(__file__).resolve().parents[2] / "examples" / "drive_all_routes.py"
-    spec = importlib.util.spec_from_file_location("drive_all_routes", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_example("drive_all_routes")
     assert module.main(["--out", str(tmp_path), "--towns", "Town05"]) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["n_routes"] == 6 and summary["n_success"] == 6
