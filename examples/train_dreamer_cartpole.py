@@ -18,6 +18,7 @@ import argparse
 import csv
 import json
 import time
+from collections import Counter
 from pathlib import Path
 
 import gymnasium as gym
@@ -170,13 +171,8 @@ class EpisodeEnds(gym.Wrapper):
 
 def ends_by_evaluation(ends: list[tuple[int, str]], episodes: int) -> list[dict[str, int]]:
     """Count the causes per block of ``episodes`` episodes (one block per evaluation, the final last)."""
-    out = []
-    for i in range(0, len(ends) - episodes + 1, episodes):
-        counts: dict[str, int] = {}
-        for _, cause in ends[i : i + episodes]:
-            counts[cause] = counts.get(cause, 0) + 1
-        out.append(counts)
-    return out
+    full = len(ends) - len(ends) % episodes
+    return [dict(Counter(cause for _, cause in ends[i : i + episodes])) for i in range(0, full, episodes)]
 
 
 def write_summary_csv(runs: list[Path], path: Path) -> None:
