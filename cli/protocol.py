@@ -657,7 +657,7 @@ def train(rd: RunDir, progress_bar: bool = True, echo: Callable[[str], None] | N
                 progress_bar=progress_bar,
                 reset_num_timesteps=start == 0,
             )
-        elif not cb.rows:
+        elif cb.last_step < start:  # killed while validating the final checkpoint: validate it now
             cb.init_callback(model)
             cb.on_training_start(locals(), globals())
             cb.on_training_end()

@@ -91,3 +91,24 @@ def test_dreamer_resume_continues_with_the_killed_runs_replay(tmp_path, monkeypa
     for k, v in seen[128][1].items():
         np.testing.assert_array_equal(data[k], v, err_msg=k)
     assert RunDir(rd.root).status() == "trained"
+
+
+def test_a_run_killed_in_its_last_validation_validates_that_checkpoint_on_resume(tmp_path, monkeypatch):
+    rd = _run(tmp_path, "ppo", ["n_envs=2", "steps=256", "env.observation=state"])
+    real = protocol.ValidationCallback.validate
+
+    def save_then_die(self, step):
+        if step == 256:  # the checkpoint is complete, its validation row never written
+            resume.save_checkpoint(self.rd, step, self.model)
+            raise Killed
+        return real(self, step)
+
+    with monkeypatch.context() as m, pytest.raises(Killed):
+        m.setattr(protocol.ValidationCallback, "validate", save_then_die)
+        protocol.train(rd, progress_bar=False)
+    assert rd.checkpoint_steps() == [128, 256] and [int(r["step"]) for r in rd.read_selection_rows()] == [128]
+    log = []
+    protocol.train(rd, progress_bar=False, echo=log.append)
+    assert "from step 256" in log[0]
+    assert [int(r["step"]) for r in rd.read_selection_rows()] == [128, 256]
+    assert rd.status() == "trained"
