@@ -38,8 +38,24 @@ def _stat(pid):
 
 
 def _alive(pid):
-    st = _stat(pid)
-    return st is not None and st[0] != "Z"  # an orphan's zombie waits for a reaper; it runs nothing
+    """Whether any thread of process ``pid`` still runs.
+
+    An orphan's zombie waits for a reaper and runs nothing. But a killed multi-threaded process
+    shows its main thread as a zombie while its other threads are still exiting, and those still
+    hold the process's files (and so its run lock): look at every thread.
+    """
+    try:
+        tasks = [t.name for t in Path(f"/proc/{pid}/task").iterdir()]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    for tid in tasks:
+        try:
+            text = Path(f"/proc/{pid}/task/{tid}/stat").read_text()
+        except (FileNotFoundError, ProcessLookupError):
+            continue
+        if text[text.rindex(")") + 2 :].split()[0] != "Z":
+            return True
+    return False
 
 
 def _children(pid):
