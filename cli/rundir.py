@@ -409,6 +409,22 @@ class RunDir:
                 p.unlink(missing_ok=True)
         return found
 
+    def progress_logs(self) -> list[Path]:
+        """The run's SB3 ``progress.csv`` files in training order (only the files that exist).
+
+        ``logs/progress.csv`` of the first process, then ``logs/resume_<N>/progress.csv`` of each
+        resume, by ``N``: pass the list to
+        :func:`dreamer_plugin.auxiliary.diagnostics.read_progress` to read them as one log.
+        """
+        resumed = []
+        for p in self.logs.glob("resume_*/progress.csv"):
+            try:
+                resumed.append((int(p.parent.name[len("resume_") :]), p))
+            except ValueError:
+                continue
+        first = self.logs / "progress.csv"
+        return ([first] if first.is_file() else []) + [p for _, p in sorted(resumed)]
+
     def checkpoint_steps(self) -> list[int]:
         """Steps of the saved ``step_<N>.zip`` checkpoints, ascending."""
         if not self.checkpoints.is_dir():

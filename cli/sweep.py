@@ -355,16 +355,8 @@ def _progress_rows(path: Path) -> tuple[dict[str, str] | None, dict[str, str] | 
 
 def _latest_progress_csv(rd: RunDir) -> Path | None:
     """``logs/progress.csv`` or, after a resume, the newest ``logs/resume_<N>/progress.csv``."""
-    resumed = []
-    for p in rd.logs.glob("resume_*/progress.csv"):
-        try:
-            resumed.append((int(p.parent.name[len("resume_") :]), p))
-        except ValueError:
-            continue
-    if resumed:
-        return max(resumed)[1]
-    p = rd.logs / "progress.csv"
-    return p if p.is_file() else None
+    logs = rd.progress_logs()
+    return logs[-1] if logs else None
 
 
 def run_progress(rd: RunDir) -> dict[str, Any]:

@@ -215,6 +215,8 @@ class DreamerV3(BaseAlgorithm):
         self._pending_reward: np.ndarray | None = None
         self._updates_due = 0.0
         self._last_metrics: dict[str, float] = {}
+        self._metric_sums: dict[str, Any] = {}  # since the last record, summed where they live
+        self._metric_count = 0
         if _init_setup_model:
             self._setup_model()
 
@@ -462,8 +464,22 @@ class DreamerV3(BaseAlgorithm):
         self._n_updates += 1
         return metrics
 
-    def _record_metrics(self, metrics: dict[str, Any]) -> None:
-        vals = {k: float(v) for k, v in metrics.items()}
+    def _accumulate_metrics(self, metrics: dict[str, Any]) -> None:
+        """Add one update's metrics to the sums of the current log window (no device sync)."""
+        for k, v in metrics.items():
+            v = v.detach().float() if torch.is_tensor(v) else float(v)
+            self._metric_sums[k] = self._metric_sums[k] + v if k in self._metric_sums else v
+        self._metric_count += 1
+
+    def _record_metrics(self) -> None:
+        """Record the mean of every metric over the updates since the last record.
+
+        DreamerV3 and its ports report means over the log window too: one update's batch alone is
+        too noisy to read a trend from.
+        """
+        n = max(self._metric_count, 1)
+        vals = {k: float(v) / n for k, v in self._metric_sums.items()}
+        self._metric_sums, self._metric_count = {}, 0
         self._last_metrics = vals
         for k, v in vals.items():
             self.logger.record(f"train/{k}", v)
@@ -672,9 +688,9 @@ class DreamerV3(BaseAlgorithm):
         self._updates_due += n_steps * (cfg.train_ratio / (cfg.batch_size * cfg.batch_length))
         while self._updates_due >= 1.0:
             self._updates_due -= 1.0
-            metrics = self.train_step()
+            self._accumulate_metrics(self.train_step())
             if self._n_updates % cfg.log_every == 0 or self._n_updates == 1:
-                self._record_metrics(metrics)
+                self._record_metrics()
 
     def _write_run_config(self) -> None:
         """Write the resolved config into the logger's folder (when it has one) as config.json."""
@@ -848,9 +864,12 @@ class DreamerV3(BaseAlgorithm):
         return ["policy", "model_opt", "actor_opt", "critic_opt"], []
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "model_opt", "actor_opt", "critic_opt", "_act_state"]
+        return [
+            *super()._excluded_save_params(),
+            *("model_opt", "actor_opt", "critic_opt", "_act_state", "_metric_sums", "_metric_count"),
+        ]
 
     @property
     def last_metrics(self) -> dict[str, float]:
-        """The most recently logged training metrics (floats)."""
+        """The most recently logged training metrics: means over the updates of their log window."""
         return dict(self._last_metrics)

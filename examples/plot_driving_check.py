@@ -7,6 +7,9 @@ steps reached, best validation success and its step, wall time of the last valid
 
     .venv/bin/python examples/plot_driving_check.py runs/drive_std_s0 runs/drive_sem_s0 \
         --png docs/images/dreamer_driving_curve.png --summary-csv docs/dreamer_driving_summary.csv
+
+``--diagnostics PNG`` also draws the auxiliaries' training diagnostics of the runs that log them
+(``dreamer_plugin.auxiliary.diagnostics``), joining a resumed run's logs.
 """
 
 from __future__ import annotations
@@ -45,6 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--labels", nargs="+", default=None, help="legend labels, one per run")
     p.add_argument("--png", type=Path, default=Path("driving_check.png"))
     p.add_argument("--summary-csv", type=Path, default=None)
+    p.add_argument("--diagnostics", type=Path, default=None,
+                   help="also draw the paper's auxiliary diagnostics (semantic loss, town predictability) "
+                        "of the runs that log them, from their logs/**/progress.csv, into this PNG")
     p.add_argument("--title", default="Dreamer driving check: source-town validation (Town05, Town06)")
     args = p.parse_args(argv)
     if args.labels is not None and len(args.labels) != len(args.runs):
@@ -98,6 +104,17 @@ def main(argv: list[str] | None = None) -> int:
                     "success_by_step": " ".join(f"{r['step']}:{float(r['success_pct']):.0f}" for r in rows),
                 })
         print(f"wrote {args.summary_csv}")
+
+    if args.diagnostics is not None:
+        from cli.rundir import RunDir
+        from dreamer_plugin.auxiliary.diagnostics import plot_training_diagnostics
+
+        logs = {label(run, cfg, names): RunDir(run).progress_logs() for run, cfg, _ in data}
+        try:
+            plot_training_diagnostics({k: v for k, v in logs.items() if v}, args.diagnostics)
+        except ValueError as e:
+            raise SystemExit(f"--diagnostics: {e}") from None
+        print(f"wrote {args.diagnostics}")
     return 0
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import csv
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -30,12 +30,7 @@ PANELS = (
 )
 
 
-def read_progress(path: str | os.PathLike, keys: tuple[str, ...]) -> dict[str, np.ndarray]:
-    """Columns of an SB3 ``progress.csv`` as float arrays (``nan`` where a row has no value).
-
-    Raises:
-        FileNotFoundError: If ``path`` does not exist.
-    """
+def _read_one(path: str | os.PathLike, keys: tuple[str, ...]) -> dict[str, np.ndarray]:
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
     out = {}
@@ -44,11 +39,48 @@ def read_progress(path: str | os.PathLike, keys: tuple[str, ...]) -> dict[str, n
     return out
 
 
-def plot_training_diagnostics(runs: Mapping[str, str | os.PathLike], out: str | os.PathLike) -> Path:
+def read_progress(
+    path: str | os.PathLike | Sequence[str | os.PathLike], keys: tuple[str, ...]
+) -> dict[str, np.ndarray]:
+    """Columns of an SB3 ``progress.csv`` as float arrays (``nan`` where a row has no value).
+
+    Args:
+        path: one ``progress.csv``, or the logs of one run's processes in training order (a run
+            that was resumed: ``cli.rundir.RunDir.progress_logs()``). A later log replaces the
+            rows of the earlier ones from its first logged step on, since a resumed process
+            repeats the steps after its checkpoint; the killed process's rows before that stay.
+        keys: the columns to read (``time/total_timesteps`` must be one of them to join logs).
+
+    Raises:
+        FileNotFoundError: If a log does not exist.
+        ValueError: If several logs are given without ``time/total_timesteps`` among ``keys``.
+    """
+    if isinstance(path, (str, os.PathLike)):
+        return _read_one(path, keys)
+    if not path:
+        raise ValueError("no progress.csv given")
+    if len(path) == 1:
+        return _read_one(path[0], keys)
+    if STEP_KEY not in keys:
+        raise ValueError(f"joining {len(path)} logs needs {STEP_KEY!r} among the keys")
+    parts = [_read_one(p, keys) for p in path]
+    firsts = [float(np.nanmin(q[STEP_KEY])) if np.isfinite(q[STEP_KEY]).any() else np.inf for q in parts]
+    kept = []
+    for i, part in enumerate(parts):
+        cut = min(firsts[i + 1 :], default=np.inf)
+        keep = part[STEP_KEY] < cut if np.isfinite(cut) else np.ones(part[STEP_KEY].shape, bool)
+        kept.append({k: v[keep] for k, v in part.items()})
+    return {k: np.concatenate([part[k] for part in kept]) for k in keys}
+
+
+def plot_training_diagnostics(
+    runs: Mapping[str, str | os.PathLike | Sequence[str | os.PathLike]], out: str | os.PathLike
+) -> Path:
     """Plot the semantic loss and the predictability gain of several runs side by side.
 
     Args:
-        runs: Label -> ``progress.csv`` of a run logged with a ``csv`` SB3 logger.
+        runs: Label -> ``progress.csv`` of a run logged with a ``csv`` SB3 logger, or the list of
+            a resumed run's logs (see :func:`read_progress`).
         out: PNG to write (written to a temporary file, then renamed).
 
     Returns:

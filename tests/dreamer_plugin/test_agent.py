@@ -293,6 +293,34 @@ def test_learn_with_sb3_callbacks_logger_and_progress_bar(tmp_path):
     assert m.num_timesteps == 30
 
 
+def test_logged_training_metrics_are_means_over_their_log_window(tmp_path):
+    m = tiny(seed=1, log_every=3)
+    m.set_logger(configure(str(tmp_path), ["csv"]))
+    done = []
+
+    def scripted_update():
+        done.append(len(done) + 1)
+        m._n_updates += 1
+        return {"x": torch.tensor(float(done[-1])), "y": 10.0 * done[-1]}
+
+    m.train_step = scripted_update
+    recorded, real_record = [], m.logger.record
+
+    def record(key, value, exclude=None):
+        recorded.append((key, value))
+        real_record(key, value, exclude)
+
+    m.logger.record = record
+    m.learn(80)
+    assert len(done) >= 6
+    xs = [v for k, v in recorded if k == "train/x"]
+    ys = [v for k, v in recorded if k == "train/y"]
+    # update 1 alone, then the windows (2, 3), (4, 5, 6), ...: every log_every-th update records
+    want = [1.0] + [float(np.mean(range(max(2, n - 2), n + 1))) for n in range(3, len(done) + 1, 3)]
+    assert xs == want and ys == [10 * w for w in want]
+    assert m.last_metrics == {"x": want[-1], "y": 10 * want[-1]}
+
+
 class _Stopper(BaseCallback):
     def __init__(self, at):
         super().__init__()

@@ -339,3 +339,27 @@ def test_pipeline_needs_room_for_two_batches_in_replay():
     with pytest.raises(ValueError, match="replay_capacity >= 2 \\* clip_batch_size"):
         AuxConfig(clip_pipeline=True, clip_batch_size=64, replay_capacity=100)
     AuxConfig(clip_pipeline=True, clip_batch_size=64, replay_capacity=128)
+
+
+def test_a_resumed_runs_logs_read_as_one(tmp_path):
+    from cli.rundir import RunDir
+    from dreamer_plugin.auxiliary.diagnostics import STEP_KEY, read_progress
+
+    rd = RunDir(tmp_path / "run")
+
+    def log(folder, rows):
+        folder.mkdir(parents=True, exist_ok=True)
+        lines = [f"{STEP_KEY},train/aux/sem"] + [f"{t},{v}" for t, v in rows]
+        (folder / "progress.csv").write_text("\n".join(lines) + "\n")
+
+    # killed after its checkpoint at 200 and at 1000; each resume repeats the steps after its checkpoint
+    log(rd.logs, [(100, 1.0), (200, 2.0), (300, 3.0)])
+    log(rd.logs / "resume_1000", [(1100, 6.0), (1200, 7.0)])
+    log(rd.logs / "resume_200", [(250, 4.0), (1000, 5.0), (1100, 99.0)])
+    logs = ["progress.csv", "resume_200/progress.csv", "resume_1000/progress.csv"]
+    assert rd.progress_logs() == [rd.logs / p for p in logs]
+    cols = read_progress(rd.progress_logs(), (STEP_KEY, "train/aux/sem"))
+    assert cols[STEP_KEY].tolist() == [100, 200, 250, 1000, 1100, 1200]
+    assert cols["train/aux/sem"].tolist() == [1.0, 2.0, 4.0, 5.0, 6.0, 7.0]
+    with pytest.raises(ValueError, match=STEP_KEY):
+        read_progress(rd.progress_logs(), ("train/aux/sem",))
