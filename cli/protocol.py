@@ -449,7 +449,8 @@ class ValidationCallback(BaseCallback):
         self.rows = list(rows or [])
         self.specs = validation_episodes(cfg.val_episodes, cfg.validation_seed)
         self.val_env: gym.Env | None = None
-        self.t0 = time.time()
+        # wall_s counts from the run's start: a resumed process goes on from its checkpoint's row
+        self.t0 = time.time() - (float(self.rows[-1]["wall_s"]) if self.rows else 0.0)
         done = [int(r["step"]) for r in self.rows]
         self.last_step = max(done) if done else 0
         self.next_eval = (self.last_step // cfg.eval_every + 1) * cfg.eval_every

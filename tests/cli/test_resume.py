@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from cli import protocol, registry, resume
-from cli.rundir import RunDir
+from cli.rundir import RunDir, atomic_write_csv
 
 
 class Killed(BaseException):
@@ -107,8 +107,13 @@ def test_a_run_killed_in_its_last_validation_validates_that_checkpoint_on_resume
         m.setattr(protocol.ValidationCallback, "validate", save_then_die)
         protocol.train(rd, progress_bar=False)
     assert rd.checkpoint_steps() == [128, 256] and [int(r["step"]) for r in rd.read_selection_rows()] == [128]
+    rows = rd.read_selection_rows()
+    rows[0]["wall_s"] = "86400.0"  # as if the first process had trained for a day
+    atomic_write_csv(rd.selection_csv, rows, protocol.SELECTION_FIELDS)
     log = []
     protocol.train(rd, progress_bar=False, echo=log.append)
     assert "from step 256" in log[0]
-    assert [int(r["step"]) for r in rd.read_selection_rows()] == [128, 256]
+    rows = rd.read_selection_rows()
+    assert [int(r["step"]) for r in rows] == [128, 256]
+    assert 86400.0 < float(rows[1]["wall_s"]) < 86400.0 + 600  # wall time from the run's start
     assert rd.status() == "trained"
