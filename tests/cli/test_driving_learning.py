@@ -1,11 +1,14 @@
-"""Slow learning check: a Dreamer variant learns to drive the source towns on a CPU budget.
+"""Slow learning checks: the Dreamer variants learn to drive the source towns on a CPU budget.
 
 `town-gym train --algo dreamer_std --preset cpu_state`: the privileged state vector, the learner's
 `debug` size, train ratio 64 (one 16 x 32 update per 8 env steps), 100,000 env steps (about 12,400
 updates, 1.5-2 hours of one core), source-town validation every 5,000 steps on 12 episodes with
-the protocol's start noise. The check is issue 10's: the selected checkpoint's source-town
-validation success is at least 50 %. The recorded run (seed 0: 50 % at 50,000 steps, 100 % from
-70,000 on, 1.8 h of one core), its curve and what it took are in docs/dreamer.md ("Driving check").
+the protocol's start noise. `sem_adv_aux` runs the same preset with its world model on the state
+vector and the camera frame feeding only OpenCLIP (the paper's semantic and adversarial
+auxiliaries on top; 3-4x the cost per env step, about 4 hours of the idle 2-core machine). The
+check is issue 10's: the selected checkpoint's source-town validation success is at least 50 %.
+The recorded runs (seed 0: dreamer_std 100 % from 70,000 steps on, sem_adv_aux 100 % from 65,000),
+their curves and what they took are in docs/dreamer.md ("Driving check").
 """
 
 import json
@@ -15,16 +18,23 @@ from click.testing import CliRunner
 
 from cli.main import cli
 
+STATE_WORLD_MODEL = ["--set", "env.observation=dict", "--set", "algo.encoder_keys=state",
+                     "--set", "algo.decoder_keys=state"]  # fmt: skip
+
 
 @pytest.mark.slow
-def test_dreamer_std_learns_to_drive_at_cpu_state(tmp_path):
-    out = tmp_path / "dreamer_std"
-    args = ["train", "--algo", "dreamer_std", "--preset", "cpu_state", "--seed", "0", "--out", str(out),
-            "--no-progress"]
-    res = CliRunner().invoke(cli, args)
+@pytest.mark.parametrize(
+    ("algo", "extra"),
+    [("dreamer_std", []), ("sem_adv_aux", STATE_WORLD_MODEL)],
+    ids=["dreamer_std", "sem_adv_aux"],
+)
+def test_dreamer_variant_learns_to_drive_at_cpu_state(tmp_path, algo, extra):
+    out = tmp_path / algo
+    args = ["train", "--algo", algo, "--preset", "cpu_state", "--seed", "0", "--out", str(out)]
+    res = CliRunner().invoke(cli, [*args, "--no-progress", *extra])
     assert res.exit_code == 0, f"{res.output}\n{res.exception!r}"
     selection = json.loads((out / "selection.json").read_text())
     assert selection["success_pct"] >= 50.0, (
-        f"best source-town validation success {selection['success_pct']:.1f}% at step "
+        f"{algo}: best source-town validation success {selection['success_pct']:.1f}% at step "
         f"{selection['selected_step']} (see {out / 'selection.csv'})"
     )
