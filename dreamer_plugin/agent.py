@@ -216,7 +216,7 @@ class DreamerV3(BaseAlgorithm):
         self._updates_due = 0.0
         self._last_metrics: dict[str, float] = {}
         self._metric_sums: dict[str, Any] = {}  # since the last record, summed where they live
-        self._metric_count = 0
+        self._metric_count: dict[str, int] = {}  # updates that reported each metric since then
         if _init_setup_model:
             self._setup_model()
 
@@ -469,7 +469,7 @@ class DreamerV3(BaseAlgorithm):
         for k, v in metrics.items():
             v = v.detach().float() if torch.is_tensor(v) else float(v)
             self._metric_sums[k] = self._metric_sums[k] + v if k in self._metric_sums else v
-        self._metric_count += 1
+            self._metric_count[k] = self._metric_count.get(k, 0) + 1
 
     def _record_metrics(self) -> None:
         """Record the mean of every metric over the updates since the last record.
@@ -477,9 +477,8 @@ class DreamerV3(BaseAlgorithm):
         DreamerV3 and its ports report means over the log window too: one update's batch alone is
         too noisy to read a trend from.
         """
-        n = max(self._metric_count, 1)
-        vals = {k: float(v) / n for k, v in self._metric_sums.items()}
-        self._metric_sums, self._metric_count = {}, 0
+        vals = {k: float(v) / self._metric_count[k] for k, v in self._metric_sums.items()}
+        self._metric_sums, self._metric_count = {}, {}
         self._last_metrics = vals
         for k, v in vals.items():
             self.logger.record(f"train/{k}", v)

@@ -301,7 +301,8 @@ def test_logged_training_metrics_are_means_over_their_log_window(tmp_path):
     def scripted_update():
         done.append(len(done) + 1)
         m._n_updates += 1
-        return {"x": torch.tensor(float(done[-1])), "y": 10.0 * done[-1]}
+        n = done[-1]
+        return {"x": torch.tensor(float(n)), "y": 10.0 * n, **({"z": float(n)} if n % 3 == 0 else {})}
 
     m.train_step = scripted_update
     recorded, real_record = [], m.logger.record
@@ -318,7 +319,9 @@ def test_logged_training_metrics_are_means_over_their_log_window(tmp_path):
     # update 1 alone, then the windows (2, 3), (4, 5, 6), ...: every log_every-th update records
     want = [1.0] + [float(np.mean(range(max(2, n - 2), n + 1))) for n in range(3, len(done) + 1, 3)]
     assert xs == want and ys == [10 * w for w in want]
-    assert m.last_metrics == {"x": want[-1], "y": 10 * want[-1]}
+    # a metric that only some updates report is the mean over those
+    assert [v for k, v in recorded if k == "train/z"] == [float(n) for n in range(3, len(done) + 1, 3)]
+    assert m.last_metrics["x"] == want[-1] and m.last_metrics["y"] == 10 * want[-1]
 
 
 class _Stopper(BaseCallback):
