@@ -225,10 +225,13 @@ class RunDir:
     """Paths of one run directory (see the module docstring for the layout).
 
     Args:
-        root: the run directory.
+        root: the run directory (a ``str`` is taken as a path).
     """
 
     root: Path
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "root", Path(self.root))
 
     @property
     def config(self) -> Path:  # noqa: D102

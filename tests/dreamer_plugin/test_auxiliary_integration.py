@@ -358,6 +358,7 @@ def test_a_resumed_runs_logs_read_as_one(tmp_path):
     log(rd.logs / "resume_200", [(250, 4.0), (1000, 5.0), (1100, 99.0)])
     logs = ["progress.csv", "resume_200/progress.csv", "resume_1000/progress.csv"]
     assert rd.progress_logs() == [rd.logs / p for p in logs]
+    assert RunDir(str(rd.root)).progress_logs() == rd.progress_logs()  # a str path works too
     cols = read_progress(rd.progress_logs(), (STEP_KEY, "train/aux/sem"))
     assert cols[STEP_KEY].tolist() == [100, 200, 250, 1000, 1100, 1200]
     assert cols["train/aux/sem"].tolist() == [1.0, 2.0, 4.0, 5.0, 6.0, 7.0]
