@@ -3,7 +3,7 @@
 Reads each run directory's ``selection.csv`` (the source-town validations that ``town-gym train``
 writes) and ``config.yaml``, and draws validation success, mean return and mean speed against
 training steps, one line per run; ``--summary-csv`` also writes one row per run (preset, seed,
-steps reached, best validation success and its step, wall time of the last validation).
+steps reached, best validation success and its step, wall time to the last validation).
 
     .venv/bin/python examples/plot_driving_check.py runs/drive_std_s0 runs/drive_sem_s0 \
         --png docs/images/dreamer_driving_curve.png --summary-csv docs/dreamer_driving_summary.csv
@@ -34,6 +34,21 @@ def read_run(run: Path) -> tuple[dict, list[dict]]:
     if not rows:
         raise SystemExit(f"{table}: no validation rows yet; wait for the first validation")
     return cfg, rows
+
+
+def wall_s(rows: list[dict]) -> float:
+    """Wall time to the last validation, summed over the processes of a resumed run.
+
+    ``wall_s`` counts from the run's start across resumes; runs of town-gym before that restarted
+    it at 0 in each resumed process, and each such restart adds its predecessor's last value.
+    """
+    total, last = 0.0, 0.0
+    for r in rows:
+        w = float(r["wall_s"])
+        if w < last:
+            total += last
+        last = w
+    return total + last
 
 
 def label(run: Path, cfg: dict, names: dict[Path, str]) -> str:
@@ -100,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
                     "best_success_pct": f"{float(best['success_pct']):.1f}",
                     "best_step": best["step"],
                     "last_success_pct": f"{float(rows[-1]['success_pct']):.1f}",
-                    "wall_min": f"{float(rows[-1]['wall_s']) / 60:.1f}",
+                    "wall_min": f"{wall_s(rows) / 60:.1f}",
                     "success_by_step": " ".join(f"{r['step']}:{float(r['success_pct']):.0f}" for r in rows),
                 })
         print(f"wrote {args.summary_csv}")
