@@ -637,7 +637,7 @@ def train(rd: RunDir, progress_bar: bool = True, echo: Callable[[str], None] | N
             start = steps_done[-1]
             rows = [r for r in rd.read_selection_rows() if int(r["step"]) <= start]
             model = resume.load_checkpoint(rd, start, cls, venv, cfg.device, echo)
-            log_dir = rd.logs / f"resume_{start}"
+            log_dir = rd.resume_logs(start)
             if echo:
                 echo(f"resuming {rd.root} from step {start}")
         else:

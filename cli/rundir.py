@@ -220,6 +220,9 @@ def _json_default(o: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
+RESUME_LOGS = "resume_"  # logs/resume_<N>/: the logs of the process that resumed from step N
+
+
 @dataclass(frozen=True)
 class RunDir:
     """Paths of one run directory (see the module docstring for the layout).
@@ -412,17 +415,21 @@ class RunDir:
                 p.unlink(missing_ok=True)
         return found
 
+    def resume_logs(self, start: int) -> Path:
+        """The log folder of the process that resumed the run from step ``start``."""
+        return self.logs / f"{RESUME_LOGS}{start}"
+
     def progress_logs(self) -> list[Path]:
         """The run's SB3 ``progress.csv`` files in training order (only the files that exist).
 
-        ``logs/progress.csv`` of the first process, then ``logs/resume_<N>/progress.csv`` of each
-        resume, by ``N``: pass the list to
+        ``logs/progress.csv`` of the first process, then the one in :meth:`resume_logs` of each
+        resume, by step: pass the list to
         :func:`dreamer_plugin.auxiliary.diagnostics.read_progress` to read them as one log.
         """
         resumed = []
-        for p in self.logs.glob("resume_*/progress.csv"):
+        for p in self.logs.glob(f"{RESUME_LOGS}*/progress.csv"):
             try:
-                resumed.append((int(p.parent.name[len("resume_") :]), p))
+                resumed.append((int(p.parent.name[len(RESUME_LOGS) :]), p))
             except ValueError:
                 continue
         first = self.logs / "progress.csv"

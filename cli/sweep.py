@@ -353,12 +353,6 @@ def _progress_rows(path: Path) -> tuple[dict[str, str] | None, dict[str, str] | 
     return (rows[0], rows[-1]) if rows else (None, None)
 
 
-def _latest_progress_csv(rd: RunDir) -> Path | None:
-    """``logs/progress.csv`` or, after a resume, the newest ``logs/resume_<N>/progress.csv``."""
-    logs = rd.progress_logs()
-    return logs[-1] if logs else None
-
-
 def run_progress(rd: RunDir) -> dict[str, Any]:
     """A run's progress from its own files (any node may be writing them).
 
@@ -388,8 +382,8 @@ def run_progress(rd: RunDir) -> dict[str, Any]:
             if rows:
                 p["val_step"], p["val_success_pct"] = int(rows[-1]["step"]), float(rows[-1]["success_pct"])
                 steps.append(p["val_step"])
-        prog = _latest_progress_csv(rd)
-        first, last = _progress_rows(prog) if prog else (None, None)
+        logs = rd.progress_logs()  # the newest process's log
+        first, last = _progress_rows(logs[-1]) if logs else (None, None)
         if last:
             steps.append(int(float(last["time/total_timesteps"])))
             dt = float(last.get("time/time_elapsed") or 0) - float(first.get("time/time_elapsed") or 0)

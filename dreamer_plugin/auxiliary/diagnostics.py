@@ -67,8 +67,7 @@ def read_progress(
     firsts = [float(np.nanmin(q[STEP_KEY])) if np.isfinite(q[STEP_KEY]).any() else np.inf for q in parts]
     kept = []
     for i, part in enumerate(parts):
-        cut = min(firsts[i + 1 :], default=np.inf)
-        keep = part[STEP_KEY] < cut if np.isfinite(cut) else np.ones(part[STEP_KEY].shape, bool)
+        keep = ~(part[STEP_KEY] >= min(firsts[i + 1 :], default=np.inf))
         kept.append({k: v[keep] for k, v in part.items()})
     return {k: np.concatenate([part[k] for part in kept]) for k in keys}
 
