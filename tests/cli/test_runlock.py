@@ -82,9 +82,12 @@ def test_second_writer_fails_and_a_killed_run_resumes(tmp_path):
     finally:
         train.send_signal(signal.SIGKILL)
         train.wait()
-    # the kernel dropped the lock with the process; resume from the latest validated checkpoint
+    # the kernel dropped the lock with the process; resume from the latest complete checkpoint. The
+    # kill can cut that checkpoint's validation short (checkpoint written, selection row not yet):
+    # then the resumed run validates it again, so the start is the latest checkpoint, validated or not.
+    start = rd.checkpoint_steps()[-1]
     validated = sorted(set(rd.checkpoint_steps()) & {int(r["step"]) for r in read_csv(rd.selection_csv)})
-    start = validated[-1]
+    assert validated and validated[-1] in (start, start - 128)
     cfg = yaml.safe_load(rd.config.read_text())
     cfg["steps"] = start + 128  # one more validation instead of the 100K budget
     rd.config.write_text(yaml.safe_dump(cfg, sort_keys=False))
