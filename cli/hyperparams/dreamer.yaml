@@ -34,6 +34,18 @@ presets:
       size: debug
       train_ratio: 64    # one 16 x 32 update per 8 env steps: about 12K updates, 1.5-2 h of one core
       actor_lr: 3.0e-4   # 10x the recipe's: at 3e-5 the actor stayed uniform over 2,900 updates (docs/dreamer.md)
+  cpu_camera:          # the pixel driving check (docs/dreamer.md, "Camera driving check"): the camera alone
+    torch_threads: 1
+    steps: 100000
+    eval_every: 5000
+    val_episodes: 12
+    env:
+      observation: camera
+      camera: {width: 64, height: 64, supersample: 2}   # rendered at 128 x 128, averaged down to 64 x 64
+    algo:
+      size: debug        # 2.1M parameters at 64 x 64: 0.97 CPU s per 16 x 32 update on one idle core
+      train_ratio: 64    # one 16 x 32 update per 8 env steps: about 12,400 updates, 3.4 h of one core
+      actor_lr: 3.0e-4   # as cpu_state: at the recipe's 3e-5 the actor stays uniform over a CPU run
   demo:                # the README's main job: a few minutes on a CPU (OpenCLIP targets dominate)
     torch_threads: 1
     steps: 1000
@@ -88,6 +100,10 @@ variants:
       algo:            # the world model is on the state vector; the camera frames feed only OpenCLIP
         clip_pretrained: null
         clip_pipeline: true   # OpenCLIP in a second thread: on 2 cores it overlaps the learner (docs/auxiliaries.md)
+    cpu_camera:
+      algo:
+        clip_pretrained: null   # randomly initialised OpenCLIP ViT-B-32 (set clip_weights for the real one)
+        clip_pipeline: true
     demo:
       algo:
         sem_dim: 128
