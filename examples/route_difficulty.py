@@ -256,7 +256,7 @@ def curves_near_goal(route, start: tuple[float, float, float], reach: float) -> 
     ``reach`` metres form runs of neighbouring values; each run contributes its two ends, its
     middle and its closest curve.
     """
-    from town_gym.termination import GOAL_RADIUS
+    from town_gym.task.termination import GOAL_RADIUS
 
     ds = 1.0
     s = np.arange(ds, reach + ds, ds)
@@ -301,7 +301,7 @@ class GhostDriver:
         from town_gym.collision import StructureIndex
         from town_gym.dynamics import EgoParams
         from town_gym.lane_monitor import LaneMonitor
-        from town_gym.termination import TerminationTracker
+        from town_gym.task.termination import TerminationTracker
 
         self.town = get_town(town) if isinstance(town, str) else town
         self.dt = dt
@@ -318,7 +318,7 @@ class GhostDriver:
         from town_gym.dynamics import EgoState
         from town_gym.env import KMH
         from town_gym.reference_path import ReferencePath
-        from town_gym.termination import GOAL_RADIUS, OVERSHOOT_MARGIN
+        from town_gym.task.termination import GOAL_RADIUS, OVERSHOOT_MARGIN
 
         key = (route.name, route.goal)
         ref = self._refs.get(key)

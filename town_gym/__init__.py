@@ -40,7 +40,7 @@ machine without a display, ``render_mode="human"`` and ``town-gym drive`` need
 from gymnasium.envs.registration import register, registry
 
 from town_gym.opendrive import CARLA_TOWN_NAMES
-from town_gym.termination import MAX_STEPS
+from town_gym.task.termination import MAX_STEPS
 
 ENV_TOWNS: dict[str, tuple[str, ...]] = {
     "TownGym/Town03-v0": ("Town03",),

@@ -1,6 +1,6 @@
 """Collision geometry: exact oriented-box overlap with polygons and boxes, and the structure index.
 
-A **collision** (a termination mode of :mod:`town_gym.termination`): the ego box (the oriented
+A **collision** (a termination mode of :mod:`town_gym.task.termination`): the ego box (the oriented
 bounding box of :class:`town_gym.dynamics.EgoState`) overlaps the footprint polygon of a solid
 ``Structure`` of the town (building, barrier, tunnel wall, pole, ...) or the box of another
 vehicle. A collision *event* is an object the ego overlaps now and did not overlap at the previous

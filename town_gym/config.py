@@ -16,7 +16,7 @@ from town_gym.dynamics import EgoParams
 from town_gym.layouts import DOMAIN_LABELS, TOWN_NAMES
 from town_gym.opendrive import CARLA_TOWN_NAMES
 from town_gym.routes import ROUTE_NAMES
-from town_gym.termination import MAX_STEPS
+from town_gym.task.termination import MAX_STEPS
 
 POOL_TOWNS: tuple[str, ...] = TOWN_NAMES + CARLA_TOWN_NAMES
 """Every name an env's town pool may hold: the built-in towns and the real ``CarlaTown01`` ... ``07``."""

@@ -15,13 +15,13 @@ from town_gym.config import EnvConfig, domain_label, make_config, map_town
 from town_gym.dynamics import EgoState, initial_state
 from town_gym.dynamics import step as dynamics_step
 from town_gym.lane_monitor import LaneMonitor
-from town_gym.metrics import EpisodeMetrics
 from town_gym.observations import make_observation
 from town_gym.reference_path import PathState, ReferencePath
-from town_gym.reward import RewardInputs, reward_terms, total
 from town_gym.routes import MIN_START_S
 from town_gym.step_view import StepView
-from town_gym.termination import GOAL_RADIUS, OVERSHOOT_MARGIN, TerminationTracker
+from town_gym.task.metrics import EpisodeMetrics
+from town_gym.task.reward import RewardInputs, reward_terms, total
+from town_gym.task.termination import GOAL_RADIUS, OVERSHOOT_MARGIN, TerminationTracker
 
 KMH = 3.6  # (km/h) / (m/s)
 HEADING_NORMALISATION = "e_head = |wrap(yaw - path_heading)| / pi, in [0, 1]"
@@ -93,7 +93,7 @@ class TownDrivingEnv(gym.Env):
 
     ## Rewards
 
-    The paper's equation (:mod:`town_gym.reward`): ``50 Δρ - 10 min(d_lat, 1.5)^2 - 20 wl
+    The paper's equation (:mod:`town_gym.task.reward`): ``50 Δρ - 10 min(d_lat, 1.5)^2 - 20 wl
     - 50 min(e_head, 0.5)^2 - (|v_par - 5| + 2 |v_perp| + 2 [v_par < -0.5]) + r_slow - 20 off
     - 5 n_inv - 500 n_col + 200 goal - 0.05``, with ``e_head = |Δψ| / π``. Every term is in
     ``info["reward_terms"]`` (they sum to the reward) and every raw quantity in ``info``.
@@ -109,13 +109,13 @@ class TownDrivingEnv(gym.Env):
 
     ## Episode End
 
-    Terminated (``info["termination"]``, :mod:`town_gym.termination`): ``"goal"`` (within 2.0 m),
+    Terminated (``info["termination"]``, :mod:`town_gym.task.termination`): ``"goal"`` (within 2.0 m),
     ``"collision"`` (with a solid structure, or another road user when traffic or pedestrians are
     on), ``"off_road"`` (1.0 s continuous), ``"wrong_lane"`` (3.0 s continuous), ``"low_speed"``
     (below 1.0 km/h for 10 s), ``"overshoot"`` (2 m past the goal along the path without reaching
     it). Off-road and wrong-lane only count after a 1.0 s
     grace period. Truncated: ``"timeout"`` after ``max_steps`` (2000) steps. At the end
-    ``info["episode_metrics"]`` holds the per-episode metrics of :mod:`town_gym.metrics`. The env
+    ``info["episode_metrics"]`` holds the per-episode metrics of :mod:`town_gym.task.metrics`. The env
     never writes ``info["episode"]``: that key belongs to Gymnasium's ``RecordEpisodeStatistics``
     and SB3's ``Monitor`` (return ``r``, length ``l``, time ``t``), so both can wrap it.
 

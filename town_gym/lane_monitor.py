@@ -28,7 +28,7 @@ and ``|lateral| <= width / 2`` in the lane's coordinates, as returned by ``Town.
   is two, crossing the double yellow line or the road edge counts, and the mark's type is not
   looked at (CARLA reports ``NONE`` boundaries too). The starting pose is no event.
 
-Off-road and wrong lane end the episode after their timers (:mod:`town_gym.termination`).
+Off-road and wrong lane end the episode after their timers (:mod:`town_gym.task.termination`).
 
 **Levels** (the real towns' bridges and overpasses): the ego's height is that of its current lane
 where it is (``LaneState.z``; at the start the route's first lane's), and every look-up above keeps

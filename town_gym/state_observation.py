@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import gymnasium as gym
 import numpy as np
 
-from town_gym.termination import low_speed_steps
+from town_gym.task.termination import low_speed_steps
 
 if TYPE_CHECKING:  # pragma: no cover
     from town_gym.config import EnvConfig

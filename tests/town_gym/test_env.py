@@ -10,7 +10,7 @@ import town_gym  # noqa: F401  (registers the ids)
 from town_gym import env as env_module
 from town_gym.actions import control_to_index
 from town_gym.follower import RouteFollower
-from town_gym.termination import low_speed_steps
+from town_gym.task.termination import low_speed_steps
 from town_gym.town import Route, Structure, Town
 
 FULL_BRAKE = control_to_index(0.0, 0.0, 1.0)

@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from town_gym.reward import TERM_NAMES, RewardInputs, reward_terms, slow_term, total
+from town_gym.task.reward import TERM_NAMES, RewardInputs, reward_terms, slow_term, total
 
 DT = 0.05
 

@@ -8,7 +8,7 @@ from town_gym.collision import StructureIndex, box_polygon_overlap, boxes_overla
 from town_gym.dynamics import EgoState
 from town_gym.lane_monitor import LaneMonitor
 from town_gym.layouts import TOWN_NAMES
-from town_gym.termination import MODES, TerminationTracker
+from town_gym.task.termination import MODES, TerminationTracker
 
 DT = 0.05
 CLEAN = dict(off_road=False, wrong_lane=False, speed_kmh=20.0, n_collisions=0, goal=False, overshoot=False)

@@ -4,7 +4,7 @@ The events the modes are built on live in their own modules: **collision** (the 
 a solid structure or another vehicle) in :mod:`town_gym.collision`, **off-road**, **wrong lane**
 and **lane invasion** in :mod:`town_gym.lane_monitor`. This module owns every threshold of the
 modes, among them the low-speed window and the episode horizon, which the reward
-(:mod:`town_gym.reward`), the state observation, the config and the registered ids import from
+(:mod:`town_gym.task.reward`), the state observation, the config and the registered ids import from
 here. Two more events:
 
 - **goal**: the ego centre is within ``GOAL_RADIUS`` (2.0 m) of the route's goal point.

@@ -22,7 +22,7 @@ Quantities (all computed by the environment from the ego state and the internal 
 - ``speed_kmh`` and ``n_slow``: ego speed in km/h and the number of consecutive steps (this one
   included) below 1.0 km/h. The low-speed term is 0 at or above 1.0 km/h, -2 below it while
   ``n_slow < low_speed_steps(dt)`` and -50 once ``n_slow >= low_speed_steps(dt)``, the window of
-  :mod:`town_gym.termination` (10 s rounded to the nearest step), so the -50 comes on the step the
+  :mod:`town_gym.task.termination` (10 s rounded to the nearest step), so the -50 comes on the step the
   low-speed termination fires: step 200 of a stop at dt = 0.05 s, 333 at dt = 0.03 s.
 
 The returned terms sum to the reward; the environment reports them in ``info["reward_terms"]``.
@@ -32,7 +32,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from town_gym.termination import LOW_SPEED_KMH, low_speed_steps
+from town_gym.task.termination import LOW_SPEED_KMH, low_speed_steps
 
 # Weights and constants of the paper's equation.
 PROGRESS_WEIGHT = 50.0
