@@ -16,8 +16,8 @@ import gymnasium as gym
 import numpy as np
 
 import town_gym  # noqa: F401
-from town_gym.follower import RouteFollower
 from town_gym.layouts import TOWN_NAMES
+from town_gym.vehicle.follower import RouteFollower
 
 
 def random_rate(env, steps, seed=0):

@@ -30,7 +30,7 @@ import numpy as np
 
 from cli import environment, registry
 from dreamer_plugin.replay import CHUNK_STEPS, Replay, chunk_dir
-from town_gym.follower import RouteFollower
+from town_gym.vehicle.follower import RouteFollower
 
 MB = 1e6
 

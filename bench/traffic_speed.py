@@ -34,8 +34,8 @@ import sys
 import time
 
 from town_gym.env import TownDrivingEnv
-from town_gym.follower import RouteFollower
 from town_gym.traffic import SPAWN_RADIUS
+from town_gym.vehicle.follower import RouteFollower
 
 
 class Runner:

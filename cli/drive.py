@@ -30,9 +30,9 @@ def key_action(up: bool, down: bool, left: bool, right: bool, hold_steps: int) -
             through :data:`STEER_STEPS` every 5 steps (0.25 s).
 
     Returns:
-        The nearest of the 147 actions (``town_gym.actions.control_to_index``).
+        The nearest of the 147 actions (``town_gym.vehicle.actions.control_to_index``).
     """
-    from town_gym.actions import control_to_index
+    from town_gym.vehicle.actions import control_to_index
 
     level = STEER_STEPS[min(len(STEER_STEPS) - 1, 1 + hold_steps // 5)] if (left or right) else 0.0
     steer = level if left and not right else -level if right and not left else 0.0

@@ -181,7 +181,7 @@ class FollowerActor:
     """The privileged route follower as an :class:`~cli.evaluation.Actor` (an upper bound)."""
 
     def __init__(self) -> None:
-        from town_gym.follower import RouteFollower
+        from town_gym.vehicle.follower import RouteFollower
 
         self._follower = RouteFollower()
 

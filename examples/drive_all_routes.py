@@ -17,8 +17,8 @@ import time
 import gymnasium as gym
 
 import town_gym  # noqa: F401  (registers the envs)
-from town_gym.follower import RouteFollower
 from town_gym.layouts import TOWN_NAMES
+from town_gym.vehicle.follower import RouteFollower
 
 
 def drive(env, route, follower, seed=0):
@@ -100,7 +100,7 @@ def main(argv=None):
         env.close()
     elapsed = time.perf_counter() - t0
     summary = {
-        "driver": "town_gym.follower.RouteFollower (privileged)",
+        "driver": "town_gym.vehicle.follower.RouteFollower (privileged)",
         "traffic_density": args.traffic_density, "pedestrians": args.pedestrians, "seed": args.seed,
         "routes": records,
         "n_routes": len(records),

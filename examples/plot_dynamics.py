@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from town_gym.actions import ACTION_TABLE
-from town_gym.dynamics import EgoParams, initial_state, step
+from town_gym.vehicle.actions import ACTION_TABLE
+from town_gym.vehicle.dynamics import EgoParams, initial_state, step
 
 DT = 0.05
 P = EgoParams()

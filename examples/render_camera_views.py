@@ -97,7 +97,7 @@ def main() -> None:
 def write_render_frame(out: Path, town: str = "Town03", route: str = "R0", steps: int = 400) -> Path:
     """Drive the route follower and save one ``render_mode="rgb_array"`` frame."""
     from town_gym.env import TownDrivingEnv
-    from town_gym.follower import RouteFollower
+    from town_gym.vehicle.follower import RouteFollower
 
     env = TownDrivingEnv(towns=town, render_mode="rgb_array")
     env.reset(seed=0, options={"route": route})

@@ -37,9 +37,9 @@ import numpy as np
 
 from cli.evaluation import EpisodeSpec, held_out_episodes
 from cli.protocol import validation_episodes
-from town_gym.actions import N_ACTIONS, index_to_control
 from town_gym.layouts import HELD_OUT_TOWNS, TOWN_NAMES, get_town
 from town_gym.routes import route_turn_deg
+from town_gym.vehicle.actions import N_ACTIONS, index_to_control
 
 VAL_EPISODES = 20  # the paper preset's validation list (val_episodes in cli/hyperparams/*.yaml)
 MAX_NOISE = {"start_lateral_noise": 0.7, "start_heading_noise": 0.3}  # m, rad: EnvConfig's upper bounds
@@ -155,8 +155,8 @@ def random_policy(seed: int) -> Callable:
 
 
 def follower_policy(seed: int | None = None) -> Callable:
-    """The privileged :class:`~town_gym.follower.RouteFollower` for one episode (``seed`` unused)."""
-    from town_gym.follower import RouteFollower
+    """The privileged :class:`~town_gym.vehicle.follower.RouteFollower` for one episode (``seed`` unused)."""
+    from town_gym.vehicle.follower import RouteFollower
 
     follower = RouteFollower()
     return lambda env: follower.act(env)
@@ -299,9 +299,9 @@ class GhostDriver:
 
     def __init__(self, town, dt: float = 0.05, max_steps: int = 2000) -> None:
         from town_gym.collision import StructureIndex
-        from town_gym.dynamics import EgoParams
         from town_gym.lane_monitor import LaneMonitor
         from town_gym.task.termination import TerminationTracker
+        from town_gym.vehicle.dynamics import EgoParams
 
         self.town = get_town(town) if isinstance(town, str) else town
         self.dt = dt
@@ -315,10 +315,10 @@ class GhostDriver:
         """The termination mode of the replay on a :class:`~town_gym.town.Route` of the town
         (``"goal"`` when the curve completes it, ``"lap"`` when a circle closed without reaching it)."""
         from town_gym.angles import wrap_angle
-        from town_gym.dynamics import EgoState
         from town_gym.env import KMH
         from town_gym.reference_path import ReferencePath
         from town_gym.task.termination import GOAL_RADIUS, OVERSHOOT_MARGIN
+        from town_gym.vehicle.dynamics import EgoState
 
         key = (route.name, route.goal)
         ref = self._refs.get(key)

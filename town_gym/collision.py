@@ -1,7 +1,7 @@
 """Collision geometry: exact oriented-box overlap with polygons and boxes, and the structure index.
 
 A **collision** (a termination mode of :mod:`town_gym.task.termination`): the ego box (the oriented
-bounding box of :class:`town_gym.dynamics.EgoState`) overlaps the footprint polygon of a solid
+bounding box of :class:`town_gym.vehicle.dynamics.EgoState`) overlaps the footprint polygon of a solid
 ``Structure`` of the town (building, barrier, tunnel wall, pole, ...) or the box of another
 vehicle. A collision *event* is an object the ego overlaps now and did not overlap at the previous
 step; any event ends the episode. Exact oriented-box/polygon overlap (vertex containment both ways

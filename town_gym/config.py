@@ -12,11 +12,11 @@ from typing import Any
 
 from town_gym.camera.config import CameraConfig, make_camera_config
 from town_gym.camera.weather import check_weather
-from town_gym.dynamics import EgoParams
 from town_gym.layouts import DOMAIN_LABELS, TOWN_NAMES
 from town_gym.opendrive import CARLA_TOWN_NAMES
 from town_gym.routes import ROUTE_NAMES
 from town_gym.task.termination import MAX_STEPS
+from town_gym.vehicle.dynamics import EgoParams
 
 POOL_TOWNS: tuple[str, ...] = TOWN_NAMES + CARLA_TOWN_NAMES
 """Every name an env's town pool may hold: the built-in towns and the real ``CarlaTown01`` ... ``07``."""

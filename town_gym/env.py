@@ -8,12 +8,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from town_gym.actions import _CONTROLS, N_ACTIONS, validate_action
 from town_gym.angles import wrap_angle
 from town_gym.collision import StructureIndex, boxes_overlap
 from town_gym.config import EnvConfig, domain_label, make_config, map_town
-from town_gym.dynamics import EgoState, initial_state
-from town_gym.dynamics import step as dynamics_step
 from town_gym.lane_monitor import LaneMonitor
 from town_gym.observations import make_observation
 from town_gym.reference_path import PathState, ReferencePath
@@ -22,6 +19,9 @@ from town_gym.step_view import StepView
 from town_gym.task.metrics import EpisodeMetrics
 from town_gym.task.reward import RewardInputs, reward_terms, total
 from town_gym.task.termination import GOAL_RADIUS, OVERSHOOT_MARGIN, TerminationTracker
+from town_gym.vehicle.actions import _CONTROLS, N_ACTIONS, validate_action
+from town_gym.vehicle.dynamics import EgoState, initial_state
+from town_gym.vehicle.dynamics import step as dynamics_step
 
 KMH = 3.6  # (km/h) / (m/s)
 HEADING_NORMALISATION = "e_head = |wrap(yaw - path_heading)| / pi, in [0, 1]"
@@ -58,11 +58,11 @@ class TownDrivingEnv(gym.Env):
     ``Discrete(147)``: index = ``i_steer * 21 + i_long`` over steer
     ``[-0.5, -0.25, -0.1, 0.0, 0.1, 0.25, 0.5]`` and longitudinal command
     ``[-1.0, -0.9, ..., 1.0]`` (positive throttle, negative brake magnitude); see
-    :mod:`town_gym.actions` (``ACTION_TABLE``, ``index_to_control``, ``control_to_index``). Steer 1
+    :mod:`town_gym.vehicle.actions` (``ACTION_TABLE``, ``index_to_control``, ``control_to_index``). Steer 1
     is a 70 deg front-wheel angle at standstill (CARLA's Model 3), narrowing with speed along
     CARLA's steering curve (70 % at 120 km/h) and reached at a limited rate, so the table's steer
     0.5 is 35 deg at standstill; the car is a friction-limited dynamic single-track model
-    (:mod:`town_gym.dynamics`, ``docs/dynamics.md``). An index outside
+    (:mod:`town_gym.vehicle.dynamics`, ``docs/dynamics.md``). An index outside
     ``[0, 147)``, a float or an array of another shape raises ``ValueError``.
 
     ## Observation Space

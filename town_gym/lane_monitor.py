@@ -1,6 +1,6 @@
 """The lane monitor: the ego's lane status, off-road, wrong lane and lane-invasion events.
 
-Definitions (the ego is the oriented bounding box of :class:`town_gym.dynamics.EgoState`; its
+Definitions (the ego is the oriented bounding box of :class:`town_gym.vehicle.dynamics.EgoState`; its
 *centre* is ``(x, y)``; "a lane's surface" is the set of points with ``0 <= s <= lane length``
 and ``|lateral| <= width / 2`` in the lane's coordinates, as returned by ``Town.lanes_at``):
 

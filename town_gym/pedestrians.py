@@ -36,8 +36,8 @@ from town_gym.collision import point_in_polygon
 from town_gym.traffic import RoadUser, SampleGrid, lane_pose
 
 if TYPE_CHECKING:  # pragma: no cover
-    from town_gym.dynamics import EgoState
     from town_gym.traffic import TownRoads, Traffic
+    from town_gym.vehicle.dynamics import EgoState
 
 WALK_SPEED = 1.3
 """Mean walking speed, m/s (each walker +- 20 %)."""

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from town_gym.angles import wrap_angle
-from town_gym.dynamics import EgoState
+from town_gym.vehicle.dynamics import EgoState
 
 
 @dataclass(frozen=True, slots=True)

@@ -9,9 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from town_gym.dynamics import EgoParams, EgoState, initial_state
 from town_gym.lane_monitor import LaneMonitor, LaneState
 from town_gym.reference_path import PathState, ReferencePath
+from town_gym.vehicle.dynamics import EgoParams, EgoState, initial_state
 
 if TYPE_CHECKING:  # pragma: no cover
     from town_gym.town import Route, Town
@@ -24,7 +24,7 @@ class StepView:
     Attributes:
         town: the episode's :class:`town_gym.town.Town`.
         route: the episode's :class:`town_gym.town.Route`.
-        ego: the ego's :class:`town_gym.dynamics.EgoState` (x, y in m, yaw in rad, speed in m/s,
+        ego: the ego's :class:`town_gym.vehicle.dynamics.EgoState` (x, y in m, yaw in rad, speed in m/s,
             length and width in m, ...).
         vehicles: other vehicles as ``EgoState``-like objects (an empty tuple: traffic is off).
         path_state: the ego's :class:`town_gym.reference_path.PathState` on the reference path.

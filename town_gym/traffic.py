@@ -67,9 +67,9 @@ from town_gym.collision import box_corners
 from town_gym.lane_index import _centreline_and_half_widths
 
 if TYPE_CHECKING:  # pragma: no cover
-    from town_gym.dynamics import EgoState
     from town_gym.pedestrians import Crowd
     from town_gym.town import LaneId, Town
+    from town_gym.vehicle.dynamics import EgoState
 
 # ---- IDM and MOBIL: highway-env's values, read from its class (one owner) ---------------------
 IDM_ACCEL = IDMVehicle.COMFORT_ACC_MAX

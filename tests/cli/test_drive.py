@@ -4,7 +4,7 @@ from click.testing import CliRunner
 
 from cli.drive import key_action
 from cli.main import cli
-from town_gym.actions import index_to_control
+from town_gym.vehicle.actions import index_to_control
 
 
 def test_keys_map_onto_the_action_table():

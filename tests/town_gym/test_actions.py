@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from town_gym.actions import (
+from town_gym.vehicle.actions import (
     ACTION_TABLE,
     LONG_BINS,
     N_ACTIONS,

@@ -50,7 +50,7 @@ def test_dict_observation_space_and_determinism():
 
 
 def _follow(env, route):
-    from town_gym.follower import RouteFollower
+    from town_gym.vehicle.follower import RouteFollower
 
     obs, _ = env.reset(seed=0, options={"route": route})
     follower = RouteFollower()

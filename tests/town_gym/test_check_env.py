@@ -125,7 +125,7 @@ def test_same_seed_identical_across_processes_and_hash_seeds():
     assert len(digests) == 1
 
 
-@pytest.mark.parametrize("module", ["town_gym.env", "town_gym.actions", "town_gym.follower"])
+@pytest.mark.parametrize("module", ["town_gym.env", "town_gym.vehicle.actions", "town_gym.vehicle.follower"])
 def test_docstring_examples_run(module):
     import doctest
     import importlib

@@ -6,9 +6,9 @@ import random
 import numpy as np
 import pytest
 
-from town_gym.actions import ACTION_TABLE
 from town_gym.angles import wrap_angle
-from town_gym.dynamics import (
+from town_gym.vehicle.actions import ACTION_TABLE
+from town_gym.vehicle.dynamics import (
     SUBSTEP,
     EgoParams,
     EgoState,

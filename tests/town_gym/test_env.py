@@ -8,10 +8,10 @@ from straight_road import straight_road_network  # tests/town_gym/straight_road.
 
 import town_gym  # noqa: F401  (registers the ids)
 from town_gym import env as env_module
-from town_gym.actions import control_to_index
-from town_gym.follower import RouteFollower
 from town_gym.task.termination import low_speed_steps
 from town_gym.town import Route, Structure, Town
+from town_gym.vehicle.actions import control_to_index
+from town_gym.vehicle.follower import RouteFollower
 
 FULL_BRAKE = control_to_index(0.0, 0.0, 1.0)
 COAST = control_to_index(0.0, 0.0, 0.0)

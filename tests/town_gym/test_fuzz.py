@@ -1,7 +1,7 @@
 """Fuzzing the public surface: every input either works or raises the error its documentation names.
 
 - ``env.step(action)``: an integer index in ``[0, 147)`` (Python, numpy, shape ``()``/``(1,)``
-  array) works; anything else raises ``ValueError`` (``town_gym.actions.validate_action``).
+  array) works; anything else raises ``ValueError`` (``town_gym.vehicle.actions.validate_action``).
 - ``env.reset(options=...)``: ``None`` or a dict of ``town``/``route`` naming a pool town and one of
   its routes works; anything else raises ``ValueError``.
 - ``gym.make(id, **kwargs)``: valid ``EnvConfig`` fields work; anything else raises ``ValueError``
@@ -21,9 +21,9 @@ from hypothesis import strategies as st
 
 import town_gym  # noqa: F401  (registers the ids)
 from cli import protocol, registry
-from town_gym.actions import N_ACTIONS
 from town_gym.camera.config import CameraConfig
-from town_gym.dynamics import EgoParams
+from town_gym.vehicle.actions import N_ACTIONS
+from town_gym.vehicle.dynamics import EgoParams
 
 # The default run is short and derandomised (the same examples every time: no flaky CI); a longer
 # hunt: HYPOTHESIS_PROFILE=fuzz pytest tests/town_gym/test_fuzz.py

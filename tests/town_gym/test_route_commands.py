@@ -8,7 +8,6 @@ import pytest
 
 import town_gym  # noqa: F401
 from town_gym.config import make_config
-from town_gym.follower import RouteFollower
 from town_gym.layouts import TOWN_NAMES, get_town
 from town_gym.route_commands import (
     COMMAND_FIELDS,
@@ -25,6 +24,7 @@ from town_gym.route_commands import (
     route_junctions,
 )
 from town_gym.state_observation import STATE_FIELDS, StateObservation
+from town_gym.vehicle.follower import RouteFollower
 
 CASES = [(t, f"R{k}") for t in TOWN_NAMES for k in range(6)]
 N_CMD = len(COMMAND_FIELDS)

@@ -5,10 +5,10 @@ import pytest
 from straight_road import W, straight_road_network  # tests/town_gym/straight_road.py
 
 from town_gym.collision import StructureIndex, box_polygon_overlap, boxes_overlap, point_in_polygon
-from town_gym.dynamics import EgoState
 from town_gym.lane_monitor import LaneMonitor
 from town_gym.layouts import TOWN_NAMES
 from town_gym.task.termination import MODES, TerminationTracker
+from town_gym.vehicle.dynamics import EgoState
 
 DT = 0.05
 CLEAN = dict(off_road=False, wrong_lane=False, speed_kmh=20.0, n_collisions=0, goal=False, overshoot=False)
@@ -283,7 +283,7 @@ def test_a_crossing_road_on_another_level_is_not_a_lane():
 def test_the_route_follower_crosses_no_marking(town_name):
     import gymnasium as gym
 
-    from town_gym.follower import RouteFollower
+    from town_gym.vehicle.follower import RouteFollower
 
     env = gym.make(f"TownGym/{town_name}-v0", observation="state", start_lateral_noise=0.3,
                    start_longitudinal_noise=2.0, start_heading_noise=0.1).unwrapped

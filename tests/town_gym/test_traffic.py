@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from town_gym.actions import control_to_index
 from town_gym.collision import boxes_overlap
 from town_gym.env import TownDrivingEnv
-from town_gym.follower import RouteFollower
 from town_gym.layouts import TOWN_NAMES, get_town
 from town_gym.state_observation import NEIGHBOUR_FIELDS, STATE_FIELDS
 from town_gym.traffic import SPAWN_RADIUS, lane_pose
+from town_gym.vehicle.actions import control_to_index
+from town_gym.vehicle.follower import RouteFollower
 
 # The default env's state observations, rewards and episode ends over _default_run, recorded on
 # main (341e874) before traffic existed. A change here means the paper's protocol changed. (The

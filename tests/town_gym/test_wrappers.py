@@ -19,7 +19,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack, VecNormalize
 
 import town_gym  # noqa: F401  (registers the ids)
-from town_gym.actions import control_to_index
+from town_gym.vehicle.actions import control_to_index
 
 ID = "TownGym/Town05-v0"
 HORIZON = 25  # env steps per episode (max_steps): every episode ends quickly, by "timeout" at the latest

@@ -15,7 +15,7 @@ curves a car can drive at walking-to-town speeds is followed.
   understeer gradient (rad per m/s^2, from the cornering stiffnesses), ``yaw + slip`` the
   direction the centre actually moves in, ``e_lat`` the signed lateral offset (positive left)
   and ``v`` the speed. The wheel angle is turned into a steer command through the car's
-  speed-dependent steering curve (:func:`town_gym.dynamics.steering_fraction`). The gains
+  speed-dependent steering curve (:func:`town_gym.vehicle.dynamics.steering_fraction`). The gains
   were chosen on synthetic paths (90 deg turns of 6 and 8 m radius, a 5 m hairpin, an S-bend, a
   roundabout, a 40 m highway curve, at cruise speeds of 5 to 25 m/s), where the centre stays
   within 0.2 m of the path (``tests/town_gym/test_follower.py``); the former gains (0.3 s lead,
@@ -43,7 +43,7 @@ curves a car can drive at walking-to-town speeds is followed.
 
 Example:
     >>> import gymnasium as gym, town_gym
-    >>> from town_gym.follower import RouteFollower
+    >>> from town_gym.vehicle.follower import RouteFollower
     >>> env = gym.make("TownGym/Town05-v0")
     >>> obs, info = env.reset(seed=0, options={"route": "R0"})
     >>> follower = RouteFollower()
@@ -58,15 +58,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from town_gym.actions import STEER_BINS, control_to_index, index_to_control
 from town_gym.angles import wrap_angle
-from town_gym.dynamics import (
+from town_gym.traffic import STOP_MARGIN, idm_acceleration
+from town_gym.vehicle.actions import STEER_BINS, control_to_index, index_to_control
+from town_gym.vehicle.dynamics import (
     drive_force,
     longitudinal_acceleration,
     steering_fraction,
     understeer_gradient,
 )
-from town_gym.traffic import STOP_MARGIN, idm_acceleration
 
 
 @dataclass(frozen=True)
@@ -261,7 +261,7 @@ class RouteFollower:
             env: the unwrapped :class:`town_gym.env.TownDrivingEnv` (``gym.make(...).unwrapped``).
 
         Returns:
-            An index into ``town_gym.actions.ACTION_TABLE``.
+            An index into ``town_gym.vehicle.actions.ACTION_TABLE``.
         """
         steer, lon = self.control(env)
         want_s = steer + self._steer_residual

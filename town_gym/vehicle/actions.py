@@ -11,7 +11,7 @@ the resulting ``(steer, throttle, brake)`` triple of every index; it is the one 
 lives.
 
 Example:
-    >>> from town_gym.actions import ACTION_TABLE, index_to_control, control_to_index
+    >>> from town_gym.vehicle.actions import ACTION_TABLE, index_to_control, control_to_index
     >>> ACTION_TABLE.shape
     (147, 3)
     >>> index_to_control(3 * 21 + 20)
@@ -87,7 +87,7 @@ def validate_action(action: object) -> int:
     if not isinstance(action, numbers.Integral):
         raise ValueError(
             f"action must be an integer index in [0, {N_ACTIONS}), got {action!r} of type "
-            f"{type(action).__name__}. Use town_gym.actions.control_to_index(steer, throttle, brake) "
+            f"{type(action).__name__}. Use town_gym.vehicle.actions.control_to_index(steer, throttle, brake) "
             "to map a continuous control onto the table."
         )
     index = int(action)
