@@ -520,8 +520,8 @@ def main(argv=None) -> int:
 
     env = TownDrivingEnv(towns=(searcher.name,), observation="state")
     env._towns[searcher.name] = searcher.town  # the bare town the candidates are added to
-    from town_gym.collision import StructureIndex
-    from town_gym.lane_monitor import LaneMonitor
+    from town_gym.road.collision import StructureIndex
+    from town_gym.road.lane_monitor import LaneMonitor
 
     env._structures[searcher.name] = StructureIndex(searcher.town.structures)
     env._monitors[searcher.name] = LaneMonitor(searcher.town)

@@ -284,12 +284,12 @@ class GhostDriver:
     (collision, goal, overshoot) or on the time spent on it (the off-road, wrong-lane and low-speed
     timers), so a slower car on the same path ends no later: if this replay misses the goal, no
     car driving that path reaches it. The car is the env's ego box, its body along the path; the
-    checks are the env's (:class:`~town_gym.lane_monitor.LaneMonitor`, ``StructureIndex``,
+    checks are the env's (:class:`~town_gym.road.lane_monitor.LaneMonitor`, ``StructureIndex``,
     ``TerminationTracker``, :class:`~town_gym.reference_path.ReferencePath`). A circle stops after one lap
     (it only repeats itself).
 
     Args:
-        town: the town name, or a built :class:`~town_gym.town.Town` (a town whose routes are
+        town: the town name, or a built :class:`~town_gym.road.town.Town` (a town whose routes are
             being designed).
         dt: control step, s.
         max_steps: the env's horizon, steps.
@@ -298,8 +298,8 @@ class GhostDriver:
     SUBSTEPS = 4  # pose integration steps per control step
 
     def __init__(self, town, dt: float = 0.05, max_steps: int = 2000) -> None:
-        from town_gym.collision import StructureIndex
-        from town_gym.lane_monitor import LaneMonitor
+        from town_gym.road.collision import StructureIndex
+        from town_gym.road.lane_monitor import LaneMonitor
         from town_gym.task.termination import TerminationTracker
         from town_gym.vehicle.dynamics import EgoParams
 
@@ -312,7 +312,7 @@ class GhostDriver:
         self._refs: dict = {}
 
     def drive(self, route, curve: Curve) -> str:
-        """The termination mode of the replay on a :class:`~town_gym.town.Route` of the town
+        """The termination mode of the replay on a :class:`~town_gym.road.town.Route` of the town
         (``"goal"`` when the curve completes it, ``"lap"`` when a circle closed without reaching it)."""
         from town_gym.angles import wrap_angle
         from town_gym.env import KMH

@@ -2,7 +2,7 @@
 
 :func:`wrap_angle` is the one helper: step-time computations (dynamics, reference path, follower,
 start pose), the town and route builders, and the lane-index kernels of
-:mod:`town_gym.lane_index`, which compile it with numba (``%`` keeps Python's rounding there, so
+:mod:`town_gym.road.lane_index`, which compile it with numba (``%`` keeps Python's rounding there, so
 compiled and interpreted results are equal bit for bit).
 """
 

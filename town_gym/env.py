@@ -9,11 +9,11 @@ import gymnasium as gym
 import numpy as np
 
 from town_gym.angles import wrap_angle
-from town_gym.collision import StructureIndex, boxes_overlap
 from town_gym.config import EnvConfig, domain_label, make_config, map_town
-from town_gym.lane_monitor import LaneMonitor
 from town_gym.observations import make_observation
 from town_gym.reference_path import PathState, ReferencePath
+from town_gym.road.collision import StructureIndex, boxes_overlap
+from town_gym.road.lane_monitor import LaneMonitor
 from town_gym.routes import MIN_START_S
 from town_gym.step_view import StepView
 from town_gym.task.metrics import EpisodeMetrics
@@ -51,7 +51,7 @@ class TownDrivingEnv(gym.Env):
     ``AbstractEnv`` brings a shallowly-merged config dict (typos become defaults), a ``Vehicle``
     whose bicycle uses the car length as wheelbase and reverses under braking, a closest-lane scan
     over every lane each step, and per-frame redrawing of every lane. From highway-env we reuse the
-    ``RoadNetwork`` and lane classes as geometry (through ``town_gym.town``).
+    ``RoadNetwork`` and lane classes as geometry (through ``town_gym.road.town``).
 
     ## Action Space
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from town_gym.town import Town
+from town_gym.road.town import Town
 
 SURFACE_COLOURS = {
     "road": "#5a5a5e",

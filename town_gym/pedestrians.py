@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from town_gym.collision import point_in_polygon
+from town_gym.road.collision import point_in_polygon
 from town_gym.traffic import RoadUser, SampleGrid, lane_pose
 
 if TYPE_CHECKING:  # pragma: no cover

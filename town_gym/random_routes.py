@@ -32,6 +32,7 @@ import math
 
 import numpy as np
 
+from town_gym.road.town import LaneId, Route, Town
 from town_gym.routes import (
     MAX_LENGTH,
     MIN_GOAL_MARGIN,
@@ -40,7 +41,6 @@ from town_gym.routes import (
     build_route,
     lanes_link,
 )
-from town_gym.town import LaneId, Route, Town
 
 RANDOM_ROUTE_NAME = "random"
 """The ``Route.name`` (and ``info["route"]``) of a sampled route."""

@@ -55,7 +55,7 @@ class ReferencePath:
     as far as the car can move in one step plus a margin), never the whole path.
 
     Args:
-        route: the :class:`town_gym.town.Route`.
+        route: the :class:`town_gym.road.town.Route`.
     """
 
     BACK = 4  # segments searched behind the previous projection

@@ -45,8 +45,8 @@ if TYPE_CHECKING:  # pragma: no cover
     import gymnasium as gym
 
     from town_gym.observations import Observation
+    from town_gym.road.town import Route, Town
     from town_gym.step_view import StepView
-    from town_gym.town import Route, Town
 
 COMMANDS: tuple[str, ...] = ("follow_lane", "left", "right", "straight")
 """Command names, in the order of the observation's one-hot entries."""

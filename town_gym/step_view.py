@@ -9,12 +9,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from town_gym.lane_monitor import LaneMonitor, LaneState
 from town_gym.reference_path import PathState, ReferencePath
+from town_gym.road.lane_monitor import LaneMonitor, LaneState
 from town_gym.vehicle.dynamics import EgoParams, EgoState, initial_state
 
 if TYPE_CHECKING:  # pragma: no cover
-    from town_gym.town import Route, Town
+    from town_gym.road.town import Route, Town
 
 
 @dataclass(frozen=True, slots=True)
@@ -22,15 +22,15 @@ class StepView:
     """The state of one control step (after ``reset`` or ``step``), as observations see it.
 
     Attributes:
-        town: the episode's :class:`town_gym.town.Town`.
-        route: the episode's :class:`town_gym.town.Route`.
+        town: the episode's :class:`town_gym.road.town.Town`.
+        route: the episode's :class:`town_gym.road.town.Route`.
         ego: the ego's :class:`town_gym.vehicle.dynamics.EgoState` (x, y in m, yaw in rad, speed in m/s,
             length and width in m, ...).
         vehicles: other vehicles as ``EgoState``-like objects (an empty tuple: traffic is off).
         path_state: the ego's :class:`town_gym.reference_path.PathState` on the reference path.
         reference: the route's :class:`town_gym.reference_path.ReferencePath` (privileged: only
             the ``state`` observation reads it).
-        lane_state: the ego's :class:`town_gym.lane_monitor.LaneState`. The lane monitor updates
+        lane_state: the ego's :class:`town_gym.road.lane_monitor.LaneState`. The lane monitor updates
             it in place, so it describes the step the view was built for only until the next step.
         last_control: ``(steer, throttle, brake)`` of the last action (zeros after reset).
         n_slow: consecutive steps below the low-speed threshold, this one included (steps).

@@ -63,12 +63,12 @@ import numpy as np
 from highway_env.road.lane import CircularLane, StraightLane
 from highway_env.vehicle.behavior import IDMVehicle
 
-from town_gym.collision import box_corners
-from town_gym.lane_index import _centreline_and_half_widths
+from town_gym.road.collision import box_corners
+from town_gym.road.lane_index import _centreline_and_half_widths
 
 if TYPE_CHECKING:  # pragma: no cover
     from town_gym.pedestrians import Crowd
-    from town_gym.town import LaneId, Town
+    from town_gym.road.town import LaneId, Town
     from town_gym.vehicle.dynamics import EgoState
 
 # ---- IDM and MOBIL: highway-env's values, read from its class (one owner) ---------------------

@@ -15,7 +15,7 @@ from town_gym.camera.projection import ground_row, horizon_row, project_vehicle,
 from town_gym.camera.raster import CLASS_INDEX, RasterParams, load_or_build_raster
 from town_gym.camera.renderer import BirdviewRenderer, CameraRenderer
 from town_gym.camera.style import STYLES, randomize_style, town_style
-from town_gym.town import TWO_LINE_MARKINGS, Ceiling, Marking, Structure, Surface, Town
+from town_gym.road.town import TWO_LINE_MARKINGS, Ceiling, Marking, Structure, Surface, Town
 
 LANE = 3.5
 EGO_Y = -LANE / 2  # the ego drives east in the right-hand lane next to the centre line

@@ -359,7 +359,7 @@ def test_wrap_angle_stays_in_the_half_open_interval():
 
 
 def test_lane_kernels_wrap_like_the_python_helper():
-    from town_gym.lane_index import _wrap_jit
+    from town_gym.road.lane_index import _wrap_jit
 
     for a in np.linspace(-20.0, 20.0, 4001).tolist() + [math.pi, -math.pi, 3 * math.pi]:
         assert _wrap_jit(a) == wrap_angle(a)

@@ -8,8 +8,8 @@ from straight_road import straight_road_network  # tests/town_gym/straight_road.
 
 import town_gym  # noqa: F401  (registers the ids)
 from town_gym import env as env_module
+from town_gym.road.town import Route, Structure, Town
 from town_gym.task.termination import low_speed_steps
-from town_gym.town import Route, Structure, Town
 from town_gym.vehicle.actions import control_to_index
 from town_gym.vehicle.follower import RouteFollower
 

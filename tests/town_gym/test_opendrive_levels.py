@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from town_gym.lane_monitor import LaneMonitor
 from town_gym.layouts import get_town
 from town_gym.opendrive.carla_towns import STYLES, get_carla_network
 from town_gym.opendrive.scenery import generate_scenery, scenery_seed
-from town_gym.town import LEVEL_TOLERANCE
+from town_gym.road.lane_monitor import LaneMonitor
+from town_gym.road.town import LEVEL_TOLERANCE
 from town_gym.vehicle.dynamics import EgoState
 
 
@@ -108,7 +108,7 @@ def test_buildings_stand_back_from_the_roads_and_poles_stand_beside_them(name):
             assert not town.locate(float(px), float(py)), (name, "building on a lane", px, py)
     # a sidewalk's middle is never inside a building
     mids = np.concatenate([0.5 * (s[: len(s) // 2] + s[len(s) // 2 :][::-1]) for s in sidewalks[:60]])
-    from town_gym.collision import StructureIndex
+    from town_gym.road.collision import StructureIndex
 
     index = StructureIndex(buildings)
     for px, py in mids[::7]:

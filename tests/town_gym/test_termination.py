@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from straight_road import W, straight_road_network  # tests/town_gym/straight_road.py
 
-from town_gym.collision import StructureIndex, box_polygon_overlap, boxes_overlap, point_in_polygon
-from town_gym.lane_monitor import LaneMonitor
 from town_gym.layouts import TOWN_NAMES
+from town_gym.road.collision import StructureIndex, box_polygon_overlap, boxes_overlap, point_in_polygon
+from town_gym.road.lane_monitor import LaneMonitor
 from town_gym.task.termination import MODES, TerminationTracker
 from town_gym.vehicle.dynamics import EgoState
 
@@ -193,7 +193,7 @@ def invasion_town(junction=(), overpass=False):
     north-south road (o,p,0) crossing it at x=100 (another level: no junction)."""
     from highway_env.road.lane import StraightLane
 
-    from town_gym.town import Town
+    from town_gym.road.town import Town
 
     net = straight_road_network()
     if overpass:

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 from highway_env.road.lane import CircularLane
 
-from town_gym.lane_index import LaneIndex
 from town_gym.layouts import (
     DOMAIN_LABELS,
     HELD_OUT_TOWNS,
@@ -15,7 +14,8 @@ from town_gym.layouts import (
     get_town,
 )
 from town_gym.layouts.geometry import arc_lane
-from town_gym.town import MARKING_KINDS
+from town_gym.road.lane_index import LaneIndex
+from town_gym.road.town import MARKING_KINDS
 
 
 @pytest.fixture(scope="module", params=TOWN_NAMES)

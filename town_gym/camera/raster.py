@@ -422,7 +422,7 @@ def load_or_build_raster(
     """Return a town's raster, from the disk cache when present, else built (and cached).
 
     Args:
-        town: a :class:`town_gym.town.Town` (or any object with ``name, bounds, surfaces,
+        town: a :class:`town_gym.road.town.Town` (or any object with ``name, bounds, surfaces,
             markings, structures, ceilings``).
         params: raster parameters (default :class:`RasterParams`).
         cache: read and write the disk cache; False builds in memory.

@@ -41,7 +41,7 @@ from town_gym.camera.weather import (
     Weather,
     kernel_effects,
 )
-from town_gym.town import ccw
+from town_gym.road.town import ccw
 
 _GROUND, _SKY, _WALL, _TOP, _CEIL = 0, 1, 2, 3, 4
 _GRID_CELL = 16.0  # m

@@ -1,6 +1,6 @@
 """The four town layouts: builders, names, the source / held-out split and a per-process cache.
 
-- ``get_town(name)``: the :class:`~town_gym.town.Town` (built once per process, about 0.2-0.6 s),
+- ``get_town(name)``: the :class:`~town_gym.road.town.Town` (built once per process, about 0.2-0.6 s),
   with its six validated routes in ``town.routes``.
 - ``build_town(name)``: a fresh build (no cache).
 - The town split, stated here only: ``TOWN_NAMES``, ``SOURCE_TOWNS`` (Town05, Town06, the
@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 from town_gym.opendrive import CARLA_TOWN_NAMES  # names only: light to import
 
 if TYPE_CHECKING:  # the split alone (cli, dreamer_plugin) must not load numba and highway-env
-    from town_gym.town import Town
+    from town_gym.road.town import Town
 
 TOWN_NAMES: tuple[str, ...] = ("Town03", "Town04", "Town05", "Town06")
 SOURCE_TOWNS: tuple[str, ...] = ("Town05", "Town06")

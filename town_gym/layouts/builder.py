@@ -1,4 +1,4 @@
-"""The town builder: collects roads, junctions and scenery and produces a :class:`~town_gym.town.Town`.
+"""The town builder: collects roads, junctions and scenery and produces a :class:`~town_gym.road.town.Town`.
 
 Roads are in :mod:`town_gym.layouts.roads`, junctions and roundabouts in
 :mod:`town_gym.layouts.junctions`, the shared geometry in :mod:`town_gym.layouts.geometry`.
@@ -15,11 +15,11 @@ from highway_env.road.road import RoadNetwork
 from town_gym.layouts.geometry import CURB, LANE_WIDTH, SIDEWALK, Pen, box, dilate, rasterize
 from town_gym.layouts.junctions import JunctionBuilder
 from town_gym.layouts.roads import Road, strip, subtract_ranges
-from town_gym.town import Ceiling, LaneId, Marking, Structure, Surface, Town, ccw
+from town_gym.road.town import Ceiling, LaneId, Marking, Structure, Surface, Town, ccw
 
 
 class TownBuilder(JunctionBuilder):
-    """Collects roads, junctions and scenery and produces a :class:`~town_gym.town.Town`.
+    """Collects roads, junctions and scenery and produces a :class:`~town_gym.road.town.Town`.
 
     Args:
         name: the town name.

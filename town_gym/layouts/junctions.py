@@ -24,7 +24,7 @@ from town_gym.layouts.geometry import (
     corner_curve,
 )
 from town_gym.layouts.roads import Road
-from town_gym.town import LaneId, Marking, Structure, Surface, ccw
+from town_gym.road.town import LaneId, Marking, Structure, Surface, ccw
 
 
 class JunctionBuilder:

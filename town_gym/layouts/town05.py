@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from town_gym.layouts.builder import TownBuilder
 from town_gym.layouts.geometry import Pen, box
-from town_gym.town import Surface, Town
+from town_gym.road.town import Surface, Town
 
 X = (-150.0, -50.0, 50.0, 150.0)  # street columns, metres
 Y = (-100.0, 0.0, 100.0)  # east-west rows, metres

@@ -1,4 +1,4 @@
-"""OpenDRIVE road networks (CARLA's real towns) as highway-env lanes and ``town_gym.town.Town`` objects.
+"""OpenDRIVE road networks (CARLA's real towns) as highway-env lanes and ``town_gym.road.town.Town`` objects.
 
 One concept per module:
 

@@ -31,13 +31,17 @@ from pathlib import Path
 
 import highway_env
 
+from town_gym import angles
 from town_gym.atomic_write import atomic_write
+from town_gym.layouts import builder, geometry
 from town_gym.opendrive import CARLA_TOWN_NAMES, CARLA_TOWNS
 from town_gym.opendrive.convert import build_opendrive_town
 from town_gym.opendrive.network import OpenDriveNetwork, build_network
 from town_gym.opendrive.parser import parse_opendrive, read_xodr
 from town_gym.opendrive.scenery import STYLES, SceneryStyle
-from town_gym.town import Town
+from town_gym.road import lane_index
+from town_gym.road import town as town_module
+from town_gym.road.town import Town
 
 CONVERTER_VERSION = 2  # bump whenever the converted network or town would change
 ATTRIBUTION = "CARLA Simulator, Computer Vision Center (CVC), UAB"
@@ -105,14 +109,14 @@ def cache_key(raw: bytes, name: str) -> str:
     """Cache key of a conversion: a hash of the file and of everything the conversion depends on.
 
     That is the file's bytes, the town name, :data:`CONVERTER_VERSION`, highway-env's version and
-    the converter's source (this package, ``town_gym/town.py``, ``lane_index.py``, ``angles.py``
-    and the shared builders in ``town_gym/layouts/``): a code change never loads a stale conversion.
+    the converter's source (this package, the town model ``town.py`` and ``lane_index.py``,
+    ``angles.py`` and the layouts' shared ``builder.py`` and ``geometry.py``, found through their
+    modules): a code change never loads a stale conversion.
     """
     h = hashlib.sha256(raw)
     h.update(f"|{name}|v{CONVERTER_VERSION}|hwenv{highway_env.__version__}".encode())
     here = Path(__file__).resolve().parent
-    shared = [here.parent / f for f in ("town.py", "lane_index.py", "angles.py")]
-    shared += [here.parent / "layouts" / f for f in ("builder.py", "geometry.py")]
+    shared = [Path(m.__file__) for m in (town_module, lane_index, angles, builder, geometry)]
     for src in sorted(here.glob("*.py")) + shared:
         h.update(src.read_bytes())
     return h.hexdigest()[:24]
@@ -131,7 +135,7 @@ def load_opendrive_town(
     Args:
         path: the ``.xodr`` / ``.xodr.gz`` file.
         name: the town's name.
-        domain_label: the town's domain label (see :class:`town_gym.town.Town`).
+        domain_label: the town's domain label (see :class:`town_gym.road.town.Town`).
         cache: read and write the disk cache.
         directory: cache folder (default :func:`cache_dir`).
         style: generated scenery (:data:`~town_gym.opendrive.scenery.STYLES`); None: none. The
@@ -177,7 +181,7 @@ def load_opendrive_town(
 
 
 def build_carla_town(name: str) -> Town:
-    """A fresh :class:`~town_gym.town.Town` of the real town ``name`` (``"CarlaTown03"``), no routes.
+    """A fresh :class:`~town_gym.road.town.Town` of the real town ``name`` (``"CarlaTown03"``), no routes.
 
     Read from the disk cache when it holds the conversion, else converted (and cached).
     """
@@ -201,7 +205,7 @@ def get_carla_network(carla_name: str) -> OpenDriveNetwork:
 
 
 def get_carla_town(carla_name: str) -> Town:
-    """The :class:`~town_gym.town.Town` of a CARLA town (``"Town03"``), built or loaded once per process.
+    """The :class:`~town_gym.road.town.Town` of a CARLA town (``"Town03"``), built or loaded once per process.
 
     Raises:
         ValueError: an unknown name or a missing file (see :func:`find_opendrive`).

@@ -1,4 +1,4 @@
-"""A :class:`town_gym.town.Town` from an :class:`~town_gym.opendrive.network.OpenDriveNetwork`.
+"""A :class:`town_gym.road.town.Town` from an :class:`~town_gym.opendrive.network.OpenDriveNetwork`.
 
 - **Lanes:** the network's highway-env graph (the :data:`~town_gym.opendrive.network.TOWN_LANE_TYPES`
   lanes: driving, bidirectional, parking), so off-road means "on none of those".
@@ -26,7 +26,7 @@ import numpy as np
 
 from town_gym.opendrive.network import TOWN_LANE_TYPES, OpenDriveNetwork
 from town_gym.opendrive.scenery import SceneryStyle, generate_scenery, scenery_seed
-from town_gym.town import TWO_LINE_MARKINGS, Ceiling, Marking, Surface, Town, ccw
+from town_gym.road.town import TWO_LINE_MARKINGS, Ceiling, Marking, Surface, Town, ccw
 
 SURFACE_OF_LANE_TYPE: dict[str, str] = {
     "sidewalk": "sidewalk",
@@ -92,7 +92,7 @@ def build_opendrive_town(
             ``name``); None: no structures.
 
     Returns:
-        The :class:`~town_gym.town.Town` (no routes or ceilings).
+        The :class:`~town_gym.road.town.Town` (no routes or ceilings).
     """
     polys: dict[str, list[np.ndarray]] = {k: [] for k in _PAINT_ORDER}
     junction_lanes = []

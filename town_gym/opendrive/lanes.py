@@ -11,10 +11,10 @@ Conventions (``docs/architecture.md``, "Frames and units"): world frame x east, 
 lateral coordinate is positive to the LEFT of the direction of travel, as highway-env's
 ``StraightLane`` in this y-up frame. ``position(s, lat)`` offsets the interpolated centre point
 along the normal of the interpolated heading; ``local_coordinates`` projects onto the nearest
-polyline segment (as ``town_gym.town.LaneIndex`` does), and both extend the lane straight beyond
+polyline segment (as ``town_gym.road.town.LaneIndex`` does), and both extend the lane straight beyond
 its ends along its first / last segment.
 
-The lane index of :mod:`town_gym.town` reads :meth:`SampledLane.samples` (the polyline and the
+The lane index of :mod:`town_gym.road.town` reads :meth:`SampledLane.samples` (the polyline and the
 width at each vertex) instead of resampling the lane, so it sees exactly this geometry.
 """
 

@@ -45,7 +45,7 @@ from town_gym.opendrive.geometry import (
 )
 from town_gym.opendrive.lanes import SampledLane
 from town_gym.opendrive.parser import OpenDrive, OpenDriveError, Road, RoadMark
-from town_gym.town import LaneId
+from town_gym.road.town import LaneId
 
 LaneKey = tuple[str, int, int]  # (road id, lane-section index, OpenDRIVE lane id)
 

@@ -28,7 +28,7 @@ import numpy as np
 from town_gym.layouts.builder import place_buildings
 from town_gym.layouts.geometry import dilate, rasterize
 from town_gym.opendrive.network import TOWN_LANE_TYPES, OpenDriveNetwork
-from town_gym.town import Structure
+from town_gym.road.town import Structure
 
 GRID = 1.0  # m per occupancy cell
 POLE_HALF = 0.15  # m: half the side of a pole's square footprint

@@ -18,7 +18,7 @@ diff (metres and degrees; heading counter-clockwise from east)::
         - ...
 
 :func:`load_routes` validates every route against the town and builds its dense reference path
-(a :class:`~town_gym.town.Route`); anything wrong raises a one-line ``ValueError`` naming the town,
+(a :class:`~town_gym.road.town.Route`); anything wrong raises a one-line ``ValueError`` naming the town,
 the route and the problem: a missing or unreadable file, unknown keys, an unknown lane, lanes that
 do not connect, a start or goal off its lane, a length outside ``MIN_LENGTH``-``MAX_LENGTH``, a
 largest heading change below ``MIN_TURN_DEG``, or waypoints that left the centre line.
@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from town_gym.angles import wrap_angle
-from town_gym.town import LaneId, Route, Town
+from town_gym.road.town import LaneId, Route, Town
 
 ROUTE_NAMES: tuple[str, ...] = ("R0", "R1", "R2", "R3", "R4", "R5")
 ROUTE_DIR = Path(__file__).resolve().parent
@@ -120,7 +120,7 @@ def load_routes(town: Town, table: Mapping[str, Mapping] | None = None) -> dict[
 
 
 def build_route(town: Town, name: str, spec: Mapping[str, Any], check_waypoints: bool = True) -> Route:
-    """Validate one route entry and build its :class:`~town_gym.town.Route`.
+    """Validate one route entry and build its :class:`~town_gym.road.town.Route`.
 
     Args:
         town: the built town.

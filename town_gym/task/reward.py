@@ -16,7 +16,7 @@ Quantities (all computed by the environment from the ego state and the internal 
 - ``e_head``: normalised heading error ``|wrap(yaw - psi_path)| / pi`` in ``[0, 1]`` (0 aligned,
   1 facing backwards), with ``psi_path`` the tangent heading at the projection point.
 - ``v_par``, ``v_perp``: ego velocity in the path frame (along the tangent and to its left), m/s.
-- ``wrong_lane``, ``off_road``: the indicators defined in :mod:`town_gym.lane_monitor`.
+- ``wrong_lane``, ``off_road``: the indicators defined in :mod:`town_gym.road.lane_monitor`.
 - ``n_invasions``, ``n_collisions``: new lane-invasion and collision events this step.
 - ``goal``: the ego centre is within 2.0 m of the goal.
 - ``speed_kmh`` and ``n_slow``: ego speed in km/h and the number of consecutive steps (this one

@@ -1,8 +1,8 @@
 """Episode termination: the paper's modes, their thresholds and timers.
 
 The events the modes are built on live in their own modules: **collision** (the ego box overlaps
-a solid structure or another vehicle) in :mod:`town_gym.collision`, **off-road**, **wrong lane**
-and **lane invasion** in :mod:`town_gym.lane_monitor`. This module owns every threshold of the
+a solid structure or another vehicle) in :mod:`town_gym.road.collision`, **off-road**, **wrong lane**
+and **lane invasion** in :mod:`town_gym.road.lane_monitor`. This module owns every threshold of the
 modes, among them the low-speed window and the episode horizon, which the reward
 (:mod:`town_gym.task.reward`), the state observation, the config and the registered ids import from
 here. Two more events:

@@ -5,7 +5,7 @@ calling highway-env's generic ``local_coordinates`` (slow for ``PolyLane`` and a
 ``RoadNetwork.get_closest_lane_index``). It samples every lane's centre line once (exact two-point
 segments for straight pieces, <= 0.5 m chords for curves, whose chord error is below 4 mm for the
 8 m minimum radius), buckets the segments into a uniform grid and projects points with a compiled
-kernel that only looks at the segments of one cell. Frames as in :mod:`town_gym.town`: x east,
+kernel that only looks at the segments of one cell. Frames as in :mod:`town_gym.road.town`: x east,
 y north, metres; a lane's lateral coordinate is positive to the LEFT of its direction of travel.
 """
 

@@ -9,7 +9,7 @@ curve) in our y-up frame. The builders in ``town_gym/layouts`` construct every a
 that takes the turning direction in our frame, so nothing else needs to know.
 
 The lane look-ups (``lanes_at``, ``locate``, ``closest_lane``) go through the town's
-:class:`~town_gym.lane_index.LaneIndex` (:mod:`town_gym.lane_index`).
+:class:`~town_gym.road.lane_index.LaneIndex` (:mod:`town_gym.road.lane_index`).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import numpy as np
 from highway_env.road.lane import AbstractLane
 from highway_env.road.road import RoadNetwork
 
-from town_gym.lane_index import LaneId, LaneIndex
+from town_gym.road.lane_index import LaneId, LaneIndex
 
 MARKING_KINDS = (
     "broken_white",

@@ -91,7 +91,7 @@ class LaneMonitor:
             count is 1 when it is positive.
 
     Args:
-        town: the :class:`town_gym.town.Town`.
+        town: the :class:`town_gym.road.town.Town`.
     """
 
     def __init__(self, town) -> None:

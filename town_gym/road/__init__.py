@@ -1,0 +1,6 @@
+"""The road model every part reads.
+
+The town's data (``town``: lanes, markings, surfaces, structures, routes), the lane index
+(``lane_index``), collision geometry (``collision``) and the ego's lane status (``lane_monitor``);
+see ``docs/architecture.md``.
+"""
