@@ -285,8 +285,8 @@ class GhostDriver:
     timers), so a slower car on the same path ends no later: if this replay misses the goal, no
     car driving that path reaches it. The car is the env's ego box, its body along the path; the
     checks are the env's (:class:`~town_gym.road.lane_monitor.LaneMonitor`, ``StructureIndex``,
-    ``TerminationTracker``, :class:`~town_gym.reference_path.ReferencePath`). A circle stops after one lap
-    (it only repeats itself).
+    ``TerminationTracker``, :class:`~town_gym.routes.reference_path.ReferencePath`). A circle stops
+    after one lap (it only repeats itself).
 
     Args:
         town: the town name, or a built :class:`~town_gym.road.town.Town` (a town whose routes are
@@ -316,7 +316,7 @@ class GhostDriver:
         (``"goal"`` when the curve completes it, ``"lap"`` when a circle closed without reaching it)."""
         from town_gym.angles import wrap_angle
         from town_gym.env import KMH
-        from town_gym.reference_path import ReferencePath
+        from town_gym.routes.reference_path import ReferencePath
         from town_gym.task.termination import GOAL_RADIUS, OVERSHOOT_MARGIN
         from town_gym.vehicle.dynamics import EgoState
 

@@ -72,10 +72,10 @@ class EnvConfig:
             never leaves the lane. Seeded and drawn only when non-zero, like the other two.
         route_commands: add the route's next high-level command (follow lane, left, right,
             straight at the next junction) and the distance to it, m, to the observation
-            (:mod:`town_gym.route_commands`). Default False: the paper's observations.
+            (:mod:`town_gym.routes.commands`). Default False: the paper's observations.
         routes: ``"fixed"`` (default: the town's routes R0-R5) or ``"random"``: a reset without a
             ``route`` option samples a route between random lanes of the town, reachable and
-            within the route files' length and turn rules (:mod:`town_gym.random_routes`),
+            within the route files' length and turn rules (:mod:`town_gym.routes.random_routes`),
             drawn from the seeded ``np_random``. A ``route`` reset option still picks R0-R5.
         weather: camera weather and lighting preset (``town_gym.camera.weather.WEATHERS``:
             ``clear_noon`` (default, the paper's), ``cloudy``, ``wet``, ``sunset``, ``fog``,

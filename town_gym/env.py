@@ -11,10 +11,10 @@ import numpy as np
 from town_gym.angles import wrap_angle
 from town_gym.config import EnvConfig, domain_label, make_config, map_town
 from town_gym.observations import make_observation
-from town_gym.reference_path import PathState, ReferencePath
 from town_gym.road.collision import StructureIndex, boxes_overlap
 from town_gym.road.lane_monitor import LaneMonitor
 from town_gym.routes import MIN_START_S
+from town_gym.routes.reference_path import PathState, ReferencePath
 from town_gym.step_view import StepView
 from town_gym.task.metrics import EpisodeMetrics
 from town_gym.task.reward import RewardInputs, reward_terms, total
@@ -127,8 +127,8 @@ class TownDrivingEnv(gym.Env):
     ``ego`` (dict or ``EgoParams``), ``camera`` (dict or ``CameraConfig``),
     ``start_lateral_noise``, ``start_heading_noise``, ``start_longitudinal_noise``,
     ``route_commands`` (the next junction's command in the observation,
-    :mod:`town_gym.route_commands`), ``routes`` (``"random"``: routes between random lanes,
-    :mod:`town_gym.random_routes`),
+    :mod:`town_gym.routes.commands`), ``routes`` (``"random"``: routes between random lanes,
+    :mod:`town_gym.routes.random_routes`),
     ``traffic_density`` (vehicles per km of lane, default 0: none) and ``pedestrians`` (walkers per
     km of sidewalk, default 0: none; both in ``docs/traffic.md``), ``weather`` (``docs/weather.md``),
     plus ``render_mode``.
@@ -215,7 +215,7 @@ class TownDrivingEnv(gym.Env):
         """The town's random-route sampler (built on first use)."""
         sampler = self._samplers.get(name)
         if sampler is None:
-            from town_gym.random_routes import RouteSampler
+            from town_gym.routes.random_routes import RouteSampler
 
             sampler = self._samplers[name] = RouteSampler(self._towns[name])
         return sampler
@@ -239,7 +239,7 @@ class TownDrivingEnv(gym.Env):
         route_name = options.get("route", self.config.route)
         names = sorted(town.routes)
         if route_name is None and self.config.routes == "random":
-            return town_name, None  # reset samples one (town_gym.random_routes)
+            return town_name, None  # reset samples one (town_gym.routes.random_routes)
         if route_name is None:
             route_name = names[int(self.np_random.integers(len(names)))]
         elif route_name not in town.routes:

@@ -16,7 +16,7 @@ only when the observation is made, so the camera's compiled kernels load only fo
 observations.
 
 With ``EnvConfig.route_commands`` every observation type gains the route's next high-level
-command and the distance to it (:class:`town_gym.route_commands.CommandObservation`: a
+command and the distance to it (:class:`town_gym.routes.commands.CommandObservation`: a
 ``"command"`` key in dict observations, five more entries at the end of the ``state`` vector,
 and ``Dict(camera=..., command=...)`` around an image).
 
@@ -92,7 +92,7 @@ def make_observation(name: str, config: EnvConfig) -> Observation:
     factory = getattr(importlib.import_module(module_name), attr)
     observation = factory(config)
     if config.route_commands:
-        from town_gym.route_commands import CommandObservation
+        from town_gym.routes.commands import CommandObservation
 
         observation = CommandObservation(observation, name)
     return observation

@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from town_gym.reference_path import PathState, ReferencePath
 from town_gym.road.lane_monitor import LaneMonitor, LaneState
+from town_gym.routes.reference_path import PathState, ReferencePath
 from town_gym.vehicle.dynamics import EgoParams, EgoState, initial_state
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -27,8 +27,8 @@ class StepView:
         ego: the ego's :class:`town_gym.vehicle.dynamics.EgoState` (x, y in m, yaw in rad, speed in m/s,
             length and width in m, ...).
         vehicles: other vehicles as ``EgoState``-like objects (an empty tuple: traffic is off).
-        path_state: the ego's :class:`town_gym.reference_path.PathState` on the reference path.
-        reference: the route's :class:`town_gym.reference_path.ReferencePath` (privileged: only
+        path_state: the ego's :class:`town_gym.routes.reference_path.PathState` on the reference path.
+        reference: the route's :class:`town_gym.routes.reference_path.ReferencePath` (privileged: only
             the ``state`` observation reads it).
         lane_state: the ego's :class:`town_gym.road.lane_monitor.LaneState`. The lane monitor updates
             it in place, so it describes the step the view was built for only until the next step.

@@ -23,7 +23,7 @@ from cli.checks import ConfigError, check_sb3_image_size
 from cli.evaluation import agent_view, check_observation_space
 from cli.main import cli
 from cli.rundir import RunDir
-from town_gym.route_commands import COMMAND_KEY, COMMANDS
+from town_gym.routes.commands import COMMAND_KEY, COMMANDS
 
 COMMANDS_ON = ["--set", "env.route_commands=true", "--set", "env.max_steps=40"]
 TINY = ["--preset", "debug", "--steps", "64", "--eval-every", "64", "--val-episodes", "1", "--no-progress"]

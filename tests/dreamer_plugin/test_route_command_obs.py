@@ -1,7 +1,7 @@
 """DreamerV3 on town_gym's camera with route commands: a Dict of the image and the command vector.
 
 ``env.route_commands`` turns the camera observation into ``Dict(camera=uint8 image,
-command=5 floats)`` (town_gym.route_commands). The world model must encode and reconstruct both
+command=5 floats)`` (town_gym.routes.commands). The world model must encode and reconstruct both
 keys; the paper's auxiliaries must embed the camera key for their OpenCLIP targets and train
 beside the extra vector key. Tiny sizes, a few env steps, a few learner updates.
 """
@@ -13,7 +13,7 @@ import torch
 
 import town_gym  # noqa: F401  (registers the ids)
 from dreamer_plugin.variants import DreamerStd, SemAdvAux
-from town_gym.route_commands import COMMAND_FIELDS, COMMAND_KEY, COMMANDS
+from town_gym.routes.commands import COMMAND_FIELDS, COMMAND_KEY, COMMANDS
 
 SIZE = 32  # px: the CLI's debug camera
 ENV_KW = dict(observation="camera", route_commands=True, camera={"width": SIZE, "height": SIZE}, max_steps=40)

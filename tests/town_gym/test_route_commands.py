@@ -9,7 +9,7 @@ import pytest
 import town_gym  # noqa: F401
 from town_gym.config import make_config
 from town_gym.layouts import TOWN_NAMES, get_town
-from town_gym.route_commands import (
+from town_gym.routes.commands import (
     COMMAND_FIELDS,
     COMMAND_LOOKAHEAD,
     COMMANDS,

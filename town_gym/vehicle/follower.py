@@ -128,7 +128,7 @@ class RouteFollower:
         """The speed plan's target at arc length ``progress`` of a reference path, m/s.
 
         Args:
-            reference: the env's :class:`town_gym.reference_path.ReferencePath`.
+            reference: the env's :class:`town_gym.routes.reference_path.ReferencePath`.
             progress: arc length of the car's projection, m.
         """
         cfg = self.config
