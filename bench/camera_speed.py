@@ -161,7 +161,7 @@ def job_highway_town(town_name: str, steps: int) -> dict:
     from highway_env.envs.highway_env import HighwayEnv
     from highway_env.road.road import Road
 
-    from town_gym.layouts import get_town
+    from town_gym.towns import get_town
 
     town = get_town(town_name)
     start = town.routes["R0"].start
@@ -234,7 +234,7 @@ def job_highway_dummy() -> dict:
 
 def job_raster(town: str) -> dict:
     from town_gym.camera.raster import RasterParams, load_or_build_raster
-    from town_gym.layouts import get_town
+    from town_gym.towns import get_town
 
     t = get_town(town)
     with tempfile.TemporaryDirectory() as d:
@@ -311,7 +311,7 @@ def job_compare(rev: str, town_name: str, frames: int, rounds: int, supersample:
     from town_gym.camera.config import CameraConfig
     from town_gym.camera.observation import TownAssets
     from town_gym.camera.style import town_style
-    from town_gym.layouts import get_town
+    from town_gym.towns import get_town
 
     old = _load_renderer_at(rev)
     town = get_town(town_name)
@@ -337,7 +337,7 @@ def job_weather(town_name: str, frames: int, rounds: int, supersample: int) -> d
     from town_gym.camera.observation import TownAssets, episode_style
     from town_gym.camera.renderer import CameraRenderer
     from town_gym.camera.weather import WEATHERS
-    from town_gym.layouts import get_town
+    from town_gym.towns import get_town
 
     town = get_town(town_name)
     cfg = CameraConfig(supersample=supersample)
@@ -430,7 +430,7 @@ def main() -> None:
             out = job_raster(rest[0])
         print(json.dumps(out))
         return
-    from town_gym.layouts import TOWN_NAMES
+    from town_gym.towns import TOWN_NAMES
 
     towns = a.towns or list(TOWN_NAMES)
     if a.compare:

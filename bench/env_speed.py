@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 import town_gym  # noqa: F401
-from town_gym.layouts import TOWN_NAMES
+from town_gym.towns import TOWN_NAMES
 from town_gym.vehicle.follower import RouteFollower
 
 

@@ -15,8 +15,8 @@ import time
 
 import numpy as np
 
-from town_gym.layouts import TOWN_NAMES, build_town, get_town
 from town_gym.road.town import Town  # noqa: F401  (loads highway-env before the first timed build)
+from town_gym.towns import TOWN_NAMES, build_town, get_town
 
 
 def per_call_us(fn, pts, repeat=3):

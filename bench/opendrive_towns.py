@@ -23,11 +23,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from town_gym.opendrive.carla_towns import CARLA_TOWNS, find_opendrive, load_opendrive_town
-from town_gym.opendrive.convert import build_opendrive_town
-from town_gym.opendrive.network import build_network, missing_topology_edges
-from town_gym.opendrive.parser import parse_opendrive, read_xodr
-from town_gym.opendrive.scenery import STYLES
+from town_gym.towns.opendrive.carla_towns import CARLA_TOWNS, find_opendrive, load_opendrive_town
+from town_gym.towns.opendrive.convert import build_opendrive_town
+from town_gym.towns.opendrive.network import build_network, missing_topology_edges
+from town_gym.towns.opendrive.parser import parse_opendrive, read_xodr
+from town_gym.towns.opendrive.scenery import STYLES
 
 
 def carla_errors(net, name: str, path: Path, spacing: float) -> tuple[float, float, float, int, int, int]:

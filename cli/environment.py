@@ -2,7 +2,7 @@
 
 All knowledge of the environment's names lives here, so the protocol code reads the same whatever
 the environment package calls things. Held-out enforcement helpers are here too; they raise
-``town_gym``'s own :class:`~town_gym.layouts.HeldOutTownError` (importable from here as well).
+``town_gym``'s own :class:`~town_gym.towns.HeldOutTownError` (importable from here as well).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from town_gym.layouts import HELD_OUT_TOWNS, SOURCE_TOWNS, TOWN_NAMES, HeldOutTownError
+from town_gym.towns import HELD_OUT_TOWNS, SOURCE_TOWNS, TOWN_NAMES, HeldOutTownError
 
 SOURCE_ENV_ID = "TownGym/SourceTowns-v0"
 HELD_OUT_ENV_ID = "TownGym/HeldOutTowns-v0"

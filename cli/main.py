@@ -593,7 +593,7 @@ def list_cmd(route_details):
         role = "source" if t in environment.source_towns() else "held-out"
         click.echo(f"  {t} ({role}): {', '.join(environment.routes(t))}")
         if route_details:
-            from town_gym.layouts import get_town
+            from town_gym.towns import get_town
 
             town = get_town(t)
             for name in environment.routes(t):

@@ -51,7 +51,6 @@ from pathlib import Path
 import numpy as np
 
 from town_gym.angles import wrap_angle
-from town_gym.opendrive.carla_towns import build_carla_town, get_carla_network, town_name
 from town_gym.routes import (
     MAX_LENGTH,
     MIN_LENGTH,
@@ -61,6 +60,7 @@ from town_gym.routes import (
     route_file,
     route_table,
 )
+from town_gym.towns.opendrive.carla_towns import build_carla_town, get_carla_network, town_name
 
 TURN_EVENT_DEG = 30.0  # deg: a junction passage or curve turning at least this much is a turn event
 LEAD_IN = (20.0, 40.0)  # m of lane before the first turn event where the start may lie

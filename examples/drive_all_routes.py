@@ -17,7 +17,7 @@ import time
 import gymnasium as gym
 
 import town_gym  # noqa: F401  (registers the envs)
-from town_gym.layouts import TOWN_NAMES
+from town_gym.towns import TOWN_NAMES
 from town_gym.vehicle.follower import RouteFollower
 
 

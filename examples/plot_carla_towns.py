@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from town_gym.layouts import get_town
 from town_gym.map_plot import plot_town_map
-from town_gym.opendrive.carla_towns import ATTRIBUTION, CARLA_TOWNS, town_name
+from town_gym.towns import get_town
+from town_gym.towns.opendrive.carla_towns import ATTRIBUTION, CARLA_TOWNS, town_name
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "images"
 

@@ -19,8 +19,8 @@ from PIL import Image, ImageDraw
 
 from town_gym.camera.observation import CameraObservation
 from town_gym.config import make_config
-from town_gym.layouts import TOWN_NAMES, get_town
 from town_gym.step_view import view_at_rest
+from town_gym.towns import TOWN_NAMES, get_town
 
 JUNCTION_TAGS = ("junction", "roundabout", "michigan", "ramp", "turn", "five_leg", "t_junction")
 

@@ -37,8 +37,8 @@ import numpy as np
 
 from cli.evaluation import EpisodeSpec, held_out_episodes
 from cli.protocol import validation_episodes
-from town_gym.layouts import HELD_OUT_TOWNS, TOWN_NAMES, get_town
 from town_gym.routes import route_turn_deg
+from town_gym.towns import HELD_OUT_TOWNS, TOWN_NAMES, get_town
 from town_gym.vehicle.actions import N_ACTIONS, index_to_control
 
 VAL_EPISODES = 20  # the paper preset's validation list (val_episodes in cli/hyperparams/*.yaml)

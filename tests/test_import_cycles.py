@@ -2,7 +2,7 @@
 
 Imports inside functions count (a lazy import only hides a circle); imports under
 ``if TYPE_CHECKING:`` do not (they never run). A module importing its own package (``from
-town_gym.opendrive import CARLA_TOWN_NAMES`` inside ``town_gym.opendrive.carla_towns``) is not a
+town_gym.towns.opendrive import CARLA_TOWN_NAMES`` inside ``town_gym.towns.opendrive.carla_towns``) is not a
 circle: Python imports a package before its modules anyway.
 """
 

@@ -14,7 +14,7 @@ id                          towns (sampled uniformly at each reset)
 ==========================  ==========================================
 
 The real CARLA towns (road networks of "CARLA Simulator, Computer Vision Center (CVC), UAB",
-converted from their OpenDRIVE files by :mod:`town_gym.opendrive`):
+converted from their OpenDRIVE files by :mod:`town_gym.towns.opendrive`):
 
 ================================  ==============================================
 id                                towns
@@ -39,8 +39,8 @@ machine without a display, ``render_mode="human"`` and ``town-gym drive`` need
 
 from gymnasium.envs.registration import register, registry
 
-from town_gym.opendrive import CARLA_TOWN_NAMES
 from town_gym.task.termination import MAX_STEPS
+from town_gym.towns.opendrive import CARLA_TOWN_NAMES
 
 ENV_TOWNS: dict[str, tuple[str, ...]] = {
     "TownGym/Town03-v0": ("Town03",),

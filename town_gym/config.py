@@ -12,10 +12,10 @@ from typing import Any
 
 from town_gym.camera.config import CameraConfig, make_camera_config
 from town_gym.camera.weather import check_weather
-from town_gym.layouts import DOMAIN_LABELS, TOWN_NAMES
-from town_gym.opendrive import CARLA_TOWN_NAMES
 from town_gym.routes import ROUTE_NAMES
 from town_gym.task.termination import MAX_STEPS
+from town_gym.towns import DOMAIN_LABELS, TOWN_NAMES
+from town_gym.towns.opendrive import CARLA_TOWN_NAMES
 from town_gym.vehicle.dynamics import EgoParams
 
 POOL_TOWNS: tuple[str, ...] = TOWN_NAMES + CARLA_TOWN_NAMES

@@ -29,7 +29,7 @@ RESET_OPTIONS = ("town", "route")
 
 
 def _get_town(name: str):
-    from town_gym.layouts import get_town
+    from town_gym.towns import get_town
 
     return get_town(name)
 

@@ -24,7 +24,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from town_gym.layouts import DOMAIN_LABELS, HeldOutTownError  # the town split's one owner
+from town_gym.towns import DOMAIN_LABELS, HeldOutTownError  # the town split's one owner
 
 from .grl import grad_reverse
 from .heads import TownClassifier

@@ -83,13 +83,13 @@ def test_drive_and_sweep_bad_input():
 def test_one_held_out_error_class_for_cli_env_and_town_losses():
     """One ``except HeldOutTownError`` catches the CLI's checks and the town-label check alike."""
     from dreamer_plugin.auxiliary import domain_label_from_info
-    from town_gym import layouts
+    from town_gym import towns
 
-    with pytest.raises(layouts.HeldOutTownError):
+    with pytest.raises(towns.HeldOutTownError):
         assert_source_env("TownGym/Town03-v0")
-    with pytest.raises(layouts.HeldOutTownError):
+    with pytest.raises(towns.HeldOutTownError):
         domain_label_from_info({"town": "Town04", "domain_label": -1})
-    assert HeldOutTownError is layouts.HeldOutTownError
+    assert HeldOutTownError is towns.HeldOutTownError
 
 
 def test_held_out_enforcement():

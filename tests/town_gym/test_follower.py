@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import town_gym  # noqa: F401
-from town_gym.layouts import TOWN_NAMES
 from town_gym.road.town import Route
 from town_gym.routes.reference_path import ReferencePath
+from town_gym.towns import TOWN_NAMES
 from town_gym.vehicle.actions import index_to_control
 from town_gym.vehicle.dynamics import EgoParams, initial_state, step
 from town_gym.vehicle.follower import FollowerConfig, RouteFollower

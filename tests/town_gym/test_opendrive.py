@@ -9,12 +9,17 @@ import numpy as np
 import pytest
 from highway_env.road.lane import CircularLane, StraightLane
 
-from town_gym.opendrive.carla_towns import CARLA_TOWNS, find_opendrive, get_carla_network, load_opendrive_town
-from town_gym.opendrive.convert import build_opendrive_town, marking_kind
-from town_gym.opendrive.geometry import reference_line
-from town_gym.opendrive.lanes import SampledLane
-from town_gym.opendrive.network import _bridge, build_network, missing_topology_edges
-from town_gym.opendrive.parser import OpenDriveError, parse_opendrive
+from town_gym.towns.opendrive.carla_towns import (
+    CARLA_TOWNS,
+    find_opendrive,
+    get_carla_network,
+    load_opendrive_town,
+)
+from town_gym.towns.opendrive.convert import build_opendrive_town, marking_kind
+from town_gym.towns.opendrive.geometry import reference_line
+from town_gym.towns.opendrive.lanes import SampledLane
+from town_gym.towns.opendrive.network import _bridge, build_network, missing_topology_edges
+from town_gym.towns.opendrive.parser import OpenDriveError, parse_opendrive
 
 
 def _lane(lid, typ="driving", a=3.5, b=0.0, mark="broken", color="white", pred=None, succ=None):

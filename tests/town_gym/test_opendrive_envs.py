@@ -12,9 +12,6 @@ import numpy as np
 import pytest
 
 import town_gym
-from town_gym.layouts import get_town
-from town_gym.opendrive import CARLA_TOWN_NAMES, CARLA_TOWNS
-from town_gym.opendrive.carla_towns import PACKAGE_DATA, find_opendrive
 from town_gym.routes import (
     MAX_LENGTH,
     MIN_LENGTH,
@@ -23,6 +20,9 @@ from town_gym.routes import (
     route_file,
     route_turn_deg,
 )
+from town_gym.towns import get_town
+from town_gym.towns.opendrive import CARLA_TOWN_NAMES, CARLA_TOWNS
+from town_gym.towns.opendrive.carla_towns import PACKAGE_DATA, find_opendrive
 
 ROOT = Path(__file__).resolve().parents[2]
 

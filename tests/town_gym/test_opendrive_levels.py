@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from town_gym.layouts import get_town
-from town_gym.opendrive.carla_towns import STYLES, get_carla_network
-from town_gym.opendrive.scenery import generate_scenery, scenery_seed
 from town_gym.road.lane_monitor import LaneMonitor
 from town_gym.road.town import LEVEL_TOLERANCE
+from town_gym.towns import get_town
+from town_gym.towns.opendrive.carla_towns import STYLES, get_carla_network
+from town_gym.towns.opendrive.scenery import generate_scenery, scenery_seed
 from town_gym.vehicle.dynamics import EgoState
 
 

@@ -10,9 +10,9 @@ from test_route_difficulty import LIMIT_PCT, rd  # tests/town_gym is on the pyte
 
 import town_gym  # noqa: F401
 from town_gym.config import make_config
-from town_gym.layouts import TOWN_NAMES, get_town
 from town_gym.routes import MAX_LENGTH, MIN_LENGTH, MIN_TURN_DEG, build_route, route_entry, route_turn_deg
 from town_gym.routes.random_routes import RANDOM_ROUTE_NAME, RouteSampler
+from town_gym.towns import TOWN_NAMES, get_town
 from town_gym.vehicle.actions import N_ACTIONS, STEER_BINS, control_to_index
 from town_gym.vehicle.follower import RouteFollower
 

@@ -8,7 +8,6 @@ import pytest
 
 import town_gym  # noqa: F401
 from town_gym.config import make_config
-from town_gym.layouts import TOWN_NAMES, get_town
 from town_gym.routes.commands import (
     COMMAND_FIELDS,
     COMMAND_LOOKAHEAD,
@@ -24,6 +23,7 @@ from town_gym.routes.commands import (
     route_junctions,
 )
 from town_gym.state_observation import STATE_FIELDS, StateObservation
+from town_gym.towns import TOWN_NAMES, get_town
 from town_gym.vehicle.follower import RouteFollower
 
 CASES = [(t, f"R{k}") for t in TOWN_NAMES for k in range(6)]

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from town_gym.layouts import TOWN_NAMES, get_town
+from town_gym.towns import TOWN_NAMES, get_town
 
 # the real towns (issue 15): the paper's four by default, the additional three in the slow run
 REAL_TOWNS = ["CarlaTown03", "CarlaTown04", "CarlaTown05", "CarlaTown06"]

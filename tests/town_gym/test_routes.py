@@ -8,7 +8,6 @@ from highway_env.road.lane import StraightLane
 
 import town_gym.routes as routes_mod
 from town_gym.angles import wrap_angle
-from town_gym.layouts import TOWN_NAMES, get_town
 from town_gym.routes import (
     MAX_LENGTH,
     MIN_LENGTH,
@@ -21,6 +20,7 @@ from town_gym.routes import (
     route_turn_deg,
 )
 from town_gym.routes.__main__ import main as routes_main
+from town_gym.towns import TOWN_NAMES, get_town
 
 SIGNATURE = {
     "Town03": {"roundabout", "five_leg_junction", "tunnel"},

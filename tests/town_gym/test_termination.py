@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from straight_road import W, straight_road_network  # tests/town_gym/straight_road.py
 
-from town_gym.layouts import TOWN_NAMES
 from town_gym.road.collision import StructureIndex, box_polygon_overlap, boxes_overlap, point_in_polygon
 from town_gym.road.lane_monitor import LaneMonitor
 from town_gym.task.termination import MODES, TerminationTracker
+from town_gym.towns import TOWN_NAMES
 from town_gym.vehicle.dynamics import EgoState
 
 DT = 0.05
@@ -166,7 +166,7 @@ def test_structure_index_agrees_with_exact_overlap():
 
 @pytest.mark.parametrize("town_name", TOWN_NAMES)
 def test_lane_monitor_lateral_matches_highway_env(town_name):
-    from town_gym.layouts import get_town
+    from town_gym.towns import get_town
 
     town = get_town(town_name)
     mon = LaneMonitor(town)

@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 from highway_env.road.lane import CircularLane
 
-from town_gym.layouts import (
+from town_gym.road.lane_index import LaneIndex
+from town_gym.road.town import MARKING_KINDS
+from town_gym.towns import (
     DOMAIN_LABELS,
     HELD_OUT_TOWNS,
     SOURCE_TOWNS,
@@ -13,9 +15,7 @@ from town_gym.layouts import (
     HeldOutTownError,
     get_town,
 )
-from town_gym.layouts.geometry import arc_lane
-from town_gym.road.lane_index import LaneIndex
-from town_gym.road.town import MARKING_KINDS
+from town_gym.towns.layouts.geometry import arc_lane
 
 
 @pytest.fixture(scope="module", params=TOWN_NAMES)
@@ -46,7 +46,7 @@ def test_town_builds_and_is_cached(town):
 
 
 def test_build_time_under_two_seconds():
-    from town_gym.layouts import build_town
+    from town_gym.towns import build_town
 
     for name in TOWN_NAMES:
         t = time.perf_counter()

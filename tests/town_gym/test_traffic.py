@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from town_gym.env import TownDrivingEnv
-from town_gym.layouts import TOWN_NAMES, get_town
 from town_gym.road.collision import boxes_overlap
 from town_gym.state_observation import NEIGHBOUR_FIELDS, STATE_FIELDS
+from town_gym.towns import TOWN_NAMES, get_town
 from town_gym.traffic import SPAWN_RADIUS, lane_pose
 from town_gym.vehicle.actions import control_to_index
 from town_gym.vehicle.follower import RouteFollower

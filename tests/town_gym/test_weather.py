@@ -15,7 +15,7 @@ from town_gym.camera.shadows import shadow_mask
 from town_gym.camera.style import town_style
 from town_gym.camera.weather import WEATHERS
 from town_gym.config import make_config
-from town_gym.layouts import TOWN_NAMES, get_town
+from town_gym.towns import TOWN_NAMES, get_town
 
 # ClearNoon frames of the code before the weather presets (commit 720c245's renderer, rendered on
 # the development machine and checked there against its SHA-256 digests): every town at six route

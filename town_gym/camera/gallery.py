@@ -21,7 +21,7 @@ from town_gym.camera.config import CameraConfig
 from town_gym.camera.observation import TownAssets, episode_style
 from town_gym.camera.renderer import CameraRenderer
 from town_gym.camera.weather import WEATHERS
-from town_gym.layouts import get_town
+from town_gym.towns import get_town
 
 VIEWS = (("Town03", "R0", 0.3), ("Town05", "R2", 0.2), ("Town04", "R1", 0.5), ("Town06", "R3", 0.35))
 """(town, route, fraction of the route's length) of each row."""

@@ -491,7 +491,7 @@ class LaneIndex:
 def _centreline_and_half_widths(lane: AbstractLane) -> tuple[np.ndarray, np.ndarray]:
     """Centre-line vertices ``(N, 2)`` and the half width of each of the ``N - 1`` segments, metres.
 
-    A lane class with a varying width (``town_gym.opendrive.lanes.SampledLane``) provides
+    A lane class with a varying width (``town_gym.towns.opendrive.lanes.SampledLane``) provides
     ``samples() -> (points, widths)``: its own polyline and the width at each vertex; a segment's
     half width is then the mean of its ends' (a width change of 0.5 m over a 0.5 m segment is
     off by at most 0.125 m at its middle; OpenDRIVE tapers change far more slowly). Other lanes

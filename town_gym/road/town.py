@@ -5,8 +5,8 @@ A lane's lateral coordinate is positive to the LEFT of its direction of travel. 
 ``StraightLane``, ``SineLane`` and ``PolyLaneFixedWidth`` follow that rule in this y-up frame as they
 are. ``CircularLane`` also does, but its ``clockwise`` flag is named for highway-env's y-down drawing:
 ``clockwise=True`` means the phase *increases* along the lane, which is counter-clockwise (a left
-curve) in our y-up frame. The builders in ``town_gym/layouts`` construct every arc through one helper
-that takes the turning direction in our frame, so nothing else needs to know.
+curve) in our y-up frame. The builders in ``town_gym/towns/layouts`` construct every arc through one
+helper that takes the turning direction in our frame, so nothing else needs to know.
 
 The lane look-ups (``lanes_at``, ``locate``, ``closest_lane``) go through the town's
 :class:`~town_gym.road.lane_index.LaneIndex` (:mod:`town_gym.road.lane_index`).
@@ -155,7 +155,7 @@ class Route:
 class Town:
     """A built town: lanes, scenery, junction lanes, routes and the lane index.
 
-    Build one through :func:`town_gym.layouts.get_town`; the fields are read-only by convention.
+    Build one through :func:`town_gym.towns.get_town`; the fields are read-only by convention.
 
     Attributes:
         name: ``"Town03"`` ... ``"Town06"``.

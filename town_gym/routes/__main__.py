@@ -13,7 +13,6 @@ import importlib
 import sys
 
 from town_gym.atomic_write import atomic_write
-from town_gym.layouts import CARLA_TOWN_NAMES, TOWN_NAMES, check_town_name
 from town_gym.routes import (
     ROUTE_NAMES,
     build_route,
@@ -22,6 +21,7 @@ from town_gym.routes import (
     route_table,
     route_turn_deg,
 )
+from town_gym.towns import CARLA_TOWN_NAMES, TOWN_NAMES, check_town_name
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -39,11 +39,11 @@ def main(argv: list[str] | None = None) -> int:
         try:
             check_town_name(name)
             if name in CARLA_TOWN_NAMES:  # a real town: converted from OpenDRIVE (disk cache)
-                from town_gym.opendrive.carla_towns import build_carla_town
+                from town_gym.towns.opendrive.carla_towns import build_carla_town
 
                 town = build_carla_town(name)
             else:
-                town = importlib.import_module(f"town_gym.layouts.{name.lower()}").build()
+                town = importlib.import_module(f"town_gym.towns.layouts.{name.lower()}").build()
             table = route_table(name)
             missing = [r for r in ROUTE_NAMES if r not in table]
             if missing:

@@ -22,7 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from town_gym.opendrive.parser import Geometry, LaneSection, Poly3, Road
+from town_gym.towns.opendrive.parser import Geometry, LaneSection, Poly3, Road
 
 MAX_STEP = 0.5  # metres of reference s between samples of a sampled lane (chord error < 4 mm at r = 8 m)
 

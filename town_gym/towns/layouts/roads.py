@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from town_gym.layouts.geometry import LANE_WIDTH, Piece
 from town_gym.road.town import LaneId
+from town_gym.towns.layouts.geometry import LANE_WIDTH, Piece
 
 
 @dataclass

@@ -9,7 +9,8 @@ edges, its road marks and its successors / predecessors.
 Lane classes: a lane whose lane section lies on one plan-view record and whose offset and width
 are constant there is exactly a highway-env ``StraightLane`` (a ``line``) or ``CircularLane``
 (an ``arc`` of at most 90 deg: highway-env's ``CircularLane`` wraps its phase at +-180 deg, the
-built-in towns split at 90 deg too); every other lane is a :class:`~town_gym.opendrive.lanes.SampledLane`.
+built-in towns split at 90 deg too); every other lane is a
+:class:`~town_gym.towns.opendrive.lanes.SampledLane`.
 
 Connectivity comes from the file's links, never from geometry: lane links between the lane
 sections of a road, lane links across road-to-road links (the connecting roads of a junction
@@ -35,17 +36,17 @@ import numpy as np
 from highway_env.road.lane import AbstractLane, StraightLane
 from highway_env.road.road import RoadNetwork
 
-from town_gym.layouts.geometry import arc_lane
-from town_gym.opendrive.geometry import (
+from town_gym.road.town import LaneId
+from town_gym.towns.layouts.geometry import arc_lane
+from town_gym.towns.opendrive.geometry import (
     _edges,
     offset_heading,
     offset_points,
     poly_set,
     section_samples,
 )
-from town_gym.opendrive.lanes import SampledLane
-from town_gym.opendrive.parser import OpenDrive, OpenDriveError, Road, RoadMark
-from town_gym.road.town import LaneId
+from town_gym.towns.opendrive.lanes import SampledLane
+from town_gym.towns.opendrive.parser import OpenDrive, OpenDriveError, Road, RoadMark
 
 LaneKey = tuple[str, int, int]  # (road id, lane-section index, OpenDRIVE lane id)
 

@@ -1,4 +1,4 @@
-"""Junctions and roundabouts of the town builders (mixed into :class:`~town_gym.layouts.builder.TownBuilder`).
+"""Junctions and roundabouts of the town builders (mixed into ``builder.TownBuilder``).
 
 A *junction* joins road ends and creates connector lanes (straights for through movements, arcs for
 turns, radius >= 8 m by construction of the junction size), records them as junction lanes, and
@@ -13,7 +13,8 @@ import numpy as np
 from highway_env.road.lane import PolyLaneFixedWidth
 
 from town_gym.angles import wrap_angle
-from town_gym.layouts.geometry import (
+from town_gym.road.town import LaneId, Marking, Structure, Surface, ccw
+from town_gym.towns.layouts.geometry import (
     CURB,
     LANE_WIDTH,
     NO_LINES,
@@ -23,15 +24,14 @@ from town_gym.layouts.geometry import (
     convex_hull,
     corner_curve,
 )
-from town_gym.layouts.roads import Road
-from town_gym.road.town import LaneId, Marking, Structure, Surface, ccw
+from town_gym.towns.layouts.roads import Road
 
 
 class JunctionBuilder:
     """Connectors, junctions, roundabouts: the junction half of :class:`~.builder.TownBuilder`.
 
     Its methods work on the builder's network, roads, junction lanes, connectors, surfaces and
-    markings; only :class:`~town_gym.layouts.builder.TownBuilder` inherits it.
+    markings; only :class:`~town_gym.towns.layouts.builder.TownBuilder` inherits it.
     """
 
     def connect(self, in_id: LaneId, out_id: LaneId) -> list[LaneId]:

@@ -1,7 +1,7 @@
 """The town builder: collects roads, junctions and scenery and produces a :class:`~town_gym.road.town.Town`.
 
-Roads are in :mod:`town_gym.layouts.roads`, junctions and roundabouts in
-:mod:`town_gym.layouts.junctions`, the shared geometry in :mod:`town_gym.layouts.geometry`.
+Roads are in :mod:`town_gym.towns.layouts.roads`, junctions and roundabouts in
+:mod:`town_gym.towns.layouts.junctions`, the shared geometry in :mod:`town_gym.towns.layouts.geometry`.
 """
 
 from __future__ import annotations
@@ -12,10 +12,10 @@ import numpy as np
 from highway_env.road.lane import AbstractLane
 from highway_env.road.road import RoadNetwork
 
-from town_gym.layouts.geometry import CURB, LANE_WIDTH, SIDEWALK, Pen, box, dilate, rasterize
-from town_gym.layouts.junctions import JunctionBuilder
-from town_gym.layouts.roads import Road, strip, subtract_ranges
 from town_gym.road.town import Ceiling, LaneId, Marking, Structure, Surface, Town, ccw
+from town_gym.towns.layouts.geometry import CURB, LANE_WIDTH, SIDEWALK, Pen, box, dilate, rasterize
+from town_gym.towns.layouts.junctions import JunctionBuilder
+from town_gym.towns.layouts.roads import Road, strip, subtract_ranges
 
 
 class TownBuilder(JunctionBuilder):
@@ -259,7 +259,7 @@ class TownBuilder(JunctionBuilder):
 
     # ---- result ----------------------------------------------------------------------------
     def build(self, domain_label: int | None, description: str) -> Town:
-        """The finished town (routes are attached by :func:`town_gym.layouts.get_town`)."""
+        """The finished town (routes are attached by :func:`town_gym.towns.get_town`)."""
         surfaces = self.ground + self.road_surfaces + self.side_surfaces + self.curbs
         return Town(
             self.name,

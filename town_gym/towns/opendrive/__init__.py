@@ -2,9 +2,9 @@
 
 One concept per module:
 
-- ``parser.py``: XML -> typed frozen dataclasses (:func:`~town_gym.opendrive.parser.read_opendrive`);
+- ``parser.py``: XML -> typed frozen dataclasses (:func:`~town_gym.towns.opendrive.parser.read_opendrive`);
 - ``geometry.py``: reference lines (line, arc), lane offsets and widths, sampling;
-- ``lanes.py``: :class:`~town_gym.opendrive.lanes.SampledLane`, a highway-env lane of varying width;
+- ``lanes.py``: :class:`~town_gym.towns.opendrive.lanes.SampledLane`, a highway-env lane of varying width;
 - ``network.py``: lanes of every type, links, junctions, the highway-env graph;
 - ``convert.py``: the network as a ``Town`` (surfaces, markings, junction lanes, lane index);
 - ``carla_towns.py``: CARLA's Town01-Town07, file look-up and the disk cache.

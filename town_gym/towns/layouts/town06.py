@@ -12,10 +12,10 @@ the ramps' T junctions.
 
 from __future__ import annotations
 
-from town_gym.layouts.builder import TownBuilder
-from town_gym.layouts.geometry import CORNER_RADIUS as CORNER
-from town_gym.layouts.geometry import LANE_WIDTH, Pen
 from town_gym.road.town import Town
+from town_gym.towns.layouts.builder import TownBuilder
+from town_gym.towns.layouts.geometry import CORNER_RADIUS as CORNER
+from town_gym.towns.layouts.geometry import LANE_WIDTH, Pen
 
 XE = 500.0  # highway half length, metres
 YH = 240.0  # highway reference lines, metres

@@ -1,4 +1,4 @@
-"""The four town layouts: builders, names, the source / held-out split and a per-process cache.
+"""The towns: their names, the source / held-out split, and the catalogue that builds and caches them.
 
 - ``get_town(name)``: the :class:`~town_gym.road.town.Town` (built once per process, about 0.2-0.6 s),
   with its six validated routes in ``town.routes``.
@@ -8,16 +8,13 @@
   (Town05: 0, Town06: 1), and :class:`HeldOutTownError` for a held-out town where only a source
   town may go.
 
-Each ``townNN.py`` module builds its town (its docstring describes the layout) with
-:class:`~town_gym.layouts.builder.TownBuilder`: roads in ``roads.py``, junctions and roundabouts in
-``junctions.py``, the shared geometry (lane sizes, arcs, pieces, polygons) in ``geometry.py``.
-The routes live in the data files ``town_gym/routes/townNN.yaml``.
+The built-in towns are built by :mod:`town_gym.towns.layouts` (one module per town); their
+routes live in the data files ``town_gym/routes/townNN.yaml``. The real CARLA towns
+``CarlaTown01`` ... ``CarlaTown07`` (``CARLA_TOWN_NAMES``, converted from their OpenDRIVE files by
+:mod:`town_gym.towns.opendrive`, routes in ``town_gym/routes/carla_townNN.yaml``) are served by the
+same :func:`get_town`; ``TOWN_NAMES`` and the split name the built-in towns.
 
-The real CARLA towns ``CarlaTown01`` ... ``CarlaTown07`` (``CARLA_TOWN_NAMES``, converted from
-their OpenDRIVE files by :mod:`town_gym.opendrive`, routes in ``town_gym/routes/carla_townNN.yaml``)
-are served by the same :func:`get_town`; ``TOWN_NAMES`` and the split name the built-in towns.
-
->>> from town_gym.layouts import get_town
+>>> from town_gym.towns import get_town
 >>> town = get_town("Town05")
 >>> sorted(town.routes)
 ['R0', 'R1', 'R2', 'R3', 'R4', 'R5']
@@ -29,7 +26,7 @@ import importlib
 from functools import cache
 from typing import TYPE_CHECKING
 
-from town_gym.opendrive import CARLA_TOWN_NAMES  # names only: light to import
+from town_gym.towns.opendrive import CARLA_TOWN_NAMES  # names only: light to import
 
 if TYPE_CHECKING:  # the split alone (cli, dreamer_plugin) must not load numba and highway-env
     from town_gym.road.town import Town
@@ -60,19 +57,19 @@ def build_town(name: str) -> Town:
 
     check_town_name(name)
     if name in CARLA_TOWN_NAMES:
-        from town_gym.opendrive.carla_towns import build_carla_town
+        from town_gym.towns.opendrive.carla_towns import build_carla_town
 
         town = build_carla_town(name)
     else:
-        town = importlib.import_module(f"town_gym.layouts.{name.lower()}").build()
+        town = importlib.import_module(f"town_gym.towns.layouts.{name.lower()}").build()
     town.routes.update(load_routes(town))
     return town
 
 
 @cache
 def _cached(name: str) -> Town:
-    if name in CARLA_TOWN_NAMES:  # shared with town_gym.opendrive.carla_towns.get_carla_town
-        from town_gym.opendrive.carla_towns import get_carla_town_with_routes
+    if name in CARLA_TOWN_NAMES:  # shared with town_gym.towns.opendrive.carla_towns.get_carla_town
+        from town_gym.towns.opendrive.carla_towns import get_carla_town_with_routes
 
         return get_carla_town_with_routes(name)
     return build_town(name)

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import math
 
-from town_gym.layouts.builder import TownBuilder
-from town_gym.layouts.geometry import CORNER_RADIUS, LANE_WIDTH, Pen
 from town_gym.road.town import Town
+from town_gym.towns.layouts.builder import TownBuilder
+from town_gym.towns.layouts.geometry import CORNER_RADIUS, LANE_WIDTH, Pen
 
 P = 185.0  # perimeter road half size, metres
 P_R = 30.0  # perimeter corner radius, metres

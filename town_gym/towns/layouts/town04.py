@@ -14,9 +14,9 @@ import math
 
 import numpy as np
 
-from town_gym.layouts.builder import TownBuilder
-from town_gym.layouts.geometry import CORNER_RADIUS, LANE_WIDTH, Pen, box
 from town_gym.road.town import Structure, Town
+from town_gym.towns.layouts.builder import TownBuilder
+from town_gym.towns.layouts.geometry import CORNER_RADIUS, LANE_WIDTH, Pen, box
 
 R_LOBE = 180.0  # lobe radius (reference line), metres
 A = R_LOBE / math.sqrt(2.0)  # the diagonals run from (-A, -A) to (A, A) and (A, -A) to (-A, A)

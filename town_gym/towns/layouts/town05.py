@@ -11,9 +11,9 @@ north-south at x = 100; the roads cross it on bridges with parapet walls.
 
 from __future__ import annotations
 
-from town_gym.layouts.builder import TownBuilder
-from town_gym.layouts.geometry import Pen, box
 from town_gym.road.town import Surface, Town
+from town_gym.towns.layouts.builder import TownBuilder
+from town_gym.towns.layouts.geometry import Pen, box
 
 X = (-150.0, -50.0, 50.0, 150.0)  # street columns, metres
 Y = (-100.0, 0.0, 100.0)  # east-west rows, metres

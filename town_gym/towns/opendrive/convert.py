@@ -1,6 +1,6 @@
-"""A :class:`town_gym.road.town.Town` from an :class:`~town_gym.opendrive.network.OpenDriveNetwork`.
+"""A :class:`town_gym.road.town.Town` from an :class:`~town_gym.towns.opendrive.network.OpenDriveNetwork`.
 
-- **Lanes:** the network's highway-env graph (the :data:`~town_gym.opendrive.network.TOWN_LANE_TYPES`
+- **Lanes:** the network's highway-env graph (the :data:`~town_gym.towns.opendrive.network.TOWN_LANE_TYPES`
   lanes: driving, bidirectional, parking), so off-road means "on none of those".
 - **Junction lanes:** the graph lanes of junction connecting roads.
 - **Surfaces:** every lane of another type becomes a ground polygon of its kind
@@ -13,7 +13,7 @@
   white line is drawn as one ``solid_white`` line and ``broken broken`` as one broken line
   (neither occurs in CARLA's Town01-07).
 - **Structures:** the files have no objects; buildings and street-light poles are generated from
-  the road layout in the town's style (:mod:`town_gym.opendrive.scenery`). **Ceilings:** none
+  the road layout in the town's style (:mod:`town_gym.towns.opendrive.scenery`). **Ceilings:** none
   (decks are told apart by height in the lane look-up, ``Town.lane_heights``; the camera does
   not draw them overhead).
 - **Heights:** ``Town.lane_heights`` holds each graph lane's centre-line height, so the lane
@@ -24,9 +24,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from town_gym.opendrive.network import TOWN_LANE_TYPES, OpenDriveNetwork
-from town_gym.opendrive.scenery import SceneryStyle, generate_scenery, scenery_seed
 from town_gym.road.town import TWO_LINE_MARKINGS, Ceiling, Marking, Surface, Town, ccw
+from town_gym.towns.opendrive.network import TOWN_LANE_TYPES, OpenDriveNetwork
+from town_gym.towns.opendrive.scenery import SceneryStyle, generate_scenery, scenery_seed
 
 SURFACE_OF_LANE_TYPE: dict[str, str] = {
     "sidewalk": "sidewalk",
@@ -88,7 +88,7 @@ def build_opendrive_town(
         name: the town's name (``"CarlaTown03"``).
         domain_label: 0 / 1 for the source towns, None for held-out ones.
         description: one line for listings.
-        style: the generated buildings and poles (:mod:`town_gym.opendrive.scenery`, seeded by
+        style: the generated buildings and poles (:mod:`town_gym.towns.opendrive.scenery`, seeded by
             ``name``); None: no structures.
 
     Returns:

@@ -6,7 +6,7 @@ rasterised on a 1 m grid and grown by the town's ``setback`` (metres from the ou
 sidewalk or shoulder to a facade); the grid's free cells within ``depth`` metres of a lane (blocks
 between roads and a band along the outer roads, not the empty fields beyond) get rectangular
 buildings by the same quadtree lot split as the built-in towns
-(:func:`town_gym.layouts.builder.place_buildings`), with the lot sizes, heights and density of the
+(:func:`town_gym.towns.layouts.builder.place_buildings`), with the lot sizes, heights and density of the
 town's :class:`SceneryStyle` (:data:`STYLES`).
 
 **Poles.** A street-light pole (0.3 m square, ``pole_height`` metres) every ``pole_spacing``
@@ -25,10 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from town_gym.layouts.builder import place_buildings
-from town_gym.layouts.geometry import dilate, rasterize
-from town_gym.opendrive.network import TOWN_LANE_TYPES, OpenDriveNetwork
 from town_gym.road.town import Structure
+from town_gym.towns.layouts.builder import place_buildings
+from town_gym.towns.layouts.geometry import dilate, rasterize
+from town_gym.towns.opendrive.network import TOWN_LANE_TYPES, OpenDriveNetwork
 
 GRID = 1.0  # m per occupancy cell
 POLE_HALF = 0.15  # m: half the side of a pole's square footprint

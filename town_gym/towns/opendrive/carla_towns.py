@@ -6,7 +6,7 @@ are looked up, in this order, in
 
 1. the folder named by ``$TOWN_GYM_OPENDRIVE_DIR``;
 2. a CARLA install named by ``$CARLA_ROOT`` (``CarlaUE4/Content/Carla/Maps/OpenDrive``);
-3. the copies shipped in the package (``town_gym/opendrive/data``, 572 KB of ``.xodr.gz`` with
+3. the copies shipped in the package (``town_gym/towns/opendrive/data``, 572 KB of ``.xodr.gz`` with
    CARLA's MIT ``LICENSE``), so a fresh install needs nothing else;
 
 as ``TownNN.xodr`` or gzip-compressed ``TownNN.xodr.gz``.
@@ -33,15 +33,15 @@ import highway_env
 
 from town_gym import angles
 from town_gym.atomic_write import atomic_write
-from town_gym.layouts import builder, geometry
-from town_gym.opendrive import CARLA_TOWN_NAMES, CARLA_TOWNS
-from town_gym.opendrive.convert import build_opendrive_town
-from town_gym.opendrive.network import OpenDriveNetwork, build_network
-from town_gym.opendrive.parser import parse_opendrive, read_xodr
-from town_gym.opendrive.scenery import STYLES, SceneryStyle
 from town_gym.road import lane_index
 from town_gym.road import town as town_module
 from town_gym.road.town import Town
+from town_gym.towns.layouts import builder, geometry
+from town_gym.towns.opendrive import CARLA_TOWN_NAMES, CARLA_TOWNS
+from town_gym.towns.opendrive.convert import build_opendrive_town
+from town_gym.towns.opendrive.network import OpenDriveNetwork, build_network
+from town_gym.towns.opendrive.parser import parse_opendrive, read_xodr
+from town_gym.towns.opendrive.scenery import STYLES, SceneryStyle
 
 CONVERTER_VERSION = 2  # bump whenever the converted network or town would change
 ATTRIBUTION = "CARLA Simulator, Computer Vision Center (CVC), UAB"
@@ -138,7 +138,7 @@ def load_opendrive_town(
         domain_label: the town's domain label (see :class:`town_gym.road.town.Town`).
         cache: read and write the disk cache.
         directory: cache folder (default :func:`cache_dir`).
-        style: generated scenery (:data:`~town_gym.opendrive.scenery.STYLES`); None: none. The
+        style: generated scenery (:data:`~town_gym.towns.opendrive.scenery.STYLES`); None: none. The
             cache entry is named by the town, so one name should always get the same style.
 
     Returns:
