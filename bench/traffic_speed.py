@@ -34,7 +34,7 @@ import sys
 import time
 
 from town_gym.env import TownDrivingEnv
-from town_gym.traffic import SPAWN_RADIUS
+from town_gym.road_users.traffic import SPAWN_RADIUS
 from town_gym.vehicle.follower import RouteFollower
 
 

@@ -83,9 +83,9 @@ class EnvConfig:
             per-episode randomisation of the town styles is ``camera.randomize_style``.
             See ``docs/weather.md``.
         traffic_density: other vehicles, per km of lane near the ego (0 to 60; default 0: none,
-            the paper's ego-only runs). See :mod:`town_gym.traffic` and ``docs/traffic.md``.
+            the paper's ego-only runs). See :mod:`town_gym.road_users.traffic` and ``docs/traffic.md``.
         pedestrians: walkers on the sidewalks, per km of sidewalk near the ego (0 to 200; default
-            0: none). See :mod:`town_gym.pedestrians`.
+            0: none). See :mod:`town_gym.road_users.pedestrians`.
         map: which geometry the built-in town names load: ``"builtin"`` (default, the
             hand-built towns) or ``"carla"`` (the real CARLA towns from their OpenDRIVE files:
             ``Town05`` loads ``CarlaTown05``; :func:`map_town`). The pool, the reset options and

@@ -190,10 +190,10 @@ class TownDrivingEnv(gym.Env):
         self._structure_index: StructureIndex | None = None
         self._lanes: LaneMonitor | None = None
         self._touching: frozenset = frozenset()
-        self.traffic = None  # town_gym.traffic.Traffic when traffic or pedestrians are on
+        self.traffic = None  # town_gym.road_users.traffic.Traffic when traffic or pedestrians are on
         if self.config.traffic_density > 0.0 or self.config.pedestrians > 0.0:
-            from town_gym.pedestrians import Crowd
-            from town_gym.traffic import Traffic
+            from town_gym.road_users.pedestrians import Crowd
+            from town_gym.road_users.traffic import Traffic
 
             crowd = Crowd(self.config.pedestrians) if self.config.pedestrians > 0.0 else None
             self.traffic = Traffic(self.config.traffic_density, crowd)

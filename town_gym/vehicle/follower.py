@@ -26,16 +26,16 @@ curves a car can drive at walking-to-town speeds is followed.
   ``d`` sheds, ``sqrt(v_curve^2 + 2 * plan_decel * d)``; the target is the least of these over
   the braking distance from ``cruise_speed``, and never above ``cruise_speed``. A proportional
   controller with a feed-forward for drag and rolling resistance gives the longitudinal command.
-- Other road users (when the env has traffic or pedestrians, :mod:`town_gym.traffic`): the
+- Other road users (when the env has traffic or pedestrians, :mod:`town_gym.road_users.traffic`): the
   nearest road user in the corridor ahead (within ``corridor_margin`` of the car's half width
   plus its own of the reference path over the next ``look_ahead`` metres, at its present
   position or where it will be ``predict_time`` seconds on) is a leader; the speed target is
-  then capped by the same IDM law the traffic drives by (:func:`town_gym.traffic.idm_acceleration`,
+  then capped by the same IDM law the traffic drives by (:func:`town_gym.road_users.traffic.idm_acceleration`,
   reached in ``idm_horizon`` seconds), with a full brake when the gap closes to
   ``emergency_gap``. Before the route enters a junction the follower stops at the line until the
   junction's first-come-first-served rule grants the ego its turn
-  (:attr:`town_gym.traffic.Traffic.ego_granted`), signalling the route's junction lanes
-  (:meth:`town_gym.traffic.Traffic.signal`) so that it waits only for the cars in its way.
+  (:attr:`town_gym.road_users.traffic.Traffic.ego_granted`), signalling the route's junction lanes
+  (:meth:`town_gym.road_users.traffic.Traffic.signal`) so that it waits only for the cars in its way.
 - Quantisation: both commands go through a first-order sigma-delta quantiser onto the action
   table's bins (the residual of one step is carried into the next), so that the commands
   average to the continuous ones even though the bins are coarse (the steering actuator's rate
@@ -59,7 +59,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from town_gym.angles import wrap_angle
-from town_gym.traffic import STOP_MARGIN, idm_acceleration
+from town_gym.road_users.traffic import STOP_MARGIN, idm_acceleration
 from town_gym.vehicle.actions import STEER_BINS, control_to_index, index_to_control
 from town_gym.vehicle.dynamics import (
     drive_force,

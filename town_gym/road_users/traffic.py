@@ -67,8 +67,8 @@ from town_gym.road.collision import box_corners
 from town_gym.road.lane_index import _centreline_and_half_widths
 
 if TYPE_CHECKING:  # pragma: no cover
-    from town_gym.pedestrians import Crowd
     from town_gym.road.town import LaneId, Town
+    from town_gym.road_users.pedestrians import Crowd
     from town_gym.vehicle.dynamics import EgoState
 
 # ---- IDM and MOBIL: highway-env's values, read from its class (one owner) ---------------------
@@ -112,7 +112,7 @@ LANE_CHANGE_END = 25.0
 """No lane change is started this close to a lane's end, m."""
 STOP_MARGIN = 3.0
 """A vehicle waiting for its junction passage stops with its front this far before the lane's end, m
-(behind the crosswalk 2 m before it, :data:`town_gym.pedestrians.CROSSWALK_SETBACK`)."""
+(behind the crosswalk 2 m before it, :data:`town_gym.road_users.pedestrians.CROSSWALK_SETBACK`)."""
 APPROACH = 12.0
 """A passage is asked for this far (plus the braking distance) before the junction, m."""
 CONFLICT_PARALLEL = 3.0
@@ -531,11 +531,11 @@ class TownRoads:
 
 
 class Traffic:
-    """The other road users of one env: vehicles (this module) and pedestrians (:mod:`town_gym.pedestrians`).
+    """The other road users of one env: vehicles (this module) and pedestrians (``pedestrians.py``).
 
     Args:
         density: vehicles per km of lane near the ego (0: no vehicles).
-        crowd: the pedestrians (a :class:`town_gym.pedestrians.Crowd`), or None for none. The
+        crowd: the pedestrians (a :class:`town_gym.road_users.pedestrians.Crowd`), or None for none. The
             caller builds it: pedestrians are built on this module, so this module does not import
             them back.
     """

@@ -33,10 +33,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from town_gym.road.collision import point_in_polygon
-from town_gym.traffic import RoadUser, SampleGrid, lane_pose
+from town_gym.road_users.traffic import RoadUser, SampleGrid, lane_pose
 
 if TYPE_CHECKING:  # pragma: no cover
-    from town_gym.traffic import TownRoads, Traffic
+    from town_gym.road_users.traffic import TownRoads, Traffic
     from town_gym.vehicle.dynamics import EgoState
 
 WALK_SPEED = 1.3
@@ -150,7 +150,7 @@ class Sidewalks:
 
 
 class Crowd:
-    """The walkers of one env (driven by :class:`town_gym.traffic.Traffic`).
+    """The walkers of one env (driven by :class:`town_gym.road_users.traffic.Traffic`).
 
     Args:
         density: walkers per km of walking line near the ego.
