@@ -25,12 +25,12 @@ divided among the processes mapping them; the raster memory map is shared betwee
   and to load it again (memory map).
 
 - Side by side (``--compare REV``): the camera renderer of git revision ``REV`` (its
-  ``town_gym/camera/renderer.py``, loaded from ``git show``) and this checkout's, on the same town
+  ``town_gym/views/camera/renderer.py``, loaded from ``git show``) and this checkout's, on the same town
   raster and poses (six routes, a box ahead in every other frame), in blocks that alternate
   old/new and new/old, so a change of machine load hits both; prints ms per frame, the new/old
   ratio per round, whether the frames are bit-identical, and ``uptime`` before and after.
 - Weather (``--weather``): the camera renderer under every preset of
-  ``town_gym.camera.weather.WEATHERS`` (and ``clear_noon`` with the randomised style) on the same
+  ``town_gym.views.camera.weather.WEATHERS`` (and ``clear_noon`` with the randomised style) on the same
   poses, alternating as above; prints CPU ms per frame and the ratio to ``clear_noon`` per round.
 
 Figures are printed, never asserted. Timings on a shared machine are noisy.
@@ -233,8 +233,8 @@ def job_highway_dummy() -> dict:
 
 
 def job_raster(town: str) -> dict:
-    from town_gym.camera.raster import RasterParams, load_or_build_raster
     from town_gym.towns import get_town
+    from town_gym.views.camera.raster import RasterParams, load_or_build_raster
 
     t = get_town(town)
     with tempfile.TemporaryDirectory() as d:
@@ -289,13 +289,27 @@ def alternate(render_fns: dict, poses: list, rounds: int) -> dict[str, list[floa
     return ms
 
 
+# a revision from before the folders (docs/architecture.md, "Where things moved") kept the renderer
+# at its old path, importing the camera and the town model from their old modules
+_OLD_RENDERER = "town_gym/camera/renderer.py"
+_OLD_IMPORTS = (("town_gym.camera.", "town_gym.views.camera."), ("town_gym.town ", "town_gym.road.town "))
+
+
 def _load_renderer_at(rev: str):
-    """The module ``town_gym/camera/renderer.py`` of git revision ``rev``, imported under another name."""
+    """The camera renderer module of git revision ``rev``, imported under another name."""
     import importlib.util
 
-    src = subprocess.run(
-        ["git", "show", f"{rev}:town_gym/camera/renderer.py"], capture_output=True, text=True, check=True
-    ).stdout
+    show = subprocess.run(
+        ["git", "show", f"{rev}:town_gym/views/camera/renderer.py"], capture_output=True, text=True
+    )
+    if show.returncode == 0:
+        src = show.stdout
+    else:
+        src = subprocess.run(
+            ["git", "show", f"{rev}:{_OLD_RENDERER}"], capture_output=True, text=True, check=True
+        ).stdout
+        for old, new in _OLD_IMPORTS:
+            src = src.replace(f"from {old}", f"from {new}")
     d = tempfile.mkdtemp(prefix="camera_speed_")
     path = os.path.join(d, "renderer_rev.py")
     with open(path, "w") as f:
@@ -307,11 +321,11 @@ def _load_renderer_at(rev: str):
 
 
 def job_compare(rev: str, town_name: str, frames: int, rounds: int, supersample: int) -> dict:
-    from town_gym.camera import renderer as new
-    from town_gym.camera.config import CameraConfig
-    from town_gym.camera.observation import TownAssets
-    from town_gym.camera.style import town_style
     from town_gym.towns import get_town
+    from town_gym.views.camera import renderer as new
+    from town_gym.views.camera.config import CameraConfig
+    from town_gym.views.camera.observation import TownAssets
+    from town_gym.views.camera.style import town_style
 
     old = _load_renderer_at(rev)
     town = get_town(town_name)
@@ -333,11 +347,11 @@ def job_compare(rev: str, town_name: str, frames: int, rounds: int, supersample:
 
 
 def job_weather(town_name: str, frames: int, rounds: int, supersample: int) -> dict:
-    from town_gym.camera.config import CameraConfig
-    from town_gym.camera.observation import TownAssets, episode_style
-    from town_gym.camera.renderer import CameraRenderer
-    from town_gym.camera.weather import WEATHERS
     from town_gym.towns import get_town
+    from town_gym.views.camera.config import CameraConfig
+    from town_gym.views.camera.observation import TownAssets, episode_style
+    from town_gym.views.camera.renderer import CameraRenderer
+    from town_gym.views.camera.weather import WEATHERS
 
     town = get_town(town_name)
     cfg = CameraConfig(supersample=supersample)

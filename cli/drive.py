@@ -115,9 +115,9 @@ def _metrics_line(info: dict, ret: float) -> str:
 
 
 def render_maps(towns: list[str], out: Path) -> list[Path]:
-    """Write ``<town>.png`` maps with the six routes overlaid (``town_gym.map_plot.plot_town_map``)."""
-    from town_gym.map_plot import plot_town_map
+    """Write ``<town>.png`` maps with the six routes overlaid (``town_gym.views.map_plot.plot_town_map``)."""
     from town_gym.towns import get_town
+    from town_gym.views.map_plot import plot_town_map
 
     out.mkdir(parents=True, exist_ok=True)
     paths = []

@@ -585,7 +585,7 @@ def list_cmd(route_details):
     click.echo("Environments:")
     for env_id in sorted(k for k in gym.registry if k.startswith("TownGym/")):
         click.echo(f"  {env_id}")
-    from town_gym.observations import OBSERVATION_TYPES
+    from town_gym.views.observations import OBSERVATION_TYPES
 
     click.echo("Observations (--set env.observation=NAME): " + ", ".join(sorted(OBSERVATION_TYPES)))
     click.echo("Towns and routes:")

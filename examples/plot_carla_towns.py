@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from town_gym.map_plot import plot_town_map
 from town_gym.towns import get_town
 from town_gym.towns.opendrive.carla_towns import ATTRIBUTION, CARLA_TOWNS, town_name
+from town_gym.views.map_plot import plot_town_map
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "images"
 
@@ -38,10 +38,10 @@ def draw_map(carla_name: str) -> Path:
 
 def draw_camera(carla_name: str) -> Path:
     """Three 256 x 256 front-camera frames side by side: 15 m into R0, the middle of R2 and of R5."""
-    from town_gym.camera.config import CameraConfig
-    from town_gym.camera.observation import TownAssets
-    from town_gym.camera.renderer import CameraRenderer
-    from town_gym.camera.style import town_style
+    from town_gym.views.camera.config import CameraConfig
+    from town_gym.views.camera.observation import TownAssets
+    from town_gym.views.camera.renderer import CameraRenderer
+    from town_gym.views.camera.style import town_style
 
     town = get_town(town_name(carla_name))
     cfg = CameraConfig(width=256, height=256)

@@ -11,9 +11,9 @@ from pathlib import Path
 
 from matplotlib.lines import Line2D
 
-from town_gym.map_plot import ROUTE_COLOURS, plot_town_map
 from town_gym.routes import route_turn_deg
 from town_gym.towns import TOWN_NAMES, get_town
+from town_gym.views.map_plot import ROUTE_COLOURS, plot_town_map
 
 
 def legend_handles(town):

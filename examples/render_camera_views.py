@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
-from town_gym.camera.observation import CameraObservation
 from town_gym.config import make_config
-from town_gym.step_view import view_at_rest
 from town_gym.towns import TOWN_NAMES, get_town
+from town_gym.views.camera.observation import CameraObservation
+from town_gym.views.step_view import view_at_rest
 
 JUNCTION_TAGS = ("junction", "roundabout", "michigan", "ramp", "turn", "five_leg", "t_junction")
 

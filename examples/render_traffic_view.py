@@ -11,8 +11,8 @@ import argparse
 from PIL import Image
 
 from town_gym.env import TownDrivingEnv
-from town_gym.render import overview_frame
 from town_gym.vehicle.follower import RouteFollower
+from town_gym.views.render import overview_frame
 
 
 def main(argv=None):

@@ -10,13 +10,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from town_gym.camera.config import CameraConfig, make_camera_config
-from town_gym.camera.weather import check_weather
 from town_gym.routes import ROUTE_NAMES
 from town_gym.task.termination import MAX_STEPS
 from town_gym.towns import DOMAIN_LABELS, TOWN_NAMES
 from town_gym.towns.opendrive import CARLA_TOWN_NAMES
 from town_gym.vehicle.dynamics import EgoParams
+from town_gym.views.camera.config import CameraConfig, make_camera_config
+from town_gym.views.camera.weather import check_weather
 
 POOL_TOWNS: tuple[str, ...] = TOWN_NAMES + CARLA_TOWN_NAMES
 """Every name an env's town pool may hold: the built-in towns and the real ``CarlaTown01`` ... ``07``."""
@@ -51,7 +51,7 @@ class EnvConfig:
             A reset option may only pick a town inside the pool.
         route: a fixed route name (``"R0"`` ... ``"R5"``) or ``None`` to sample one uniformly at
             each reset.
-        observation: name of the observation type (see ``town_gym.observations.OBSERVATION_TYPES``):
+        observation: name of the observation type (see ``town_gym.views.observations.OBSERVATION_TYPES``):
             ``"camera"`` (default, the paper's 128 x 128 front RGB camera), ``"state"`` (privileged
             vector), ``"birdview"`` or ``"dict"`` (camera + state).
         max_steps: truncation horizon, control steps (the paper: ``termination.MAX_STEPS``, 2000).
@@ -77,7 +77,7 @@ class EnvConfig:
             ``route`` option samples a route between random lanes of the town, reachable and
             within the route files' length and turn rules (:mod:`town_gym.routes.random_routes`),
             drawn from the seeded ``np_random``. A ``route`` reset option still picks R0-R5.
-        weather: camera weather and lighting preset (``town_gym.camera.weather.WEATHERS``:
+        weather: camera weather and lighting preset (``town_gym.views.camera.weather.WEATHERS``:
             ``clear_noon`` (default, the paper's), ``cloudy``, ``wet``, ``sunset``, ``fog``,
             ``night``), or ``"random"`` for one preset per episode drawn from the reset seed. The
             per-episode randomisation of the town styles is ``camera.randomize_style``.

@@ -10,18 +10,18 @@ import numpy as np
 
 from town_gym.angles import wrap_angle
 from town_gym.config import EnvConfig, domain_label, make_config, map_town
-from town_gym.observations import make_observation
 from town_gym.road.collision import StructureIndex, boxes_overlap
 from town_gym.road.lane_monitor import LaneMonitor
 from town_gym.routes import MIN_START_S
 from town_gym.routes.reference_path import PathState, ReferencePath
-from town_gym.step_view import StepView
 from town_gym.task.metrics import EpisodeMetrics
 from town_gym.task.reward import RewardInputs, reward_terms, total
 from town_gym.task.termination import GOAL_RADIUS, OVERSHOOT_MARGIN, TerminationTracker
 from town_gym.vehicle.actions import _CONTROLS, N_ACTIONS, validate_action
 from town_gym.vehicle.dynamics import EgoState, initial_state
 from town_gym.vehicle.dynamics import step as dynamics_step
+from town_gym.views.observations import make_observation
+from town_gym.views.step_view import StepView
 
 KMH = 3.6  # (km/h) / (m/s)
 HEADING_NORMALISATION = "e_head = |wrap(yaw - path_heading)| / pi, in [0, 1]"
@@ -67,9 +67,9 @@ class TownDrivingEnv(gym.Env):
 
     ## Observation Space
 
-    Pluggable (``observation=`` argument, :mod:`town_gym.observations`): ``"camera"``, the
+    Pluggable (``observation=`` argument, :mod:`town_gym.views.observations`): ``"camera"``, the
     default (the paper's front RGB camera, ``Box(0, 255, (128, 128, 3), uint8)``, channel-last),
-    ``"birdview"`` (top-down), ``"dict"`` (camera and state) from :mod:`town_gym.camera.observation`,
+    ``"birdview"`` (top-down), ``"dict"`` (camera and state) from :mod:`town_gym.views.camera.observation`,
     and ``"state"``, a privileged ``Box(28,)`` float32 vector (it sees the reference path, which
     the paper's agents never do; use it for baselines and upper bounds only):
 
@@ -89,7 +89,7 @@ class TownDrivingEnv(gym.Env):
     | 27 | low-speed counter as a fraction of 10 s | - |
 
     With traffic or pedestrians on, 6 slots of 8 follow (``Box(76,)``): the nearest road users
-    (``town_gym.state_observation.NEIGHBOUR_FIELDS``, ``docs/traffic.md``).
+    (``town_gym.views.state_observation.NEIGHBOUR_FIELDS``, ``docs/traffic.md``).
 
     ## Rewards
 
@@ -403,13 +403,13 @@ class TownDrivingEnv(gym.Env):
 
     # ---- rendering -------------------------------------------------------------------------
     def render(self) -> Any:
-        """Render through :func:`town_gym.render.make_renderer`."""
+        """Render through :func:`town_gym.views.render.make_renderer`."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
         if self._renderer is None:
             # imported here: the renderer loads PIL and the camera kernels, which a state env never needs
-            from town_gym.render import make_renderer
+            from town_gym.views.render import make_renderer
 
             self._renderer = make_renderer(self)
         return self._renderer.render(self)

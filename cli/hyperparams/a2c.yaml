@@ -28,12 +28,12 @@ presets:
       camera: {width: 64, height: 64}
   cpu:
     torch_threads: 1
-    env: {observation: state}   # privileged state vector (see town_gym.observations)
+    env: {observation: state}   # privileged state vector (see town_gym.views.observations)
     steps: 100000
     val_episodes: 10
   debug:
     torch_threads: 1
-    env: {observation: state}   # privileged state vector (see town_gym.observations)
+    env: {observation: state}   # privileged state vector (see town_gym.views.observations)
     steps: 256
     eval_every: 128
     val_episodes: 2

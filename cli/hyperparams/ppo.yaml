@@ -32,7 +32,7 @@ presets:
     algo: {n_steps: 512, batch_size: 128, n_epochs: 5}
   cpu:                 # a CPU-sized run: about 10 minutes on 2 shared cores
     torch_threads: 1
-    env: {observation: state}   # privileged state vector (see town_gym.observations)
+    env: {observation: state}   # privileged state vector (see town_gym.views.observations)
     steps: 300000
     eval_every: 20000
     val_episodes: 20
@@ -40,7 +40,7 @@ presets:
     algo: {n_steps: 512, batch_size: 128, n_epochs: 5}
   debug:               # seconds: smoke tests
     torch_threads: 1
-    env: {observation: state}   # privileged state vector (see town_gym.observations)
+    env: {observation: state}   # privileged state vector (see town_gym.views.observations)
     steps: 256
     eval_every: 128
     val_episodes: 2

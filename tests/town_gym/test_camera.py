@@ -9,13 +9,13 @@ import pytest
 from highway_env.road.lane import StraightLane
 from highway_env.road.road import RoadNetwork
 
-from town_gym.camera import raster as raster_module
-from town_gym.camera.config import CameraConfig, make_camera_config
-from town_gym.camera.projection import ground_row, horizon_row, project_vehicle, project_world
-from town_gym.camera.raster import CLASS_INDEX, RasterParams, load_or_build_raster
-from town_gym.camera.renderer import BirdviewRenderer, CameraRenderer
-from town_gym.camera.style import STYLES, randomize_style, town_style
 from town_gym.road.town import TWO_LINE_MARKINGS, Ceiling, Marking, Structure, Surface, Town
+from town_gym.views.camera import raster as raster_module
+from town_gym.views.camera.config import CameraConfig, make_camera_config
+from town_gym.views.camera.projection import ground_row, horizon_row, project_vehicle, project_world
+from town_gym.views.camera.raster import CLASS_INDEX, RasterParams, load_or_build_raster
+from town_gym.views.camera.renderer import BirdviewRenderer, CameraRenderer
+from town_gym.views.camera.style import STYLES, randomize_style, town_style
 
 LANE = 3.5
 EGO_Y = -LANE / 2  # the ego drives east in the right-hand lane next to the centre line

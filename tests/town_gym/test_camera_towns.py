@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from town_gym.camera.observation import BirdviewObservation, CameraObservation, DictObservation
 from town_gym.config import make_config
-from town_gym.step_view import view_at_rest
 from town_gym.towns import TOWN_NAMES, get_town
+from town_gym.views.camera.observation import BirdviewObservation, CameraObservation, DictObservation
+from town_gym.views.step_view import view_at_rest
 
 
 @pytest.mark.parametrize("name", TOWN_NAMES)

@@ -86,7 +86,7 @@ def test_source_env_never_runs_a_held_out_town():
 
 
 def test_render_rgb_array_and_observation_registry():
-    from town_gym.observations import OBSERVATION_TYPES
+    from town_gym.views.observations import OBSERVATION_TYPES
 
     assert set(OBSERVATION_TYPES) >= {"state", "camera", "birdview", "dict"}
     env = gym.make("TownGym/Town05-v0", render_mode="rgb_array")

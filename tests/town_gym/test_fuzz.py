@@ -21,9 +21,9 @@ from hypothesis import strategies as st
 
 import town_gym  # noqa: F401  (registers the ids)
 from cli import protocol, registry
-from town_gym.camera.config import CameraConfig
 from town_gym.vehicle.actions import N_ACTIONS
 from town_gym.vehicle.dynamics import EgoParams
+from town_gym.views.camera.config import CameraConfig
 
 # The default run is short and derandomised (the same examples every time: no flaky CI); a longer
 # hunt: HYPOTHESIS_PROFILE=fuzz pytest tests/town_gym/test_fuzz.py

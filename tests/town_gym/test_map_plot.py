@@ -1,7 +1,7 @@
 import pytest
 
-from town_gym.map_plot import plot_town_map
 from town_gym.towns import get_town
+from town_gym.views.map_plot import plot_town_map
 
 
 @pytest.mark.parametrize("name", ["Town05"])

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from town_gym.env import TownDrivingEnv
-from town_gym.render import FRAME_HEIGHT, FRAME_WIDTH, EnvRenderer
+from town_gym.views.render import FRAME_HEIGHT, FRAME_WIDTH, EnvRenderer
 
 
 def test_rgb_array_frames_show_the_scene_and_metrics():

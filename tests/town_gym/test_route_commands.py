@@ -22,9 +22,9 @@ from town_gym.routes.commands import (
     classify_turn,
     route_junctions,
 )
-from town_gym.state_observation import STATE_FIELDS, StateObservation
 from town_gym.towns import TOWN_NAMES, get_town
 from town_gym.vehicle.follower import RouteFollower
+from town_gym.views.state_observation import STATE_FIELDS, StateObservation
 
 CASES = [(t, f"R{k}") for t in TOWN_NAMES for k in range(6)]
 N_CMD = len(COMMAND_FIELDS)
@@ -144,7 +144,7 @@ class _ImageObservation:
 
 
 def test_command_wraps_dict_and_image_observations():
-    from town_gym.step_view import view_at_rest
+    from town_gym.views.step_view import view_at_rest
 
     town = get_town("Town05")
     route = town.routes["R2"]

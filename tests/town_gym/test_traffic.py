@@ -11,10 +11,10 @@ import pytest
 from town_gym.env import TownDrivingEnv
 from town_gym.road.collision import boxes_overlap
 from town_gym.road_users.traffic import SPAWN_RADIUS, lane_pose
-from town_gym.state_observation import NEIGHBOUR_FIELDS, STATE_FIELDS
 from town_gym.towns import TOWN_NAMES, get_town
 from town_gym.vehicle.actions import control_to_index
 from town_gym.vehicle.follower import RouteFollower
+from town_gym.views.state_observation import NEIGHBOUR_FIELDS, STATE_FIELDS
 
 # The default env's state observations, rewards and episode ends over _default_run, recorded on
 # main (341e874) before traffic existed. A change here means the paper's protocol changed. (The

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 import town_gym  # noqa: F401  (registers the envs)
-from town_gym.camera.config import CameraConfig
-from town_gym.camera.observation import TownAssets, episode_style
-from town_gym.camera.renderer import BirdviewRenderer, CameraRenderer
-from town_gym.camera.shadows import shadow_mask
-from town_gym.camera.style import town_style
-from town_gym.camera.weather import WEATHERS
 from town_gym.config import make_config
 from town_gym.towns import TOWN_NAMES, get_town
+from town_gym.views.camera.config import CameraConfig
+from town_gym.views.camera.observation import TownAssets, episode_style
+from town_gym.views.camera.renderer import BirdviewRenderer, CameraRenderer
+from town_gym.views.camera.shadows import shadow_mask
+from town_gym.views.camera.style import town_style
+from town_gym.views.camera.weather import WEATHERS
 
 # ClearNoon frames of the code before the weather presets (commit 720c245's renderer, rendered on
 # the development machine and checked there against its SHA-256 digests): every town at six route

@@ -44,9 +44,9 @@ from town_gym.angles import wrap_angle
 if TYPE_CHECKING:  # pragma: no cover
     import gymnasium as gym
 
-    from town_gym.observations import Observation
     from town_gym.road.town import Route, Town
-    from town_gym.step_view import StepView
+    from town_gym.views.observations import Observation
+    from town_gym.views.step_view import StepView
 
 COMMANDS: tuple[str, ...] = ("follow_lane", "left", "right", "straight")
 """Command names, in the order of the observation's one-hot entries."""

@@ -1,10 +1,10 @@
 """A picture grid of the camera in every weather preset (the images in ``docs/weather.md``).
 
-    python -m town_gym.camera.gallery docs/images/weather_presets.png
-    python -m town_gym.camera.gallery docs/images/weather_randomised.png --randomised
+    python -m town_gym.views.camera.gallery docs/images/weather_presets.png
+    python -m town_gym.views.camera.gallery docs/images/weather_randomised.png --randomised
 
 Rows are town views (a town, a route and a point along it), columns the presets of
-:data:`town_gym.camera.weather.WEATHERS` (``--randomised``: six randomised styles of ClearNoon,
+:data:`town_gym.views.camera.weather.WEATHERS` (``--randomised``: six randomised styles of ClearNoon,
 seeds 0-5). Each tile is the agent's camera at 256 x 192 with 2 x 2 rays per pixel, a car 14 m
 ahead, and the tile's name drawn in its corner.
 """
@@ -17,11 +17,11 @@ from dataclasses import replace
 import numpy as np
 from PIL import Image, ImageDraw
 
-from town_gym.camera.config import CameraConfig
-from town_gym.camera.observation import TownAssets, episode_style
-from town_gym.camera.renderer import CameraRenderer
-from town_gym.camera.weather import WEATHERS
 from town_gym.towns import get_town
+from town_gym.views.camera.config import CameraConfig
+from town_gym.views.camera.observation import TownAssets, episode_style
+from town_gym.views.camera.renderer import CameraRenderer
+from town_gym.views.camera.weather import WEATHERS
 
 VIEWS = (("Town03", "R0", 0.3), ("Town05", "R2", 0.2), ("Town04", "R1", 0.5), ("Town06", "R3", 0.35))
 """(town, route, fraction of the route's length) of each row."""

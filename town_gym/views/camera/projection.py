@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from town_gym.camera.config import CameraConfig
+from town_gym.views.camera.config import CameraConfig
 
 
 def camera_axes(cfg: CameraConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -3,7 +3,7 @@
 Nothing is redrawn from the town's polygons per frame:
 
 * **Ground.** Every (sub)pixel ray's ground intersection is fixed in the camera frame (the ground
-  is flat), so it is computed once (:func:`town_gym.camera.projection.ground_lookup`), moved by the
+  is flat), so it is computed once (:func:`town_gym.views.camera.projection.ground_lookup`), moved by the
   ego pose and gathered from the raster with two taps along the major axis of the pixel's ground
   footprint, each from the mip level of half that axis (a two-tap anisotropic filter), so thin and
   distant markings fade instead of breaking up or shimmering, without blurring across the view.
@@ -26,11 +26,12 @@ from typing import Any
 import numba
 import numpy as np
 
-from town_gym.camera.config import CameraConfig
-from town_gym.camera.projection import footprint_axes, pixel_rays
-from town_gym.camera.raster import TownRaster
-from town_gym.camera.style import Style
-from town_gym.camera.weather import (
+from town_gym.road.town import ccw
+from town_gym.views.camera.config import CameraConfig
+from town_gym.views.camera.projection import footprint_axes, pixel_rays
+from town_gym.views.camera.raster import TownRaster
+from town_gym.views.camera.style import Style
+from town_gym.views.camera.weather import (
     FX_FOG,
     FX_NIGHT,
     FX_SHADOW,
@@ -41,7 +42,6 @@ from town_gym.camera.weather import (
     Weather,
     kernel_effects,
 )
-from town_gym.road.town import ccw
 
 _GROUND, _SKY, _WALL, _TOP, _CEIL = 0, 1, 2, 3, 4
 _GRID_CELL = 16.0  # m
@@ -806,9 +806,9 @@ class CameraRenderer:
 
     Args:
         town: the town (structures and ceilings are read here).
-        raster: the town's raster (:func:`town_gym.camera.raster.load_or_build_raster`).
+        raster: the town's raster (:func:`town_gym.views.camera.raster.load_or_build_raster`).
         cfg: camera config.
-        style: visual style (under a weather: :func:`town_gym.camera.weather.apply_weather` of it).
+        style: visual style (under a weather: :func:`town_gym.views.camera.weather.apply_weather` of it).
         scene: the town's packed structure geometry, if already built (it is shared between styles).
         weather: the weather whose kernel effects (fog, shadows, wet reflections, headlights) are
             drawn; default ``clear_noon`` (none).

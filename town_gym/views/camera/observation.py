@@ -1,8 +1,8 @@
 """Image observations: ``camera`` (the paper's front RGB camera), ``birdview`` and ``dict``.
 
 Each is built by a factory that takes the :class:`town_gym.config.EnvConfig` (see
-``town_gym/observations.py``) and follows its ``Observation`` protocol (it reads a
-:class:`town_gym.step_view.StepView`). The town raster is loaded
+``town_gym/views/observations.py``) and follows its ``Observation`` protocol (it reads a
+:class:`town_gym.views.step_view.StepView`). The town raster is loaded
 from the disk cache (built on first use) when an episode starts in a town not seen before; the
 renderers are then pure functions of the pose.
 
@@ -22,26 +22,26 @@ from typing import TYPE_CHECKING, Any
 import gymnasium as gym
 import numpy as np
 
-from town_gym.camera.config import CameraConfig
-from town_gym.camera.raster import RasterParams, TownRaster, load_or_build_raster
-from town_gym.camera.renderer import (
+from town_gym.views.camera.config import CameraConfig
+from town_gym.views.camera.raster import RasterParams, TownRaster, load_or_build_raster
+from town_gym.views.camera.renderer import (
     BOX_COLUMNS,
     VEHICLE_HEIGHT,
     BirdviewRenderer,
     CameraRenderer,
     SceneGeometry,
 )
-from town_gym.camera.style import Style, randomize_style, town_style
-from town_gym.camera.weather import RANDOM_WEATHER, WEATHERS, Weather, apply_weather, get_weather
-from town_gym.state_observation import StateObservation
+from town_gym.views.camera.style import Style, randomize_style, town_style
+from town_gym.views.camera.weather import RANDOM_WEATHER, WEATHERS, Weather, apply_weather, get_weather
+from town_gym.views.state_observation import StateObservation
 
 if TYPE_CHECKING:  # pragma: no cover
     from town_gym.config import EnvConfig
-    from town_gym.step_view import StepView
+    from town_gym.views.step_view import StepView
 
 
 def vehicle_array(vehicles: Any) -> np.ndarray:
-    """Road users as the renderers' ``(N, 7)`` box array (:data:`town_gym.camera.renderer.BOX_COLUMNS`).
+    """Road users as the renderers' ``(N, 7)`` box array (:data:`town_gym.views.camera.renderer.BOX_COLUMNS`).
 
     Each object needs ``x``, ``y`` (m), ``yaw`` (rad), ``length`` and ``width`` (m), as an
     ``EgoState``; an optional ``height`` (m, default ``VEHICLE_HEIGHT``) and ``color`` (``0xRRGGBB``
@@ -112,7 +112,7 @@ class CameraObservation:
 
     Mounted ``cfg.x`` m ahead of the car's centre and ``cfg.z`` m high, pitched ``cfg.pitch_deg``,
     ``cfg.hfov_deg`` horizontal field of view (defaults: the paper's 1.5 m, 1.6 m, -5 deg, 110 deg,
-    128 x 128). See :mod:`town_gym.camera.renderer` for what it shows. ``config.weather`` picks
+    128 x 128). See :mod:`town_gym.views.camera.renderer` for what it shows. ``config.weather`` picks
     the weather (``docs/weather.md``); ``weather`` holds the current episode's.
 
     Args:

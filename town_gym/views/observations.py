@@ -7,7 +7,7 @@ An observation type implements the protocol of ``docs/architecture.md``::
         def reset(self, view: StepView, rng: np.random.Generator) -> None: ...  # new episode
         def observe(self, view: StepView) -> Any: ...                            # a new object
 
-It reads the step through a frozen :class:`town_gym.step_view.StepView` that the environment
+It reads the step through a frozen :class:`town_gym.views.step_view.StepView` that the environment
 builds once per step, never the environment itself.
 
 and is built by a factory ``factory(config: EnvConfig) -> Observation``. :data:`OBSERVATION_TYPES`
@@ -20,7 +20,7 @@ command and the distance to it (:class:`town_gym.routes.commands.CommandObservat
 ``"command"`` key in dict observations, five more entries at the end of the ``state`` vector,
 and ``Dict(camera=..., command=...)`` around an image).
 
-The ``"state"`` observation (:mod:`town_gym.state_observation`) is **privileged**: it reads the
+The ``"state"`` observation (:mod:`town_gym.views.state_observation`) is **privileged**: it reads the
 internal reference path, which the paper's agents never see; they use the camera.
 """
 
@@ -36,7 +36,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
 
     from town_gym.config import EnvConfig
-    from town_gym.step_view import StepView
+    from town_gym.views.step_view import StepView
 
 
 class Observation(Protocol):
@@ -61,10 +61,10 @@ class Observation(Protocol):
 
 
 OBSERVATION_TYPES: Mapping[str, str] = MappingProxyType({
-    "state": "town_gym.state_observation:StateObservation",
-    "camera": "town_gym.camera.observation:CameraObservation",
-    "birdview": "town_gym.camera.observation:BirdviewObservation",
-    "dict": "town_gym.camera.observation:DictObservation",
+    "state": "town_gym.views.state_observation:StateObservation",
+    "camera": "town_gym.views.camera.observation:CameraObservation",
+    "birdview": "town_gym.views.camera.observation:BirdviewObservation",
+    "dict": "town_gym.views.camera.observation:DictObservation",
 })
 """Observation name -> ``"module:factory"``. A factory takes the :class:`EnvConfig`."""
 

@@ -54,7 +54,7 @@ def shadow_mask(town: Any, scene: Any, sun_azimuth_deg: float, sun_elevation_deg
 
     Args:
         town: the town (reads ``name`` and ``bounds``).
-        scene: its packed prisms (``town_gym.camera.renderer.SceneGeometry``).
+        scene: its packed prisms (``town_gym.views.camera.renderer.SceneGeometry``).
         sun_azimuth_deg: sun direction, degrees CCW from east.
         sun_elevation_deg: sun elevation, degrees (clamped to at least ``MIN_ELEVATION_DEG``).
         resolution: mask texel size, m.

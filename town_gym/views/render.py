@@ -13,7 +13,7 @@ window (pygame is imported only then).
 ego green, vehicles in the style's colours, pedestrians as small squares): ``docs/images`` shows
 traffic with it.
 
-The town map PNGs with the labelled routes are made by :mod:`town_gym.map_plot`.
+The town map PNGs with the labelled routes are made by :mod:`town_gym.views.map_plot`.
 """
 
 from __future__ import annotations
@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from town_gym.camera.observation import TownAssets, episode_style, vehicle_array
-from town_gym.camera.renderer import BirdviewRenderer, CameraRenderer
-from town_gym.camera.weather import RANDOM_WEATHER, WEATHERS, get_weather
+from town_gym.views.camera.observation import TownAssets, episode_style, vehicle_array
+from town_gym.views.camera.renderer import BirdviewRenderer, CameraRenderer
+from town_gym.views.camera.weather import RANDOM_WEATHER, WEATHERS, get_weather
 
 FRAME_WIDTH, FRAME_HEIGHT = 640, 360
 _CHASE = (448, 336)  # width, height of the chase view

@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from town_gym.camera.raster import CLASS_INDEX, GROUND_CLASSES, SHADE_BIT
+from town_gym.views.camera.raster import CLASS_INDEX, GROUND_CLASSES, SHADE_BIT
 
 RGB = tuple[int, int, int]
 

@@ -2,7 +2,8 @@
 
 It reads the internal reference path (route-relative pose, the path's shape ahead, the distance to
 the goal), which the paper's agents never see. It is meant for privileged baselines, the route
-follower's checks and fast tests; the paper's agents use the camera (:mod:`town_gym.camera.observation`).
+follower's checks and fast tests; the paper's agents use the camera
+(:mod:`town_gym.views.camera.observation`).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from town_gym.task.termination import low_speed_steps
 
 if TYPE_CHECKING:  # pragma: no cover
     from town_gym.config import EnvConfig
-    from town_gym.step_view import StepView
+    from town_gym.views.step_view import StepView
 
 
 PREVIEW_DISTANCES: tuple[float, ...] = (5.0, 10.0, 20.0, 40.0)

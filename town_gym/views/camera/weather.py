@@ -1,6 +1,6 @@
 """Weather and lighting presets of the camera: the paper's ClearNoon and five shifts beside it.
 
-A :class:`Weather` changes a town's :class:`town_gym.camera.style.Style` (sky, sun, light colour,
+A :class:`Weather` changes a town's :class:`town_gym.views.camera.style.Style` (sky, sun, light colour,
 asphalt tone: :func:`apply_weather`) and switches on effects inside the camera kernel (exponential
 fog, ground shadows of the structures, wet-road reflections, headlights). ``clear_noon`` changes
 nothing: its frames are bit-identical to the renderer without a weather. What each preset does and
@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from town_gym.camera.raster import CLASS_INDEX, SHADE_BIT
-from town_gym.camera.shadows import shadow_mask
-from town_gym.camera.style import RGB, Style
+from town_gym.views.camera.raster import CLASS_INDEX, SHADE_BIT
+from town_gym.views.camera.shadows import shadow_mask
+from town_gym.views.camera.style import RGB, Style
 
 ROAD_LIKE = ("road", "shoulder", "parking", "bridge")
 """Ground classes that darken and reflect when wet (asphalt and concrete decks)."""
@@ -178,7 +178,7 @@ def apply_weather(style: Style, weather: Weather) -> Style:
     """The style under ``weather``: light colour, sun, sky, haze and asphalt tone.
 
     The kernel effects (fog, shadows, reflections, headlights) are read from the weather itself by
-    :class:`town_gym.camera.renderer.CameraRenderer`. ``clear_noon`` returns ``style`` itself.
+    :class:`town_gym.views.camera.renderer.CameraRenderer`. ``clear_noon`` returns ``style`` itself.
     """
     if weather == WEATHERS["clear_noon"]:
         return style

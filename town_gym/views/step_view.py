@@ -1,6 +1,6 @@
 """What an observation may read of one control step: a frozen view the environment builds per step.
 
-Observation types (:mod:`town_gym.observations`) get a :class:`StepView`, never the environment,
+Observation types (:mod:`town_gym.views.observations`) get a :class:`StepView`, never the environment,
 so they cannot reach into its internals and tests can build one without an env.
 """
 
