@@ -10,7 +10,8 @@ import pytest
 
 from town_gym.env import TownDrivingEnv
 from town_gym.road.collision import boxes_overlap
-from town_gym.road_users.traffic import SPAWN_RADIUS, lane_pose
+from town_gym.road_users.lane_graph import lane_pose
+from town_gym.road_users.traffic import SPAWN_RADIUS
 from town_gym.towns import TOWN_NAMES, get_town
 from town_gym.vehicle.actions import control_to_index
 from town_gym.vehicle.follower import RouteFollower
@@ -73,7 +74,7 @@ def test_bad_density_is_a_clear_error(bad):
 
 def test_lane_pose_matches_highway_env():
     town = get_town("Town03")
-    from town_gym.road_users.traffic import TownRoads
+    from town_gym.road_users.lane_graph import TownRoads
 
     roads = TownRoads(town)
     for lid in town.lane_ids[::7]:
@@ -90,7 +91,7 @@ def test_lane_pose_matches_highway_env():
 def test_the_junction_cell_map_covers_every_junction_lane(town):
     """The ego's front is looked up on the lanes only in marked cells: wherever the lane index finds
     a junction lane (on and just beyond each junction lane's edges), the cell must be marked."""
-    from town_gym.road_users.traffic import JUNCTION_CELL, TownRoads, _cell_key
+    from town_gym.road_users.lane_graph import JUNCTION_CELL, TownRoads, cell_key
 
     t = get_town(town)
     roads = TownRoads(t)
@@ -104,14 +105,15 @@ def test_the_junction_cell_map_covers_every_junction_lane(town):
             x, y, _ = lane_pose(roads.geom[lid], s, lat)
             if any(m in roads.junction for m in t.lanes_at(x, y)):
                 hits += 1
-                key = _cell_key(math.floor(x / JUNCTION_CELL), math.floor(y / JUNCTION_CELL))
+                key = cell_key(math.floor(x / JUNCTION_CELL), math.floor(y / JUNCTION_CELL))
                 assert key in roads.junction_cells, (lid, s, lat)
     assert hits > 1000
 
 
 def test_traffic_follows_idm_exactly_behind_a_leader():
     """A vehicle told to stop (desired speed 0) behind a slower one accelerates by IDM to the bit."""
-    from town_gym.road_users.traffic import JAM_GAP, MAX_DECEL, VEHICLE_LENGTH, idm_acceleration
+    from town_gym.road_users.traffic import MAX_DECEL, VEHICLE_LENGTH
+    from town_gym.vehicle.behavior import JAM_GAP, idm_acceleration
 
     town, route, s0 = _straight_start()
     env = TownDrivingEnv(towns=(town,), observation="state", traffic_density=0.01)
@@ -272,7 +274,7 @@ def test_pedestrians_walk_and_cross():
 
 
 def test_overpass_lanes_are_on_other_levels():
-    from town_gym.road_users.traffic import TownRoads
+    from town_gym.road_users.lane_graph import TownRoads
 
     roads = TownRoads(get_town("Town04"))
     assert roads.other_level  # the figure-8's overpass

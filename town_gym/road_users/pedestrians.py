@@ -33,10 +33,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from town_gym.road.collision import point_in_polygon
-from town_gym.road_users.traffic import RoadUser, SampleGrid, lane_pose
+from town_gym.road_users.lane_graph import RoadUser, SampleGrid, lane_pose
 
 if TYPE_CHECKING:  # pragma: no cover
-    from town_gym.road_users.traffic import TownRoads, Traffic
+    from collections.abc import Sequence
+
+    from town_gym.road_users.lane_graph import Occupancy, TownRoads
     from town_gym.vehicle.dynamics import EgoState
 
 WALK_SPEED = 1.3
@@ -150,7 +152,7 @@ class Sidewalks:
 
 
 class Crowd:
-    """The walkers of one env (driven by :class:`town_gym.road_users.traffic.Traffic`).
+    """The walkers of one env (stepped by :class:`town_gym.road_users.traffic.Traffic`).
 
     Args:
         density: walkers per km of walking line near the ego.
@@ -201,8 +203,17 @@ class Crowd:
                 out.extend(self.walks.crossings[w.line])
         return out
 
-    def step(self, traffic: Traffic, ego: EgoState, dt: float) -> None:
-        """Move every walker by ``dt`` s."""
+    def step(self, vehicles: Sequence[RoadUser], occupancy: Occupancy, ego: EgoState, dt: float) -> None:
+        """Move every walker by ``dt`` s.
+
+        Args:
+            vehicles: the traffic's vehicles (a crossing walker keeps its distance to them).
+            occupancy: what stands on each lane (:data:`town_gym.road_users.lane_graph.Occupancy`,
+                the traffic's table of this step): a waiting walker steps out when nothing on the
+                lanes it crosses would have to brake hard for it.
+            ego: the ego's state.
+            dt: the step, s.
+        """
         self._t += 1
         walks = self.walks
         for w in self.walkers:
@@ -223,7 +234,7 @@ class Crowd:
                     w.s, w.dir = 1.0, 1.0
             elif w.mode == "wait":
                 w.wait += dt
-                if self._clear(traffic, ego, w.line):
+                if self._clear(occupancy, ego, w.line):
                     w.mode = "cross"
                 elif w.wait > MAX_WAIT:
                     w.mode, w.dir = "walk", -1.0
@@ -233,7 +244,7 @@ class Crowd:
                     w.lat, w.mode, w.dir = w.target, "walk", -1.0
                 else:
                     lat = w.lat + math.copysign(step, w.target - w.lat)
-                    if self._free(traffic, ego, w, lid, lat):
+                    if self._free(vehicles, ego, w, lid, lat):
                         w.lat, w.wait = lat, 0.0
                     else:  # something stands on the crosswalk: wait, and after a while go back
                         w.wait += dt
@@ -245,10 +256,10 @@ class Crowd:
                             or math.hypot(w.x - ego.x, w.y - ego.y) <= DESPAWN_RADIUS]
             self._spawn(ego, SPAWN_INNER)
 
-    def _free(self, traffic: Traffic, ego: EgoState, w: Walker, lid, lat: float) -> bool:
+    def _free(self, vehicles: Sequence[RoadUser], ego: EgoState, w: Walker, lid, lat: float) -> bool:
         """Whether a walker at ``lat`` on its crosswalk keeps ``WALKER_GAP`` from the ego and the vehicles."""
         x, y, _ = lane_pose(self.roads.geom[lid], w.s, lat)
-        for u in (ego, *traffic.vehicles):
+        for u in (ego, *vehicles):
             dx, dy = x - u.x, y - u.y
             if abs(dx) > 6.0 or abs(dy) > 6.0:
                 continue
@@ -268,10 +279,9 @@ class Crowd:
         else:
             w.yaw, w.speed = (h if w.dir > 0 else h + math.pi), (0.0 if w.mode == "wait" else w.v)
 
-    def _clear(self, traffic: Traffic, ego: EgoState, line: int) -> bool:
+    def _clear(self, occ: Occupancy, ego: EgoState, line: int) -> bool:
         """Whether nothing would have to brake hard for a walker stepping onto this crosswalk."""
         roads = self.roads
-        occ = traffic._occ  # keyed by lane record
         recs = roads.rec
         for lid, s_c in self.walks.crossings[line]:
             for lane, offset in ((lid, 0.0), *((p, roads.length[p]) for p in roads.pred[lid])):

@@ -30,7 +30,7 @@ curves a car can drive at walking-to-town speeds is followed.
   nearest road user in the corridor ahead (within ``corridor_margin`` of the car's half width
   plus its own of the reference path over the next ``look_ahead`` metres, at its present
   position or where it will be ``predict_time`` seconds on) is a leader; the speed target is
-  then capped by the same IDM law the traffic drives by (:func:`town_gym.road_users.traffic.idm_acceleration`,
+  then capped by the same IDM law the traffic drives by (:func:`town_gym.vehicle.behavior.idm_acceleration`,
   reached in ``idm_horizon`` seconds), with a full brake when the gap closes to
   ``emergency_gap``. Before the route enters a junction the follower stops at the line until the
   junction's first-come-first-served rule grants the ego its turn
@@ -59,8 +59,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from town_gym.angles import wrap_angle
-from town_gym.road_users.traffic import STOP_MARGIN, idm_acceleration
 from town_gym.vehicle.actions import STEER_BINS, control_to_index, index_to_control
+from town_gym.vehicle.behavior import STOP_MARGIN, idm_acceleration
 from town_gym.vehicle.dynamics import (
     drive_force,
     longitudinal_acceleration,
