@@ -17,13 +17,13 @@ from town_gym.routes.commands import (
     RIGHT,
     STRAIGHT,
     STRAIGHT_MAX_DEG,
-    CommandObservation,
     RouteCommands,
     classify_turn,
     route_junctions,
 )
 from town_gym.towns import TOWN_NAMES, get_town
 from town_gym.vehicle.follower import RouteFollower
+from town_gym.views.command_observation import CommandObservation
 from town_gym.views.state_observation import STATE_FIELDS, StateObservation
 
 CASES = [(t, f"R{k}") for t in TOWN_NAMES for k in range(6)]

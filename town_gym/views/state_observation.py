@@ -9,7 +9,7 @@ follower's checks and fast tests; the paper's agents use the camera
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -17,8 +17,26 @@ import numpy as np
 from town_gym.task.termination import low_speed_steps
 
 if TYPE_CHECKING:  # pragma: no cover
-    from town_gym.config import EnvConfig
     from town_gym.views.step_view import StepView
+
+
+class StateSettings(Protocol):
+    """What the ``state`` observation reads of the env's config (an ``EnvConfig``)."""
+
+    @property
+    def dt(self) -> float:
+        """The step, s (the low-speed window's length in steps)."""
+        ...
+
+    @property
+    def traffic_density(self) -> float:
+        """Vehicles per km of lane (above 0: the neighbour fields are added)."""
+        ...
+
+    @property
+    def pedestrians(self) -> float:
+        """Walkers per km of sidewalk (above 0: the neighbour fields are added)."""
+        ...
 
 
 PREVIEW_DISTANCES: tuple[float, ...] = (5.0, 10.0, 20.0, 40.0)
@@ -97,7 +115,7 @@ class StateObservation:
     With traffic or pedestrians on, :data:`NEIGHBOUR_FIELDS` follow (28 + 6 x 8 = 76 entries).
     """
 
-    def __init__(self, config: EnvConfig) -> None:
+    def __init__(self, config: StateSettings) -> None:
         self.neighbours = config.traffic_density > 0.0 or config.pedestrians > 0.0
         self.fields = STATE_FIELDS + (NEIGHBOUR_FIELDS if self.neighbours else ())
         self._low = np.array([f[1] for f in self.fields], dtype=np.float32)

@@ -1,7 +1,8 @@
 """Image observations: ``camera`` (the paper's front RGB camera), ``birdview`` and ``dict``.
 
-Each is built by a factory that takes the :class:`town_gym.config.EnvConfig` (see
-``town_gym/views/observations.py``) and follows its ``Observation`` protocol (it reads a
+Each is built by a factory that takes the env's ``EnvConfig`` (see
+``town_gym/views/observations.py``; it reads the fields :class:`CameraSettings` names, ``dict`` also
+the state's) and follows the ``Observation`` protocol (it reads a
 :class:`town_gym.views.step_view.StepView`). The town raster is loaded
 from the disk cache (built on first use) when an episode starts in a town not seen before; the
 renderers are then pure functions of the pose.
@@ -17,7 +18,7 @@ dict        ``Dict(camera=..., state=...)``                                     
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -33,11 +34,28 @@ from town_gym.views.camera.renderer import (
 )
 from town_gym.views.camera.style import Style, randomize_style, town_style
 from town_gym.views.camera.weather import RANDOM_WEATHER, WEATHERS, Weather, apply_weather, get_weather
-from town_gym.views.state_observation import StateObservation
+from town_gym.views.state_observation import StateObservation, StateSettings
 
 if TYPE_CHECKING:  # pragma: no cover
-    from town_gym.config import EnvConfig
     from town_gym.views.step_view import StepView
+
+
+class CameraSettings(Protocol):
+    """What the image observations read of the env's config (an ``EnvConfig``)."""
+
+    @property
+    def camera(self) -> CameraConfig:
+        """The camera's settings."""
+        ...
+
+    @property
+    def weather(self) -> str:
+        """A weather preset's name, or ``"random"`` (drawn per episode)."""
+        ...
+
+
+class DictSettings(CameraSettings, StateSettings, Protocol):
+    """What the ``dict`` observation reads: the camera's fields and the state's."""
 
 
 def vehicle_array(vehicles: Any) -> np.ndarray:
@@ -119,7 +137,7 @@ class CameraObservation:
         config: the environment's config (reads ``config.camera`` and ``config.weather``).
     """
 
-    def __init__(self, config: EnvConfig) -> None:
+    def __init__(self, config: CameraSettings) -> None:
         self.cfg: CameraConfig = config.camera
         self._random_weather = config.weather == RANDOM_WEATHER
         fixed = "clear_noon" if self._random_weather else config.weather
@@ -175,7 +193,7 @@ class BirdviewObservation:
         config: the environment's config (reads ``config.camera``).
     """
 
-    def __init__(self, config: EnvConfig) -> None:
+    def __init__(self, config: CameraSettings) -> None:
         self.cfg: CameraConfig = config.camera
         self._space = gym.spaces.Box(
             0, 255, (self.cfg.birdview_height, self.cfg.birdview_width, 3), dtype=np.uint8
@@ -211,7 +229,7 @@ class DictObservation:
         config: the environment's config.
     """
 
-    def __init__(self, config: EnvConfig) -> None:
+    def __init__(self, config: DictSettings) -> None:
         self.camera = CameraObservation(config)
         self.state = StateObservation(config)
         self._space = gym.spaces.Dict({"camera": self.camera.space(), "state": self.state.space()})
