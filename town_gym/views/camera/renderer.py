@@ -133,76 +133,45 @@ def _box_color(boxes, k, box_cols):  # pragma: no cover - compiled
 
 @numba.njit(cache=True, fastmath=True, error_model="numpy")
 def _render_camera(
-    out,
-    ss,
-    rays,
-    sky,
-    col_lo,
-    col_hi,
-    cam_x,
-    cam_y,
-    cam_z,
-    yaw,
-    max_dist,
-    haze_d,
-    haze_col,
-    rdata,
-    rx0,
-    ry0,
-    rinv,
-    rw,
-    rh,
-    roff,
-    pal,
-    edges,
-    e_struct,
-    e_along,
-    e_light,
-    s_height,
-    s_bottom,
-    s_color,
-    s_windows,
-    s_vstart,
-    s_vcount,
-    verts,
-    top_light,
-    win_col,
-    floor_h,
-    win_pitch,
-    grid_x0,
-    grid_y0,
-    grid_cell,
-    grid_nx,
-    grid_ny,
-    grid_start,
-    grid_edges,
-    c_vstart,
-    c_vcount,
-    c_verts,
-    c_h,
-    c_bbox,
-    ceil_col,
-    veh,
-    veh_cols,
-    fx_on,
-    fog_k,
-    night_col,
-    head_col,
-    head_d0,
-    rayfx,
-    wet_cls,
-    sh_data,
-    sh_x0,
-    sh_y0,
-    sh_inv,
-    sh_k,
-    lit_win,
-    lit_col,
-    tex_amp,
-    tex_inv,
-    tex_fade,
-    ray_len,
+    out, pose, boxes, view, ground, structures, grid, ceilings, weather
 ):  # pragma: no cover - compiled
+    """Render one frame into ``out`` (``(H, W, 3)`` uint8); returns the number of edges in view.
+
+    The arguments are plain tuples grouped by concept (numba types a tuple in its C dispatcher;
+    a named tuple goes through Python and costs 20 us more per call). ``pose`` and ``boxes``
+    change per frame; the others are built once per renderer (:class:`CameraRenderer`).
+
+    Args:
+        out: the frame to write.
+        pose: ``cam_x, cam_y, cam_z, yaw``: the camera's world position (m) and heading (rad).
+        boxes: ``veh, veh_cols``: rows of :data:`BOX_COLUMNS` and the style's vehicle colours.
+        view: ``ss, rays, col_lo, col_hi, ray_len, max_dist``: the (sub)pixel rays of the camera
+            (supersampling, the packed per-ray record, the smallest and largest left/forward slope
+            of each column, the ray's length per horizontal metre, the draw distance in m).
+        ground: ``rdata, rx0, ry0, rinv, rw, rh, roff, pal``: the town raster (data, origin in m,
+            1 / texel size of each level, level sizes and offsets) and the palette of its classes.
+        structures: ``edges, e_struct, e_along, e_light, s_height, s_bottom, s_color, s_windows,
+            s_vstart, s_vcount, verts, top_light, win_col, floor_h, win_pitch``: the prisms'
+            edges (:class:`SceneGeometry`) with their colours and window pattern under the style.
+        grid: ``grid_x0, grid_y0, grid_cell, grid_nx, grid_ny, grid_start, grid_edges``: the
+            uniform grid of structure edges.
+        ceilings: ``c_vstart, c_vcount, c_verts, c_h, c_bbox, ceil_col``: the ceiling polygons,
+            heights, bounding boxes and colour.
+        weather: ``fx_on, sky, haze_d, haze_col, fog_k, night_col, head_col, head_d0, rayfx,
+            wet_cls, sh_data, sh_x0, sh_y0, sh_inv, sh_k, lit_win, lit_col, tex_amp, tex_inv,
+            tex_fade``: the effects of the weather (:class:`town_gym.views.camera.weather.KernelEffects`),
+            the sky and haze colours and the shadow mask.
+    """
+    cam_x, cam_y, cam_z, yaw = pose
+    veh, veh_cols = boxes
+    ss, rays, col_lo, col_hi, ray_len, max_dist = view
+    rdata, rx0, ry0, rinv, rw, rh, roff, pal = ground
+    (edges, e_struct, e_along, e_light, s_height, s_bottom, s_color, s_windows, s_vstart, s_vcount, verts,
+     top_light, win_col, floor_h, win_pitch) = structures
+    grid_x0, grid_y0, grid_cell, grid_nx, grid_ny, grid_start, grid_edges = grid
+    c_vstart, c_vcount, c_verts, c_h, c_bbox, ceil_col = ceilings
+    (fx_on, sky, haze_d, haze_col, fog_k, night_col, head_col, head_d0, rayfx, wet_cls, sh_data, sh_x0, sh_y0,
+     sh_inv, sh_k, lit_win, lit_col, tex_amp, tex_inv, tex_fade) = weather
     hs, ws = rays.shape[0], rays.shape[1]
     cy, sy = math.cos(yaw), math.sin(yaw)
     n_edges = edges.shape[0]
@@ -865,12 +834,6 @@ class CameraRenderer:
         self.fx = fx
         self.hazeg = fx.ground_haze
         self.sky = fx.sky
-        if fx.shadow is not None:
-            m = fx.shadow
-            self._shadow = (m.data, m.x0, m.y0, 1.0 / m.resolution, fx.shadow_strength)
-        else:
-            self._shadow = (np.zeros((1, 1), dtype=np.uint8), 0.0, 0.0, 1.0, 0.0)
-        self.lit_col = np.asarray(LIT_WINDOW_COLOR, dtype=np.float32)
         # one packed float32 record per (sub)pixel keeps the per-frame memory traffic low
         self.rays = np.ascontiguousarray(
             np.stack(
@@ -891,17 +854,39 @@ class CameraRenderer:
         )
         # length of the ray per metre of horizontal distance, from the slope the kernel reads
         s32 = self.rays[..., 2].astype(np.float64)
-        self.ray_len = np.ascontiguousarray(np.sqrt(1.0 + s32 * s32))
+        ray_len = np.ascontiguousarray(np.sqrt(1.0 + s32 * s32))
         m = self.hl / self.hf
-        self.col_lo = np.ascontiguousarray(m.min(axis=0))
-        self.col_hi = np.ascontiguousarray(m.max(axis=0))
-        # float64: the kernel blends in float64, so the float32 palette's values convert exactly, once
-        self.pal = style.palette().astype(np.float64)
-        self.haze_col = np.asarray(style.haze_color, dtype=np.float32)
-        self.win_col = np.asarray(style.window_color, dtype=np.float32)
-        self.ceil_col = np.asarray(style.ceiling_color, dtype=np.float32)
+        col_lo = np.ascontiguousarray(m.min(axis=0))
+        col_hi = np.ascontiguousarray(m.max(axis=0))
         self.veh_cols = np.asarray(style.vehicle_colors, dtype=np.float32).reshape(-1, 3)
-        self.top_light = float(style.top_light())
+        # the kernel's arguments but the pose and the boxes, grouped as its docstring lists them
+        self._view = (n, self.rays, col_lo, col_hi, ray_len, cfg.max_distance)
+        r, sc = raster, self.scene
+        # float64: the kernel blends in float64, so the float32 palette's values convert exactly, once
+        pal = style.palette().astype(np.float64)
+        self._ground = (r.data, r.x0, r.y0, self.rinv, r.widths, r.heights, r.offsets, pal)
+        self._structures = (
+            sc.edges, sc.e_struct, sc.e_along, self.e_light, sc.s_height, sc.s_bottom, self.s_color,
+            sc.s_windows, sc.s_vstart, sc.s_vcount, sc.verts, float(style.top_light()),
+            np.asarray(style.window_color, dtype=np.float32), style.floor_height, style.window_spacing,
+        )
+        self._grid = (
+            sc.grid_x0, sc.grid_y0, _GRID_CELL, sc.grid_nx, sc.grid_ny, sc.grid_start, sc.grid_edges
+        )
+        self._ceilings = (
+            sc.c_vstart, sc.c_vcount, sc.c_verts, sc.c_h, sc.c_bbox,
+            np.asarray(style.ceiling_color, dtype=np.float32),
+        )
+        if fx.shadow is not None:
+            sh = fx.shadow
+            shadow = (sh.data, sh.x0, sh.y0, 1.0 / sh.resolution, fx.shadow_strength)
+        else:
+            shadow = (np.zeros((1, 1), dtype=np.uint8), 0.0, 0.0, 1.0, 0.0)
+        self._weather = (
+            fx.fx_on, fx.sky, fx.haze_distance, np.asarray(style.haze_color, dtype=np.float32),
+            fx.fog_density, fx.night_col, fx.head_col, fx.head_d0, fx.rayfx, fx.wet_cls, *shadow,
+            fx.lit_win, np.asarray(LIT_WINDOW_COLOR, dtype=np.float32), fx.tex_amp, fx.tex_inv, fx.tex_fade,
+        )
 
     def camera_pose(self, x: float, y: float, yaw: float) -> tuple[float, float]:
         """World position of the camera of a car whose centre is at ``(x, y)`` with heading ``yaw``."""
@@ -934,73 +919,10 @@ class CameraRenderer:
             out = np.empty((cfg.height, cfg.width, 3), dtype=np.uint8)
         veh = as_boxes(vehicles)
         cx, cy = self.camera_pose(x, y, yaw)
-        r, sc, fx = self.raster, self.scene, self.fx
+        pose = (cx, cy, cfg.z, float(yaw))
         _render_camera(
-            out,
-            cfg.supersample,
-            self.rays,
-            self.sky,
-            self.col_lo,
-            self.col_hi,
-            cx,
-            cy,
-            cfg.z,
-            float(yaw),
-            cfg.max_distance,
-            self.fx.haze_distance,
-            self.haze_col,
-            r.data,
-            r.x0,
-            r.y0,
-            self.rinv,
-            r.widths,
-            r.heights,
-            r.offsets,
-            self.pal,
-            sc.edges,
-            sc.e_struct,
-            sc.e_along,
-            self.e_light,
-            sc.s_height,
-            sc.s_bottom,
-            self.s_color,
-            sc.s_windows,
-            sc.s_vstart,
-            sc.s_vcount,
-            sc.verts,
-            self.top_light,
-            self.win_col,
-            self.style.floor_height,
-            self.style.window_spacing,
-            sc.grid_x0,
-            sc.grid_y0,
-            _GRID_CELL,
-            sc.grid_nx,
-            sc.grid_ny,
-            sc.grid_start,
-            sc.grid_edges,
-            sc.c_vstart,
-            sc.c_vcount,
-            sc.c_verts,
-            sc.c_h,
-            sc.c_bbox,
-            self.ceil_col,
-            veh,
-            self.veh_cols,
-            fx.fx_on,
-            fx.fog_density,
-            fx.night_col,
-            fx.head_col,
-            fx.head_d0,
-            fx.rayfx,
-            fx.wet_cls,
-            *self._shadow,
-            fx.lit_win,
-            self.lit_col,
-            fx.tex_amp,
-            fx.tex_inv,
-            fx.tex_fade,
-            self.ray_len,
+            out, pose, (veh, self.veh_cols), self._view, self._ground, self._structures, self._grid,
+            self._ceilings, self._weather,
         )
         return out
 
