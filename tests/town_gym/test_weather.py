@@ -21,6 +21,9 @@ from town_gym.views.camera.weather import WEATHERS
 # the development machine and checked there against its SHA-256 digests): every town at six route
 # poses with a car ahead (camera) and beside (bird's-eye view), and a default env episode.
 REFERENCE = Path(__file__).parent / "data" / "clear_noon_reference.npz"
+# Frames of every preset and of traffic, rendered by the camera kernel before it took packed
+# arguments (main 8b7431f, checked bit-identical there against the packed one): see weather_frames.
+WEATHER_REFERENCE = Path(__file__).parent / "data" / "weather_reference.npz"
 
 
 def _poses(town):
@@ -85,8 +88,12 @@ def test_clear_noon_frames_are_those_of_before():
     the host CPU and the town geometry may move by an ulp, which can flip a pixel on an edge: so a
     few pixels may differ, but no shading, colour or weather change passes (those move most pixels).
     """
-    ref = np.load(REFERENCE)
-    now = clear_noon_frames()
+    _assert_frames_match(np.load(REFERENCE), clear_noon_frames())
+    assert make_config().weather == "clear_noon"
+
+
+def _assert_frames_match(ref, now):
+    """``now`` has the frames of ``ref``, up to the few edge pixels another CPU's rounding may flip."""
     assert sorted(now) == sorted(ref.files)
     for key in ref.files:
         a, b = ref[key].astype(np.int16), now[key].astype(np.int16)
@@ -94,7 +101,50 @@ def test_clear_noon_frames_are_those_of_before():
         diff = np.abs(a - b)
         assert (diff > 0).mean() <= 0.005, f"{key}: {100 * (diff > 0).mean():.2f} % of the values changed"
         assert diff.mean() <= 0.5, f"{key}: mean change {diff.mean():.2f} levels"
-    assert make_config().weather == "clear_noon"
+
+
+def weather_frames():
+    """The frames of ``WEATHER_REFERENCE``, rendered by the code under test.
+
+    Every town under every preset and under a randomised style, at two route poses with a walker,
+    a truck and a coloured car in view (``(N, 7)`` boxes), and an env episode with traffic and
+    pedestrians under random weather (three resets).
+    """
+    out = {}
+    boxes = np.array([[7.0, 2.0, 0.0, 0.5, 0.5, 1.8, 0xFF00FF], [20.0, -3.0, -0.1, 9.0, 2.5, 3.5, -1],
+                      [5.0, -3.5, 3.0, 4.4, 1.8, 1.4, 0x3366AA]])  # forward, left (m), heading offset
+    cfg = CameraConfig()
+    for name in TOWN_NAMES:
+        town = get_town(name)
+        raster, scene = TownAssets(cfg).get(town)
+        styles = {w: (episode_style(cfg, name, None, WEATHERS[w]), WEATHERS[w]) for w in WEATHERS}
+        rand_cfg = CameraConfig(randomize_style=True)
+        styles["random_style"] = (episode_style(rand_cfg, name, np.random.default_rng(5)), None)
+        poses = list(_poses(town))[1::3]
+        for key, (style, weather) in styles.items():
+            cam = CameraRenderer(town, raster, cfg, style, scene, weather)
+            frames = []
+            for x, y, yaw in poses:
+                c, s = np.cos(yaw), np.sin(yaw)
+                b = boxes.copy()
+                b[:, 0] = x + c * boxes[:, 0] - s * boxes[:, 1]
+                b[:, 1] = y + s * boxes[:, 0] + c * boxes[:, 1]
+                b[:, 2] += yaw
+                frames.append(cam.render(x, y, yaw, b))
+            out[f"{name}_{key}"] = np.stack(frames)
+    env = gym.make("TownGym/Town03-v0", weather="random", traffic_density=20, pedestrians=60)
+    frames = []
+    for seed in (1, 2, 3):
+        frames.append(env.reset(seed=seed)[0])
+        frames += [env.step(a)[0] for a in (94, 94, 80, 108, 94, 60)]
+    env.close()
+    out["env_traffic"] = np.stack(frames)
+    return out
+
+
+def test_every_preset_and_traffic_render_the_frames_of_before():
+    """Weather effects, box heights and colours and traffic frames did not change (see above)."""
+    _assert_frames_match(np.load(WEATHER_REFERENCE), weather_frames())
 
 
 def _frames(weather_name, town_name="Town05", n=6, cfg=None):
