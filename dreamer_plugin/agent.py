@@ -58,7 +58,7 @@ from .world_model import FieldSpec, LossTerm, ObsLayout, WorldModel, action_dim
 
 __all__ = ["DreamerV3", "DreamerPolicy", "tune_malloc"]
 
-#: Checkpoint format. Format 1 (before the config renames of issue 13) loads too.
+#: Checkpoint format. Format 1 (``reward_scale``, ``torch_threads``: _config_from_format_1) loads too.
 _FORMAT = 2
 _POLICIES = ("CnnPolicy", "MlpPolicy", "MultiInputPolicy")
 

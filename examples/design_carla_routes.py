@@ -1,4 +1,4 @@
-"""Search a real CARLA town for routes under the issue-9 rules; write ``town_gym/routes/carla_townNN.yaml``.
+"""Search a real CARLA town for routes under the route rules; write ``town_gym/routes/carla_townNN.yaml``.
 
     python examples/design_carla_routes.py Town03 [--write] [--seed 0] [--max-check 80]
     python examples/design_carla_routes.py Town04 --noise-box --replace R0,R1 --enough 6 --write
@@ -10,10 +10,10 @@ How the routes are found (``docs/opendrive.md``, "Routes"):
    lane to a goal on a non-junction last lane (10 m or more before its end) is 90-180 m long. The
    start is placed 20-40 m before the first junction or curve, the goal 30-45 m after the last one,
    so the car must turn and then drive on (a constant action's line or circle leaves the road).
-2. **Rules of issue 9**, in order of cost: the largest heading change is at least 45 deg; the
-   privileged follower completes the route with no collision; no line, circle or relaxing spiral
-   from the start pose completes it (the model-free check of ``examples/route_difficulty.py``);
-   none of the 147 constant actions completes it in the environment.
+2. **The route rules** of ``docs/routes.md``, by cost: the largest heading change is at least
+   45 deg; the privileged follower completes the route with no collision; no line, circle or
+   relaxing spiral from the start pose completes it (the model-free check of
+   ``examples/route_difficulty.py``); none of the 147 constant actions completes it in the environment.
 3. **Choice.** Of the routes that pass, six are picked greedily for coverage: the town's required
    features first (Town03: its roundabout and its five-leg junction; Town04 and Town05: an overpass,
    when a candidate has one: none had in the files' runs), then spread over the town (start points
@@ -67,7 +67,7 @@ LEAD_IN = (20.0, 40.0)  # m of lane before the first turn event where the start 
 LEAD_OUT = (30.0, 45.0)  # m after the last turn event where the goal may lie
 BRIDGE_HEIGHT = 3.0  # m: lanes this high above the town's low roads (5th percentile) are tagged elevated
 HIGHWAY_LANES = 3  # driving lanes one way from which a road is a highway
-MEAN_LENGTH = 130.0  # m: the mean route length a town's six routes aim at (issue 9: "mean near 130 m")
+MEAN_LENGTH = 130.0  # m: the mean route length a town's six routes aim at (route rule 1: "mean about 130 m")
 SAME_END = 20.0  # m: two routes whose starts and goals both lie this close are one route
 MEAN_RANGE = (115.0, 145.0)  # m: the mean length a choice keeps to (the tests allow 110-150 m)
 

@@ -1,4 +1,4 @@
-"""Plot the ego's dynamics: friction circle, steady-state turning, and the issue-9 exploit before/after.
+"""Plot the ego's dynamics: friction circle, steady-state turning, and the action-145 exploit before/after.
 
 Writes ``docs/images/dynamics_sweep.png`` (2 x 2 panels) and prints the figures quoted in
 ``docs/dynamics.md``:
@@ -8,11 +8,11 @@ Writes ``docs/images/dynamics_sweep.png`` (2 x 2 panels) and prints the figures 
   held for 6 s from 0, 5, 15 and 30 m/s;
 - turning: path radius against speed for the table's steers 0.1, 0.25 and 0.5, held with a
   speed controller for 30 s (up to the first speed where holding it spins the car), and coasting
-  into the steer from 10-30 m/s (radius over the first second), beside the radius before issue 9
+  into the steer from 10-30 m/s (radius over the first second), beside the radius of the kinematic model
   and the grip limit ``v^2 / (mu g)``;
 - action 145 (steer 0.5, throttle 0.9) held from rest for 100 s (2,000 steps): speed and lateral
   acceleration, for this model and for the kinematic bicycle with linear 70 deg steering that
-  town-gym used before issue 9.
+  town-gym used before its friction-limited model.
 
 Usage: python examples/plot_dynamics.py [--out docs/images] [--dpi 130]
 """
@@ -32,7 +32,7 @@ G = P.gravity
 
 
 def kinematic_step_before(state, steer, throttle):
-    """The model before issue 9: kinematic bicycle, steer * 70 deg at any speed, no grip limit.
+    """The model before the friction-limited one: kinematic bicycle, steer * 70 deg, no grip limit.
 
     Returns ``(x, y, yaw, speed)`` after one 0.05 s step (no brake; enough for action 145).
     """

@@ -215,7 +215,7 @@ def summarise(outcomes: Sequence[Outcome]) -> dict[str, float]:
 # --------------------------------------------------------------------------------------------
 
 MAX_ACCEL = 6.0  # m/s^2: bound on any car's forward acceleration (0-100 km/h in 4.6 s)
-LATERAL_LIMIT = 1.05 * 1.0 * 9.81  # m/s^2: 1.05 mu g on dry asphalt (mu 1.0), issue 9's grip bound
+LATERAL_LIMIT = 1.05 * 1.0 * 9.81  # m/s^2: 1.05 mu g on dry asphalt (mu 1.0), the dynamics' grip bound
 TOP_SPEED = 62.5  # m/s: 225 km/h, the Model 3's electronically limited top speed
 SPIRAL_LENGTHS = (math.inf, 160.0, 80.0, 40.0, 20.0, 10.0)  # m: s0 of kappa0 / (1 + s / s0); inf: circle
 CURVATURES = np.concatenate([-np.geomspace(0.3, 1e-4, 420), [0.0], np.geomspace(1e-4, 0.3, 420)])

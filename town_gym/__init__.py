@@ -52,7 +52,7 @@ ENV_TOWNS: dict[str, tuple[str, ...]] = {
 }
 """Registered environment ids and their town pools."""
 
-# ---- the real CARLA towns (issue 15) ----
+# ---- the real CARLA towns, imported from their OpenDRIVE files (town_gym.opendrive) ----
 ENV_TOWNS.update({f"TownGym/{t}-v0": (t,) for t in CARLA_TOWN_NAMES})
 ENV_TOWNS["TownGym/CarlaSourceTowns-v0"] = ("CarlaTown05", "CarlaTown06")
 ENV_TOWNS["TownGym/CarlaHeldOutTowns-v0"] = ("CarlaTown03", "CarlaTown04")

@@ -107,7 +107,7 @@ class EnvConfig:
     start_lateral_noise: float = 0.0
     start_heading_noise: float = 0.0
     start_longitudinal_noise: float = 0.0
-    # issue 14, route-conditioned driving (off by default)
+    # beyond the paper: route-conditioned driving (off by default)
     route_commands: bool = False
     routes: str = "fixed"
     weather: str = "clear_noon"

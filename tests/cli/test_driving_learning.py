@@ -6,7 +6,7 @@ updates, 1.5-2 hours of one core), source-town validation every 5,000 steps on 1
 the protocol's start noise. `sem_adv_aux` runs the same preset with its world model on the state
 vector and the camera frame feeding only OpenCLIP (the paper's semantic and adversarial
 auxiliaries on top; 3-4x the cost per env step, 3.7 hours of the 2-core machine as timed). The
-check is issue 10's: the selected checkpoint's source-town validation success is at least 50 %.
+check: the selected checkpoint's source-town validation success is at least 50 %.
 The recorded runs (seed 0: dreamer_std 100 % from 70,000 steps on, sem_adv_aux 100 % from 65,000),
 their curves and what they took are in docs/dreamer.md ("Driving check").
 """

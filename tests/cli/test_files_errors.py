@@ -1,6 +1,6 @@
 """Every file the CLI reads back: a corrupt one gives one line naming it and what to do, exit 1, no traceback.
 
-Also the smaller promises of issue 11: honest devices, strict --set types, the seed check, files
+Also the smaller promises of the CLI: honest devices, strict --set types, the seed check, files
 readable by others (umask), no empty run directory after a failed demo, no progress bar before an
 eval error, and a report warning when runs were evaluated with different --episodes.
 """

@@ -141,7 +141,7 @@ def test_full_throttle_in_a_curve_spins_the_rear_wheel_drive_car():
 
 
 def test_action_145_no_longer_circles_at_287_kmh():
-    """The issue's exploit: steer 0.5, throttle 0.9 held from rest for 2,000 steps."""
+    """The kinematic model's exploit: steer 0.5, throttle 0.9 held from rest for 2,000 steps."""
     states = drive(initial_state(P, 0.0, 0.0, 0.0), [(0.5, 0.9, 0.0)] * 2000)
     assert max(s.speed for s in states) * 3.6 < 40.0
     assert lateral_accelerations(states).max() <= 1.05 * P.friction * G

@@ -233,9 +233,9 @@ set_values = st.one_of(
 @FUZZ
 @given(items=st.lists(st.tuples(st.sampled_from(SET_KEYS), set_values), min_size=1, max_size=2))
 @example(items=[("env.towns", "1")])  # found by this test: a TypeError from the held-out check
-@example(items=[("algo.learning_rate", "fast")])  # issue 11: reached SB3, failed in its optimiser
+@example(items=[("algo.learning_rate", "fast")])  # once reached SB3 and failed in its optimiser
 @example(items=[("algo.n_steps", "1.5")])
-@example(items=[("keep_all_checkpoints", "maybe")])  # issue 11: was recorded as true
+@example(items=[("keep_all_checkpoints", "maybe")])  # was once recorded as true
 def test_set_values(items):
     sets = [f"{k}={v}" for k, v in items]
     try:

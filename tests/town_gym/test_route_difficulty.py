@@ -1,4 +1,4 @@
-"""Trivial policies cannot complete the routes; the privileged follower completes every one (issue 9).
+"""Trivial policies cannot complete the routes; the privileged follower completes every one.
 
 Bound: no constant action (all 147) and no uniformly random policy scores more than 5 % success on
 a town's protocol episode list (held-out towns: the 60-episode evaluation list; source towns their
@@ -16,7 +16,7 @@ import pytest
 
 from town_gym.towns import TOWN_NAMES, get_town
 
-# the real towns (issue 15): the paper's four by default, the additional three in the slow run
+# the real CARLA towns (OpenDRIVE): the paper's four by default, the additional three in the slow run
 REAL_TOWNS = ["CarlaTown03", "CarlaTown04", "CarlaTown05", "CarlaTown06"]
 EXTRA_TOWNS = [pytest.param(t, marks=pytest.mark.slow) for t in ("CarlaTown01", "CarlaTown02", "CarlaTown07")]
 
