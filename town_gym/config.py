@@ -56,7 +56,6 @@ class EnvConfig:
             vector), ``"birdview"`` or ``"dict"`` (camera + state).
         max_steps: truncation horizon, control steps (the paper: ``termination.MAX_STEPS``, 2000).
         dt: control step, s (the paper: 0.05, 20 Hz).
-        traffic: kept for old configs: only ``False`` is accepted; traffic is ``traffic_density``.
         ego: the ego car's physical parameters.
         camera: front-camera and bird's-eye-view settings (used by the image observations).
         start_lateral_noise: half-width of a uniform lateral offset of the start pose from the
@@ -101,7 +100,6 @@ class EnvConfig:
     observation: str = "camera"
     max_steps: int = MAX_STEPS
     dt: float = 0.05
-    traffic: bool = False
     ego: EgoParams = field(default_factory=EgoParams)
     camera: CameraConfig = field(default_factory=CameraConfig)
     start_lateral_noise: float = 0.0
@@ -130,11 +128,6 @@ class EnvConfig:
             raise ValueError(f"max_steps must be a positive int, got {self.max_steps!r}")
         if not (isinstance(self.dt, (int, float)) and 0.0 < self.dt <= 1.0):
             raise ValueError(f"dt must be a step length in (0, 1] s, got {self.dt!r}")
-        if self.traffic:
-            raise ValueError(
-                "traffic=True is not a setting (the default is ego-only, as the paper's runs): set "
-                "traffic_density (vehicles per km of lane, e.g. 10) and leave traffic=False."
-            )
         if self.map not in MAPS:
             raise ValueError(f"unknown map {self.map!r}; valid maps: {list(MAPS)}")
         if not isinstance(self.observation, str):
@@ -175,6 +168,10 @@ def make_ego_params(**kwargs: Any) -> EgoParams:
 def make_config(**kwargs: Any) -> EnvConfig:
     """Build an :class:`EnvConfig`, rejecting unknown keys.
 
+    An old config's ``traffic=False`` (a removed field that only ever accepted false values; other
+    vehicles are ``traffic_density``) is dropped as the no-op it was, so a run folder or a script
+    written then still loads.
+
     Args:
         **kwargs: fields of :class:`EnvConfig`. ``towns`` may be one name or a sequence of names;
             ``ego`` and ``camera`` may be dicts of their fields.
@@ -185,6 +182,12 @@ def make_config(**kwargs: Any) -> EnvConfig:
     Raises:
         ValueError: for an unknown key (the message lists the valid ones) or an invalid value.
     """
+    traffic = kwargs.pop("traffic", False)
+    if traffic:
+        raise ValueError(
+            f"traffic={traffic!r} is not a setting (the default is ego-only, as the paper's runs): other "
+            "vehicles are traffic_density (vehicles per km of lane, e.g. 10); drop traffic"
+        )
     valid = [f.name for f in fields(EnvConfig)]
     unknown = sorted(set(kwargs) - set(valid))
     if unknown:

@@ -1,4 +1,5 @@
 """Environment behaviour on a constructed town (a straight two-way road), independent of the real layouts."""
+import dataclasses
 import math
 
 import gymnasium as gym
@@ -8,6 +9,7 @@ from straight_road import straight_road_network  # tests/town_gym/straight_road.
 
 import town_gym  # noqa: F401  (registers the ids)
 from town_gym import env as env_module
+from town_gym.config import EnvConfig, make_config
 from town_gym.road.town import Route, Structure, Town
 from town_gym.task.termination import low_speed_steps
 from town_gym.vehicle.actions import control_to_index
@@ -200,12 +202,28 @@ def test_config_validation():
         make(max_step=10)
     with pytest.raises(ValueError, match="valid towns"):
         make(towns="Town07")
-    with pytest.raises(ValueError, match="ego-only"):
-        make(traffic=True)
     with pytest.raises(ValueError, match="available observations"):
         make(observation="lidar")
     with pytest.raises(ValueError, match="valid keys"):
         make(ego={"wheel_base": 3.0})
+
+
+def test_an_old_config_with_traffic_false_loads_as_the_no_op_it_was():
+    """``traffic`` was a field that accepted only false values (other vehicles are ``traffic_density``).
+
+    A run's ``config.yaml`` or a script written then still builds its env, the same one as without
+    the key; ``traffic=True`` is a one-line error that says where traffic is set now.
+    """
+    assert "traffic" not in {f.name for f in dataclasses.fields(EnvConfig)}
+    assert make_config(traffic=False, towns="Town03") == make_config(towns="Town03")
+    old = gym.make("TownGym/Town05-v0", traffic=False, observation="state")
+    new = gym.make("TownGym/Town05-v0", observation="state")
+    assert old.unwrapped.config == new.unwrapped.config
+    assert np.array_equal(old.reset(seed=2)[0], new.reset(seed=2)[0])
+    with pytest.raises(ValueError) as err:
+        make(traffic=True)
+    msg = str(err.value)
+    assert "\n" not in msg and "traffic=True" in msg and "traffic_density" in msg
 
 
 def test_step_before_reset_and_after_end(towns):
