@@ -28,7 +28,8 @@ divided among the processes mapping them; the raster memory map is shared betwee
   ``town_gym/views/camera/renderer.py``, loaded from ``git show``) and this checkout's, on the same town
   raster and poses (six routes, a box ahead in every other frame), in blocks that alternate
   old/new and new/old, so a change of machine load hits both; prints ms per frame, the new/old
-  ratio per round, whether the frames are bit-identical, and ``uptime`` before and after.
+  ratio per round, whether the frames are bit-identical (also under every weather preset, on
+  the same poses), and ``uptime`` before and after.
 - Weather (``--weather``): the camera renderer under every preset of
   ``town_gym.views.camera.weather.WEATHERS`` (and ``clear_noon`` with the randomised style) on the same
   poses, alternating as above; prints CPU ms per frame and the ratio to ``clear_noon`` per round.
@@ -324,8 +325,9 @@ def job_compare(rev: str, town_name: str, frames: int, rounds: int, supersample:
     from town_gym.towns import get_town
     from town_gym.views.camera import renderer as new
     from town_gym.views.camera.config import CameraConfig
-    from town_gym.views.camera.observation import TownAssets
+    from town_gym.views.camera.observation import TownAssets, episode_style
     from town_gym.views.camera.style import town_style
+    from town_gym.views.camera.weather import WEATHERS
 
     old = _load_renderer_at(rev)
     town = get_town(town_name)
@@ -341,9 +343,23 @@ def job_compare(rev: str, town_name: str, frames: int, rounds: int, supersample:
         np.array_equal(cams["old"].render(x, y, yaw, veh), cams["new"].render(x, y, yaw, veh))
         for x, y, yaw, veh in poses
     )
+    # the weather presets' effects are branches of the same kernel: their frames are compared too
+    # (None: REV is from before the presets)
+    weathers_differ: list[str] | None = []
+    for name, w in WEATHERS.items():
+        st = episode_style(cfg, town_name, None, w)
+        try:
+            o = old.CameraRenderer(town, raster, cfg, st, cams["old"].scene, w)
+        except TypeError:
+            weathers_differ = None
+            break
+        n = new.CameraRenderer(town, raster, cfg, st, scene, w)
+        if not all(np.array_equal(o.render(*p), n.render(*p)) for p in poses):
+            weathers_differ.append(name)
     fns = {k: (lambda x, y, yaw, veh, c=c: c.render(x, y, yaw, veh)) for k, c in cams.items()}
     ms = alternate(fns, poses, rounds)
-    return {"town": town_name, "frames": len(poses), "identical": same, "ms": ms}
+    out = {"town": town_name, "frames": len(poses), "identical": same, "weathers_differ": weathers_differ}
+    return {**out, "ms": ms}
 
 
 def job_weather(town_name: str, frames: int, rounds: int, supersample: int) -> dict:
@@ -384,6 +400,12 @@ def run_weather(towns: list[str], frames: int, rounds: int, supersample: int) ->
     print(f"uptime after: {_uptime()}")
 
 
+def _weathers_line(differ: list[str] | None) -> str:
+    if differ is None:
+        return "no weather presets at REV"
+    return f"under every weather preset: {'yes' if not differ else 'no, not under ' + ', '.join(differ)}"
+
+
 def run_compare(rev: str, towns: list[str], frames: int, rounds: int, supersample: int) -> None:
     print(f"camera kernel at {rev} (old) against this checkout (new), supersample {supersample}")
     print(f"uptime before: {_uptime()}")
@@ -398,7 +420,7 @@ def run_compare(rev: str, towns: list[str], frames: int, rounds: int, supersampl
             f"  {t}: {r['frames']} frames x {rounds} rounds, CPU ms/frame old "
             f"{' '.join(f'{v:.3f}' for v in old)} | new {' '.join(f'{v:.3f}' for v in new)}; "
             f"new/old per round {' '.join(f'{v:.3f}' for v in ratios)} (median {np.median(ratios):.3f}); "
-            f"frames bit-identical: {r['identical']}"
+            f"frames bit-identical: {r['identical']}; {_weathers_line(r['weathers_differ'])}"
         )
     print(f"uptime after: {_uptime()}")
 
