@@ -3,13 +3,14 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 PYTEST_ARGS ?=
 
-.PHONY: setup demo drive-routes test test-slow lint bench images clean
+.PHONY: setup demo drive-routes test test-slow test-package lint bench images dist clean
 
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	# torch from this machine's wheel store (a CPU run needs no more); see README "Installing".
 	$(PY) -m pip install -q torch==2.14.1 torchvision==0.29.1
+	# dev: every extra (agents, ray) and the test tools, everything the test suite needs.
 	$(PY) -m pip install -q -e '.[dev]' --config-settings editable_mode=compat
 	touch $@
 
@@ -30,6 +31,17 @@ test: setup
 test-slow: setup
 	$(PY) -m pytest -q -m slow $(PYTEST_ARGS)
 
+# What a user installs (minutes; part of test-slow too): the wheel, built in isolation, in a fresh
+# venv without extras (needs the package index).
+test-package: setup
+	$(PY) -m pytest -q -m slow tests/test_packaging.py
+
+# The wheel and the sdist, checked, into dist/.
+dist: setup
+	rm -rf dist
+	$(PY) -m build --outdir dist .
+	$(VENV)/bin/twine check --strict dist/*
+
 lint: setup
 	$(VENV)/bin/ruff check town_gym dreamer_plugin cli tests bench examples
 
@@ -49,4 +61,4 @@ images: setup
 	$(PY) examples/plot_dynamics.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache
+	rm -rf $(VENV) build dist *.egg-info .pytest_cache

@@ -22,14 +22,49 @@ from cli.rundir import RunDir, RunFileError
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
 
+#: The optional modules a command may import, each with the extra of pyproject.toml that installs it.
+EXTRA_OF_MODULE: dict[str, str] = {
+    **dict.fromkeys(
+        ("torch", "torchvision", "open_clip", "stable_baselines3", "sb3_contrib", "tensorboard"), "agents"
+    ),
+    **dict.fromkeys(("scipy", "tqdm", "rich"), "agents"),  # report, progress bars, the sweep board
+    "moviepy": "video",
+    "ray": "ray",
+}
+
+
+def missing_extra(e: BaseException | None) -> str | None:
+    """The extra whose missing module raised ``e`` or its cause (None: no extra's module is missing).
+
+    Only a missing top-level module counts (Python names the first missing part of a dotted import):
+    a submodule missing from an installed package is a bug or a version mismatch, not an extra.
+    """
+    while e is not None:
+        if isinstance(e, ModuleNotFoundError) and e.name:
+            return EXTRA_OF_MODULE.get(e.name)
+        e = e.__cause__
+    return None
+
+
+def _install_hint(extra: str) -> str:
+    return f"pip install 'town-gym[{extra}]'"
+
+
 class _Group(click.Group):
-    """The command group: every unreadable run file becomes one error line (no traceback)."""
+    """The command group: an unreadable run file or a missing extra becomes one error line."""
 
     def invoke(self, ctx: click.Context):  # noqa: D102
         try:
             return super().invoke(ctx)
         except RunFileError as e:
             raise click.ClickException(str(e)) from e
+        except ModuleNotFoundError as e:
+            extra = missing_extra(e)
+            if extra is None:
+                raise
+            raise click.ClickException(
+                f"town-gym {ctx.invoked_subcommand} needs the {extra} extra: {_install_hint(extra)}"
+            ) from e
 
 
 def _missing_top(path: Path) -> Path | None:
@@ -578,7 +613,9 @@ def list_cmd(route_details):
                 f"  {name:22s} {spec.display:30s} input={spec.ac_input:6s} presets: {pres}  [{spec.source}]"
             )
         except registry.RegistryError as e:
-            click.echo(f"  {name:22s} unavailable: {str(e).splitlines()[0]}")
+            extra = missing_extra(e)
+            why = f"needs the {extra} extra: {_install_hint(extra)}" if extra else str(e).splitlines()[0]
+            click.echo(f"  {name:22s} unavailable: {why}")
     click.echo(f"  {registry.FOLLOWER:22s} {registry.DISPLAY_NAMES[registry.FOLLOWER]:30s} (evaluation only)")
     import town_gym  # noqa: F401
 

@@ -42,6 +42,9 @@ from gymnasium.envs.registration import register, registry
 from town_gym.task.termination import MAX_STEPS
 from town_gym.towns.opendrive import CARLA_TOWN_NAMES
 
+__version__ = "0.1.0"
+"""The package version, written only here (pyproject.toml reads it)."""
+
 ENV_TOWNS: dict[str, tuple[str, ...]] = {
     "TownGym/Town03-v0": ("Town03",),
     "TownGym/Town04-v0": ("Town04",),
