@@ -3,14 +3,14 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 PYTEST_ARGS ?=
 
-.PHONY: setup demo drive-routes test test-slow test-package lint bench images dist clean
+.PHONY: setup demo drive-routes test test-slow test-package lint docs bench images dist clean
 
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	# torch from this machine's wheel store (a CPU run needs no more); see README "Installing".
 	$(PY) -m pip install -q torch==2.14.1 torchvision==0.29.1
-	# dev: every extra (agents, ray) and the test tools, everything the test suite needs.
+	# dev: every extra (agents, ray, docs) and the test tools, everything the test suite needs.
 	$(PY) -m pip install -q -e '.[dev]' --config-settings editable_mode=compat
 	touch $@
 
@@ -31,10 +31,11 @@ test: setup
 test-slow: setup
 	$(PY) -m pytest -q -m slow $(PYTEST_ARGS)
 
-# What a user installs (minutes; part of test-slow too): the wheel, built in isolation, in a fresh
-# venv without extras (needs the package index).
+# What a user installs and reads (minutes; part of test-slow too): the wheel, built in isolation,
+# in a fresh venv without extras (needs the package index), and the docs site built with --strict
+# and no network.
 test-package: setup
-	$(PY) -m pytest -q -m slow tests/test_packaging.py
+	$(PY) -m pytest -q -m slow tests/test_packaging.py tests/test_docs.py
 
 # The wheel and the sdist, checked, into dist/.
 dist: setup
@@ -44,6 +45,11 @@ dist: setup
 
 lint: setup
 	$(VENV)/bin/ruff check town_gym dreamer_plugin cli tests bench examples
+
+# The docs site (mkdocs.yml) into site/: docs/ and the API reference from the docstrings. Needs no
+# network; --strict turns a broken link or API path into an error.
+docs: setup
+	$(VENV)/bin/mkdocs build --strict --site-dir site
 
 # Figures for docs/benchmarks.md (minutes; run on an otherwise idle machine).
 bench: setup
@@ -61,4 +67,4 @@ images: setup
 	$(PY) examples/plot_dynamics.py
 
 clean:
-	rm -rf $(VENV) build dist *.egg-info .pytest_cache
+	rm -rf $(VENV) build dist site *.egg-info .pytest_cache

@@ -80,7 +80,7 @@ def test_wheel_and_sdist_hold_every_data_file_and_pass_twine(dists):
     # The sdist also holds the tests with their reference data, the docs and the examples.
     wanted = [f for f in files if f.split("/")[0] in (*PACKAGES, "tests", "docs", "examples")]
     assert not [f for f in wanted if f not in in_sdist], "files missing from the sdist"
-    assert {"Makefile", "README.md", "pyproject.toml"} <= in_sdist
+    assert {"Makefile", "mkdocs.yml", "README.md", "pyproject.toml"} <= in_sdist
     res = _run([sys.executable, "-m", "twine", "check", "--strict", str(wheel), str(sdist)], 120)
     assert res.stdout.count("PASSED") == 2, res.stdout
 
