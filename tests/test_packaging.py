@@ -8,6 +8,7 @@ builds the wheel in build's isolated environment and lets pip resolve the base d
 ``pip install town-gym`` does. ``.ci/run`` runs it as a step of its own.
 """
 
+import ast
 import os
 import subprocess
 import sys
@@ -19,6 +20,7 @@ import pytest
 from packaging.requirements import Requirement
 
 import town_gym
+from cli.main import EXTRA_OF_MODULE
 
 try:
     import tomllib
@@ -107,6 +109,21 @@ def test_base_dependencies_leave_out_the_agents_and_ray():
     assert not base & heavy, base & heavy
 
 
+def test_town_gym_never_imports_a_module_of_the_agents_or_ray_extras():
+    """Anywhere in town_gym, lazy imports included: the environment must run on the base install."""
+
+    heavy = {m for m, extra in EXTRA_OF_MODULE.items() if extra in ("agents", "ray")}
+    found = []
+    for path in sorted((ROOT / "town_gym").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and not node.level:
+                names = [node.module or ""]
+            where = f"{path.relative_to(ROOT)}:{getattr(node, 'lineno', 0)}"
+            found += [f"{where} {n}" for n in names if n.split(".")[0] in heavy]
+    assert not found, found
+
+
 LIGHT_SCRIPT = """
 import importlib.metadata as md, importlib.util, sys
 import gymnasium as gym
@@ -140,7 +157,7 @@ def test_wheel_without_extras_steps_the_camera_env_and_names_the_agents_extra(tm
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     env["PATH"] = f"{bindir}{os.pathsep}{env['PATH']}"
     _run([sys.executable, "-m", "venv", str(venv)], 300, env=env)
-    _run([str(py), "-m", "pip", "install", "-q", str(wheel)], 600, cwd=tmp_path, env=env)
+    _run([str(py), "-m", "pip", "install", "-q", "--no-compile", str(wheel)], 600, cwd=tmp_path, env=env)
     res = _run(
         [str(py), "-c", LIGHT_SCRIPT, ",".join(sorted(_heavy_distributions()))], 600, cwd=tmp_path, env=env
     )
