@@ -32,8 +32,8 @@ test-slow: setup
 	$(PY) -m pytest -q -m slow $(PYTEST_ARGS)
 
 # What a user installs and reads (minutes; part of test-slow too): the wheel, built in isolation,
-# in a fresh venv without extras (needs the package index), and the docs site built with --strict
-# and no network.
+# in a fresh venv without extras (needs the package index), the quickstart's code, and the docs
+# site built with --strict and no network.
 test-package: setup
 	$(PY) -m pytest -q -m slow tests/test_packaging.py tests/test_docs.py
 

@@ -1,6 +1,11 @@
 """The docs site: the quickstart's code runs as written, and the site builds with ``--strict`` and no
 network (mkdocs-material fetches no fonts or assets; the pages link no external script, style or
-image)."""
+image).
+
+Both are slow (the quickstart trains PPO on the state and on the camera, records a video and runs
+an async vector env: 75 s to 6 min here at load 12-14 on 2 cores); ``make test-package`` runs them,
+and so does CI.
+"""
 
 import os
 import re
@@ -27,6 +32,7 @@ def _env() -> dict[str, str]:
     return env
 
 
+@pytest.mark.slow
 def test_quickstart_blocks_run_in_order_with_one_rollout_budgets(tmp_path):
     blocks = python_blocks(QUICKSTART)
     code = "\n".join(blocks)
