@@ -133,10 +133,10 @@ def update_ms(names: tuple[str, ...], threads: int, updates: int) -> dict[str, l
     return times
 
 
-#: The ``cpu_state`` preset's train ratio (cli/hyperparams/dreamer.yaml), read from there.
+#: The ``cpu_state`` budget's train ratio (cli/hyperparams/dreamer.yaml), read from there.
 STATE_TRAIN_RATIO = yaml.safe_load(
     (Path(__file__).resolve().parents[1] / "cli" / "hyperparams" / "dreamer.yaml").read_text()
-)["presets"]["cpu_state"]["algo"]["train_ratio"]
+)["budgets"]["cpu_state"]["algo"]["train_ratio"]
 
 
 def state_check_ms(

@@ -555,7 +555,7 @@ def report(runs_dir, baselines, out):
     "--routes", "route_details", is_flag=True, help="Also build the towns; show route lengths and tags."
 )
 def list_cmd(route_details):
-    """Show algorithms (with presets), environments, observations, towns and routes.
+    """Show algorithms (with budgets), environments, observations, towns and routes.
 
     \b
     Examples:
@@ -572,10 +572,10 @@ def list_cmd(route_details):
         try:
             spec.load()
             pres = (
-                ", ".join(registry.presets(name)) if spec.hyperparams_file.is_file() else "(class defaults)"
+                ", ".join(registry.budgets(name)) if spec.hyperparams_file.is_file() else "(class defaults)"
             )
             click.echo(
-                f"  {name:22s} {spec.display:30s} input={spec.ac_input:6s} presets: {pres}  [{spec.source}]"
+                f"  {name:22s} {spec.display:30s} input={spec.ac_input:6s} budgets: {pres}  [{spec.source}]"
             )
         except registry.RegistryError as e:
             click.echo(f"  {name:22s} unavailable: {str(e).splitlines()[0]}")

@@ -14,24 +14,27 @@ actor-critic input used to group the report's success chart) and ``report_rank``
 the report, before the builtins). ``dreamer_plugin`` registers its variants the same way, and its
 classes carry all three (made from ``dreamer_plugin.variants.VARIANTS``).
 
-Hyperparameters are data, one YAML per algorithm in ``cli/hyperparams/`` (as rl-zoo does)::
+Hyperparameters are data, one YAML per algorithm in ``cli/hyperparams/`` (as rl-zoo does), each
+merged onto ``protocol.yaml``, the paper's protocol and the run budgets every algorithm shares.
+An algorithm's file holds only its deviations from the protocol::
 
-    defaults:        # protocol settings and constructor kwargs for every preset
-      steps: 500000  # environment steps of the training budget
-      eval_every: 10000
-      val_episodes: 20
+    defaults:        # protocol settings and constructor kwargs under every budget
+      reward_scale: 0.01
       env: {}        # keyword arguments of the training environment
       algo: {...}    # keyword arguments of the algorithm's constructor
-    presets:         # named overrides, deep-merged onto defaults
-      paper: {}
-      debug: {...}
+    budgets:         # deviations from the protocol's budgets of the same name, or budgets of its own
+      debug: {algo: {n_steps: 64}}
+
+A run's hyperparameters are the protocol's defaults, the file's defaults, then for each budget
+named (``--budget cpu,debug``, left to right) the protocol's budget and the file's of that name,
+deep-merged in that order (:func:`resolve_hyperparams`).
 
 A family of algorithms that differ in a few values shares one file (``dreamer.yaml`` serves the
 11 Dreamer variants): its ``variants`` maps each algorithm it serves to that algorithm's own
-per-preset overrides, deep-merged onto the shared preset::
+per-budget overrides, deep-merged onto the shared budget::
 
     variants:
-      my_algo: {}                               # the shared presets as they are
+      my_algo: {}                               # the shared budgets as they are
       my_algo_big: {debug: {algo: {units: 64}}}
 """
 
@@ -40,7 +43,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import inspect
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -128,7 +131,7 @@ class AlgoSpec:
 
     @property
     def hyperparams_file(self) -> Path:
-        """The YAML holding this algorithm's defaults and presets (it may not exist)."""
+        """The YAML holding this algorithm's defaults and budgets (it may not exist)."""
         return hyperparams_path(self.name) or HYPERPARAMS_DIR / f"{self.name}.yaml"
 
 
@@ -224,6 +227,9 @@ def choose_policy(algo_cls: type, observation_space: gym.Space) -> str:
 
 PROTOCOL_KEYS = ("steps", "eval_every", "val_episodes", "n_envs", "torch_threads", "reward_scale")
 
+#: Name of the file in :data:`HYPERPARAMS_DIR` merged under every algorithm's (it is no algorithm's).
+PROTOCOL_NAME = "protocol"
+
 
 def _deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     out = dict(base)
@@ -235,24 +241,47 @@ def _deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, A
     return out
 
 
-_TOP_LEVEL_KEYS = ("defaults", "presets", "description", "variants")
+_TOP_LEVEL_KEYS = ("defaults", "budgets", "description", "variants")
+_PROTOCOL_KEYS = ("defaults", "budgets", "description")
 
 
-def _read_hyperparams(path: Path) -> dict[str, Any]:
+def _read_hyperparams(path: Path, valid: Sequence[str] = _TOP_LEVEL_KEYS) -> dict[str, Any]:
     with open(path) as f:
         data = yaml.safe_load(f) or {}
-    unknown = set(data) - set(_TOP_LEVEL_KEYS)
+    if not isinstance(data, Mapping):
+        raise RegistryError(f"{path}: expected a mapping of {', '.join(valid)}, got {type(data).__name__}")
+    unknown = set(data) - set(valid)
     if unknown:
+        hint = " ('presets' is now 'budgets')" if "presets" in unknown else ""
         raise RegistryError(
-            f"{path}: unknown top-level keys {sorted(unknown)}; valid: {', '.join(_TOP_LEVEL_KEYS)}"
+            f"{path}: unknown top-level keys {sorted(unknown)}{hint}; valid: {', '.join(valid)}"
         )
+    for key in ("defaults", "budgets"):
+        if not isinstance(data.get(key) or {}, Mapping):
+            raise RegistryError(f"{path}: {key} must be a mapping, got {data[key]!r}")
     return data
+
+
+def protocol_path() -> Path:
+    """The protocol file, ``protocol.yaml`` in :data:`HYPERPARAMS_DIR`."""
+    return HYPERPARAMS_DIR / f"{PROTOCOL_NAME}.yaml"
+
+
+def _protocol() -> dict[str, Any]:
+    path = protocol_path()
+    if not path.is_file():
+        raise RegistryError(f"{path} is missing: it holds the protocol every algorithm's file is merged onto")
+    return _read_hyperparams(path, _PROTOCOL_KEYS)
+
+
+def _algorithm_files() -> list[Path]:
+    return [p for p in sorted(HYPERPARAMS_DIR.glob("*.yaml")) if p.stem != PROTOCOL_NAME]
 
 
 def _served_by() -> dict[str, Path]:
     """Algorithm name -> the shared file whose ``variants`` serves it."""
     served: dict[str, Path] = {}
-    for path in sorted(HYPERPARAMS_DIR.glob("*.yaml")):
+    for path in _algorithm_files():
         for name in _read_hyperparams(path).get("variants") or {}:
             if name in served or (HYPERPARAMS_DIR / f"{name}.yaml").is_file():
                 raise RegistryError(f"{path}: hyperparameters of {name!r} are also given elsewhere")
@@ -263,54 +292,84 @@ def _served_by() -> dict[str, Path]:
 def hyperparams_path(name: str) -> Path | None:
     """The YAML of algorithm ``name``: ``<name>.yaml``, or the shared file listing it in ``variants``."""
     own = HYPERPARAMS_DIR / f"{name}.yaml"
+    if name == PROTOCOL_NAME:
+        return None
     return own if own.is_file() else _served_by().get(name)
 
 
 def load_hyperparams(name: str) -> dict[str, Any]:
-    """The hyperparameters of algorithm ``name`` (``{"defaults": ..., "presets": ...}``).
+    """The layers of algorithm ``name``'s hyperparameters, before any budget is chosen.
 
-    From a shared file, ``presets`` holds each shared preset with ``name``'s own overrides
-    deep-merged onto it.
+    Returns:
+        ``{"file": path, "defaults": [protocol's, file's], "budgets": {budget: [protocol's,
+        file's, variant's]}}``: each value a list of the mappings merged in that order, for every
+        budget the protocol or the file defines (the protocol's first, in its order, then the
+        file's own).
 
     Raises:
-        RegistryError: when the algorithm has no hyperparameter file, or its overrides name a
-            preset the shared file does not have.
+        RegistryError: when the algorithm has no hyperparameter file, or a shared file's
+            ``variants`` names a budget no file defines.
     """
     path = hyperparams_path(name)
     if path is None:
-        own_files = [p.stem for p in HYPERPARAMS_DIR.glob("*.yaml") if "variants" not in _read_hyperparams(p)]
+        own_files = [p.stem for p in _algorithm_files() if "variants" not in _read_hyperparams(p)]
         have = ", ".join(sorted([*own_files, *_served_by()]))
         raise RegistryError(f"no hyperparameter file {name}.yaml for {name!r}; files exist for: {have}")
-    data = _read_hyperparams(path)
-    own = (data.pop("variants", None) or {}).get(name)
-    if own:
-        table = data.get("presets") or {}
-        unknown = set(own) - set(table)
-        if unknown:
-            raise RegistryError(
-                f"{path}: variants.{name} overrides unknown preset(s) {sorted(unknown)}; "
-                f"valid: {', '.join(table)}"
-            )
-        data["presets"] = {p: _deep_merge(v or {}, own.get(p) or {}) for p, v in table.items()}
-    return data
+    data, proto = _read_hyperparams(path), _protocol()
+    table = {b: [v or {}] for b, v in (proto.get("budgets") or {}).items()}
+    for b, v in (data.get("budgets") or {}).items():
+        table.setdefault(b, []).append(v or {})
+    own = (data.get("variants") or {}).get(name) or {}
+    unknown = set(own) - set(table)
+    if unknown:
+        raise RegistryError(
+            f"{path}: variants.{name} overrides unknown budget(s) {sorted(unknown)}; "
+            f"valid: {', '.join(table)}"
+        )
+    for b, v in own.items():
+        table[b].append(v or {})
+    defaults = [proto.get("defaults") or {}, data.get("defaults") or {}]
+    return {"file": path, "defaults": defaults, "budgets": table}
 
 
-def presets(name: str) -> list[str]:
-    """Preset names of algorithm ``name``."""
-    return list((load_hyperparams(name).get("presets") or {}).keys())
+def budgets(name: str) -> list[str]:
+    """Budget names of algorithm ``name``: the protocol's, then its file's own."""
+    return list(load_hyperparams(name)["budgets"])
 
 
-def resolve_hyperparams(name: str, preset: str) -> dict[str, Any]:
-    """Defaults deep-merged with ``preset`` for algorithm ``name``.
+def parse_budgets(budget: str | Sequence[str]) -> list[str]:
+    """Budget names from ``"cpu,short"`` or ``["cpu", "short"]`` (items may hold commas), in order.
 
     Raises:
-        RegistryError: for an unknown preset (the message lists the valid ones).
+        RegistryError: when no name is given.
+    """
+    items = [budget] if isinstance(budget, str) else list(budget)
+    names = [n.strip() for item in items for n in str(item).split(",") if n.strip()]
+    if not names:
+        raise RegistryError(f"no budget named in {budget!r}; give one or more, e.g. 'paper' or 'cpu,debug'")
+    return names
+
+
+def resolve_hyperparams(name: str, budget: str | Sequence[str]) -> dict[str, Any]:
+    """The hyperparameters of algorithm ``name`` under one or several budgets.
+
+    The protocol's defaults, the algorithm's defaults, then for each budget left to right the
+    protocol's budget of that name, the algorithm's, and its variant's overrides, deep-merged in
+    that order (``"cpu,debug"``: ``debug`` wins where both set a key).
+
+    Raises:
+        RegistryError: for an unknown budget (the message lists the valid ones).
     """
     data = load_hyperparams(name)
-    table = data.get("presets") or {}
-    if preset not in table:
-        raise RegistryError(f"unknown preset {preset!r} for {name}; valid: {', '.join(table)}")
-    merged = _deep_merge(data.get("defaults") or {}, table[preset] or {})
+    table = data["budgets"]
+    merged: dict[str, Any] = {}
+    for layer in data["defaults"]:
+        merged = _deep_merge(merged, layer)
+    for b in parse_budgets(budget):
+        if b not in table:
+            raise RegistryError(f"unknown budget {b!r} for {name}; valid: {', '.join(table)}")
+        for layer in table[b]:
+            merged = _deep_merge(merged, layer)
     merged.setdefault("env", {})
     merged.setdefault("algo", {})
     return merged

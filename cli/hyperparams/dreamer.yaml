@@ -1,24 +1,16 @@
 description: "the 11 dreamer_plugin variants of the paper; switches and loss weights are each variant's own, fixed in dreamer_plugin.variants.VARIANTS"
-# `algo.size` picks a dreamer_plugin size preset (debug, small, medium, large, paper); any other
-# `algo.<key>` overrides a field of the agent's config (DreamerConfig / AuxConfig).
+# Deviations from protocol.yaml (the protocol and the shared budgets). `algo.size` picks a
+# dreamer_plugin size (debug, small, medium, large, paper); any other `algo.<key>` overrides a field
+# of the agent's config (DreamerConfig / AuxConfig).
 defaults:
-  steps: 500000        # environment steps (the paper's budget)
-  eval_every: 10000    # environment steps between source-town validations
-  val_episodes: 20     # source-town validation episodes per validation
-  n_envs: 1
-  env:
-    observation: camera   # the paper's front RGB camera, 128 x 128
   algo:
     size: paper      # deter 4096, hidden 1024, stoch 32 x 32
-presets:
-  paper:               # the paper's camera: rendered at 512 x 512, averaged down to 128 x 128
-    env: {camera: {supersample: 4}}
-  cpu:                 # CPU-sized run (about half an hour on 2 shared cores)
-    torch_threads: 1
+budgets:
+  cpu:                 # CPU-sized run on the camera (about half an hour on 2 shared cores)
     steps: 6000
     eval_every: 1500
-    val_episodes: 10
     env:
+      observation: camera
       camera: {width: 64, height: 64}
     algo:
       size: debug
@@ -35,13 +27,12 @@ presets:
       train_ratio: 64    # one 16 x 32 update per 8 env steps: about 12K updates, 1.5-2 h of one core
       actor_lr: 3.0e-4   # 10x the recipe's: at 3e-5 the actor stayed uniform over 2,900 updates (docs/dreamer.md)
   cpu_camera:          # the pixel driving check (docs/dreamer.md, "Camera driving check"): the camera alone
-    torch_threads: 1
     steps: 100000
     eval_every: 5000
     val_episodes: 12
+    n_envs: 1
     env:
-      observation: camera
-      camera: {width: 64, height: 64, supersample: 2}   # rendered at 128 x 128, averaged down to 64 x 64
+      camera: {supersample: 2}   # rendered at 128 x 128, averaged down to 64 x 64
     algo:
       size: debug        # 2.1M parameters at 64 x 64: 0.97 CPU s per 16 x 32 update on one idle core
       train_ratio: 64    # one 16 x 32 update per 8 env steps: about 12,400 updates, 3.4 h of one core
@@ -64,12 +55,9 @@ presets:
       batch_length: 32
       prefill: 200
       train_ratio: 32
-  debug:               # seconds: smoke tests
-    torch_threads: 1
-    steps: 256
-    eval_every: 128
-    val_episodes: 2
+  debug:               # seconds: smoke tests, on a 32 x 32 camera (the CNN path)
     env:
+      observation: camera
       camera: {width: 32, height: 32}
     algo:
       size: debug
@@ -86,7 +74,7 @@ presets:
       prefill: 32
       train_ratio: 4
 # The algorithms this file serves (the variants of dreamer_plugin.variants.VARIANTS), each with its
-# own per-preset overrides, deep-merged onto the presets above.
+# own per-budget overrides, deep-merged onto the budgets above.
 variants:
   dreamer_std: {}
   dreamer_aug: {}

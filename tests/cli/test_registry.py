@@ -1,4 +1,4 @@
-"""The registry: builtins, entry-point discovery, policy choice, every preset resolves."""
+"""The registry: builtins, entry-point discovery, policy choice, every budget resolves."""
 
 from importlib import metadata
 
@@ -74,9 +74,9 @@ def test_policy_choice():
 
 
 @pytest.mark.parametrize("algo", sorted(registry.algorithms()))  # an import error fails, not shrinks
-def test_every_preset_resolves(algo):
-    for preset in registry.presets(algo):
-        cfg = protocol.make_run_config(algo, 2, preset)
+def test_every_budget_resolves(algo):
+    for budget in registry.budgets(algo):
+        cfg = protocol.make_run_config(algo, 2, budget)
         assert cfg.steps >= cfg.eval_every >= 1 and cfg.env_id == "TownGym/SourceTowns-v0"
         assert protocol.RunConfig.from_dict(cfg.to_dict()) == cfg
 
@@ -99,7 +99,7 @@ def test_set_values_are_parsed():
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sem_adv_aux"])
-def test_paper_preset_renders_512_and_downsamples_to_128(algo):
+def test_paper_budget_renders_512_and_downsamples_to_128(algo):
     from cli import environment
 
     cfg = protocol.make_run_config(algo, 2, "paper")
@@ -111,7 +111,7 @@ def test_paper_preset_renders_512_and_downsamples_to_128(algo):
         assert env.observation_space.shape == (128, 128, 3)
     finally:
         env.close()
-    # one field of the camera can be set on its own, keeping the preset's others
+    # one field of the camera can be set on its own, keeping the budget's others
     cfg = protocol.make_run_config(algo, 2, "paper", sets=["env.camera.width=64", "env.camera.height=64"])
     assert cfg.env["camera"] == {"supersample": 4, "width": 64, "height": 64}
     with pytest.raises(ValueError, match="unknown camera config key"):
@@ -120,7 +120,7 @@ def test_paper_preset_renders_512_and_downsamples_to_128(algo):
         protocol.make_run_config(algo, 2, "paper", sets=["env.observation.x=1"])
 
 
-def test_every_paper_preset_sets_the_papers_camera():
+def test_every_paper_budget_sets_the_papers_camera():
     names = [n for n in registry.algorithms() if registry.hyperparams_path(n) is not None]
     assert len(names) >= 16
     for name in names:
@@ -141,25 +141,26 @@ def test_one_file_serves_the_dreamer_variants_with_their_own_differences():
     assert ours["algo"] == {**std["algo"], "sem_dim": 32, "ctx_dim": 32, "aux_hidden": 32, "adv_hidden": 32,
                             "clip_pretrained": None}
     assert {k: v for k, v in ours.items() if k != "algo"} == {k: v for k, v in std.items() if k != "algo"}
-    presets = ["paper", "cpu", "cpu_state", "demo", "debug"]
-    assert registry.presets("sem_adv_aux") == registry.presets("dreamer_std") == presets
-    for preset in ("cpu", "cpu_state"):  # no OpenCLIP weights can be downloaded on a CPU run
-        assert registry.resolve_hyperparams("sem_adv_aux", preset)["algo"]["clip_pretrained"] is None
-        assert "clip_pretrained" not in registry.resolve_hyperparams("dreamer_std", preset)["algo"]
+    budgets = ["paper", "cpu", "cpu_camera", "debug", "cpu_state", "demo"]  # the protocol's, then its own
+    assert registry.budgets("sem_adv_aux") == registry.budgets("dreamer_std") == budgets
+    for budget in ("cpu", "cpu_state", "cpu_camera"):  # no OpenCLIP weights can be downloaded on a CPU run
+        assert registry.resolve_hyperparams("sem_adv_aux", budget)["algo"]["clip_pretrained"] is None
+        assert "clip_pretrained" not in registry.resolve_hyperparams("dreamer_std", budget)["algo"]
     assert registry.resolve_hyperparams("sem_adv_aux", "cpu_state")["algo"]["clip_pipeline"] is True
 
 
 def test_shared_hyperparameter_file_errors_name_the_file(tmp_path, monkeypatch):
     monkeypatch.setattr(registry, "HYPERPARAMS_DIR", tmp_path)
+    (tmp_path / "protocol.yaml").write_text("defaults: {eval_every: 5}\nbudgets: {debug: {}}\n")
     (tmp_path / "family.yaml").write_text(
-        "defaults: {steps: 10}\npresets: {debug: {}}\nvariants: {a: {}, b: {debgu: {steps: 1}}}\n"
+        "defaults: {steps: 10}\nbudgets: {debug: {}}\nvariants: {a: {}, b: {debgu: {steps: 1}}}\n"
     )
     assert registry.resolve_hyperparams("a", "debug")["steps"] == 10
     with pytest.raises(registry.RegistryError, match=r"family.yaml: variants.b overrides unknown .*debgu"):
         registry.load_hyperparams("b")
     with pytest.raises(registry.RegistryError, match=r"no hyperparameter file c.yaml.*files exist for: a, b"):
         registry.load_hyperparams("c")
-    (tmp_path / "a.yaml").write_text("defaults: {}\npresets: {}\n")
+    (tmp_path / "a.yaml").write_text("defaults: {}\nbudgets: {}\n")
     with pytest.raises(registry.RegistryError, match="family.yaml: hyperparameters of 'a' are also given"):
         registry.load_hyperparams("b")
     (tmp_path / "a.yaml").write_text("defaults: {}\nvarients: {}\n")
