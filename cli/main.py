@@ -70,6 +70,38 @@ def _csv_list(value: str | None) -> list[str]:
     return [v.strip() for v in value.split(",") if v.strip()] if value else []
 
 
+#: Help of ``--budget``, the run budgets of the algorithm's hyperparameters.
+BUDGET_HELP = (
+    "Run budget(s) of the algorithm's hyperparameters (`town-gym list`): comma-separated or repeated, "
+    "merged left to right (cpu,debug: debug wins where both set a key)."
+)
+
+
+def budget_options(default: str) -> Callable:
+    """``--budget`` (repeatable, comma-separated) and its deprecated old name ``--preset`` (hidden)."""
+
+    def decorate(f: Callable) -> Callable:
+        f = click.option("--preset", "preset_alias", multiple=True, hidden=True)(f)
+        return click.option(
+            "--budget", multiple=True, metavar="NAME[,NAME]", help=f"{BUDGET_HELP}  [default: {default}]"
+        )(f)
+
+    return decorate
+
+
+def chosen_budgets(budget: Sequence[str], preset_alias: Sequence[str], default: str) -> str:
+    """The budgets given (``"cpu,debug"``), ``default`` when none; ``--preset`` warns once and counts."""
+    if preset_alias:
+        click.echo("warning: --preset is deprecated; use --budget (it takes the same names)", err=True)
+        if budget:
+            raise click.UsageError("--preset is the old name of --budget; give --budget only")
+        budget = preset_alias
+    names = [n for item in budget for n in _csv_list(item)]
+    if budget and not names:
+        raise click.UsageError("--budget is empty; name one or more budgets (see `town-gym list`)")
+    return ",".join(names) or default
+
+
 @click.group(cls=_Group, context_settings=CONTEXT)
 @click.version_option(package_name="town-gym")
 def cli() -> None:
@@ -78,7 +110,7 @@ def cli() -> None:
     \b
     Examples:
       town-gym list
-      town-gym train --algo sem_adv_aux --seed 2 --preset debug --out runs/sem/seed_2
+      town-gym train --algo sem_adv_aux --seed 2 --budget debug --out runs/sem/seed_2
       town-gym eval runs/sem/seed_2
       town-gym sweep --algos dreamer_aug,sem_adv_aux --seeds 2,3,4,5,6 --jobs 2
       town-gym report runs --baseline dreamer_aug --baseline dreamer_dann
@@ -98,7 +130,7 @@ def run_train(
     seed: int,
     *,
     steps: int | None = None,
-    preset: str = "paper",
+    budget: str | Sequence[str] = "paper",
     sets: Sequence[str] = (),
     out: Path | None = None,
     device: str = "auto",
@@ -112,7 +144,7 @@ def run_train(
     """Resolve, create and train one run (the body of ``town-gym train``).
 
     The keyword arguments are the options of ``town-gym train`` with its defaults (``None``: the
-    preset's value; ``out=None``: ``runs/ALGO/seed_N``).
+    budget's value; ``out=None``: ``runs/ALGO/seed_N``; ``budget``: one or several, comma-separated).
     """
     from cli import protocol
 
@@ -130,7 +162,7 @@ def run_train(
                 cfg = protocol.follower_config(seed, sets)
             else:
                 cfg = protocol.make_run_config(
-                    algo, seed, preset, steps, eval_every, val_episodes, device, sets
+                    algo, seed, budget, steps, eval_every, val_episodes, device, sets
                 )
         except (registry.RegistryError, protocol.ConfigError, ValueError, TypeError) as e:
             raise click.UsageError(str(e).splitlines()[0]) from e
@@ -158,7 +190,7 @@ def run_train(
                 echo(f"{out}: privileged route follower (no training); evaluate with `town-gym eval {out}`")
                 return rd
             echo(
-                f"{out}: {algo} seed {seed}, preset {preset}, {cfg.steps} steps, policy {cfg.policy}, "
+                f"{out}: {algo} seed {seed}, budget {cfg.budget}, {cfg.steps} steps, policy {cfg.policy}, "
                 f"validation every {cfg.eval_every} steps on {cfg.val_episodes} source-town episodes"
             )
         t0 = time.time()
@@ -189,10 +221,8 @@ def _lock(root: Path) -> runlock.DirLock:
 @cli.command(context_settings=CONTEXT)
 @click.option("--algo", required=True, help="Registry name (see `town-gym list`), or `follower`.")
 @click.option("--seed", type=int, default=2, show_default=True, help="Training seed (paper: 2 3 4 5 6).")
-@click.option("--steps", type=int, default=None, help="Training budget in env steps [preset's].")
-@click.option(
-    "--preset", default="paper", show_default=True, help="Hyperparameter preset of the algorithm's YAML."
-)
+@click.option("--steps", type=int, default=None, help="Environment steps to train [the budget's].")
+@budget_options("paper")
 @click.option(
     "--set",
     "sets",
@@ -205,10 +235,10 @@ def _lock(root: Path) -> runlock.DirLock:
 )
 @click.option("--device", default="auto", show_default=True, help="torch device (auto: CUDA when present).")
 @click.option(
-    "--eval-every", type=int, default=None, help="Env steps between validations [preset's; paper 10000]."
+    "--eval-every", type=int, default=None, help="Env steps between validations [budget's; paper 10000]."
 )
 @click.option(
-    "--val-episodes", type=int, default=None, help="Source-town validation episodes [preset's; paper 20]."
+    "--val-episodes", type=int, default=None, help="Source-town validation episodes [budget's; paper 20]."
 )
 @click.option("--resume", is_flag=True, help="Continue a run directory from its latest checkpoint.")
 @click.option("--overwrite", is_flag=True, help="Replace an existing run directory.")
@@ -222,11 +252,13 @@ def train(**options):
 
     \b
     Examples:
-      town-gym train --algo ppo --seed 2 --preset debug
-      town-gym train --algo sem_adv_aux --seed 3 --preset paper --device cuda
+      town-gym train --algo ppo --seed 2 --budget debug
+      town-gym train --algo sem_adv_aux --seed 3 --budget paper --device cuda
+      town-gym train --algo dreamer_std --budget cpu_camera,debug
       town-gym train --algo ppo --set algo.learning_rate=1e-4 --set env.observation=state
       town-gym train --algo ppo --seed 2 --resume
     """
+    options["budget"] = chosen_budgets(options["budget"], options.pop("preset_alias"), "paper")
     run_train(**options)  # the options are run_train's arguments, name for name
 
 
@@ -354,8 +386,8 @@ def eval_cmd(run_dir, towns, episodes, device, progress, deterministic, sets):
 @cli.command(context_settings=CONTEXT)
 @click.option("--algos", default=None, help="Comma-separated algorithm names (required unless --status).")
 @click.option("--seeds", default="2,3,4,5,6", show_default=True, help="Comma-separated training seeds.")
-@click.option("--preset", default="paper", show_default=True)
-@click.option("--steps", type=int, default=None, help="Training budget [preset's].")
+@budget_options("paper")
+@click.option("--steps", type=int, default=None, help="Environment steps to train [the budget's].")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Passed to every `train`.")
 @click.option("--out", type=click.Path(path_type=Path), default=Path("runs"), show_default=True)
 @click.option("--device", default="auto", show_default=True)
@@ -392,7 +424,8 @@ def eval_cmd(run_dir, towns, episodes, device, progress, deterministic, sets):
 def sweep(
     algos,
     seeds,
-    preset,
+    budget,
+    preset_alias,
     steps,
     sets,
     out,
@@ -418,7 +451,7 @@ def sweep(
     \b
     Examples:
       town-gym sweep --algos dreamer_aug,dreamer_dann,sem_adv_aux --seeds 2,3,4,5,6 --jobs 2
-      town-gym sweep --algos ppo,a2c --seeds 2,3 --preset debug --episodes 6 --out runs/smoke
+      town-gym sweep --algos ppo,a2c --seeds 2,3 --budget debug --episodes 6 --out runs/smoke
       town-gym sweep --backend ray --address auto --gpus-per-run 0.5 --cpus-per-run 4 \\
           --algos sem_adv_aux --seeds 2,3,4,5,6 --out /mnt/shared/runs
       town-gym sweep --status /mnt/shared/runs
@@ -432,6 +465,7 @@ def sweep(
         except (FileNotFoundError, ValueError, KeyError, TypeError) as e:
             raise _fail(e) from e
         return
+    budget = chosen_budgets(budget, preset_alias, "paper")
     algo_list, seed_list = _csv_list(algos), _csv_list(seeds)
     if not algo_list:
         raise click.UsageError(
@@ -475,14 +509,14 @@ def sweep(
         if a == registry.FOLLOWER:
             continue
         try:
-            protocol.make_run_config(a, seed_ints[0], preset, steps, None, None, device, sets)
+            protocol.make_run_config(a, seed_ints[0], budget, steps, None, None, device, sets)
         except (registry.RegistryError, protocol.ConfigError, ValueError, TypeError) as e:
             raise click.UsageError(str(e).splitlines()[0]) from e
     spec = sweepmod.SweepSpec(
         tuple(algo_list),
         tuple(seed_ints),
         Path(out).absolute(),
-        preset,
+        budget,
         steps,
         tuple(sets),
         device,
@@ -706,24 +740,23 @@ def video(run_dir, town, route, episodes, out):
 @cli.command(context_settings=CONTEXT)
 @click.option("--out", type=click.Path(path_type=Path), default=Path("runs/demo"), show_default=True)
 @click.option("--algo", default="sem_adv_aux", show_default=True)
-@click.option(
-    "--preset", default="demo", show_default=True, help="A CPU preset that trains in a few minutes."
-)
+@budget_options("demo")
 @click.option("--seeds", default="2", show_default=True)
 @click.option("--episodes", type=int, default=10, show_default=True, help="Held-out episodes per town.")
 @click.option("--progress/--no-progress", default=True, show_default=True)
-def demo(out, algo, preset, seeds, episodes, progress):
-    """The main job: train ALGO at a CPU preset, evaluate it on Town03/Town04, write the report.
+def demo(out, algo, budget, preset_alias, seeds, episodes, progress):
+    """The main job: train ALGO on a CPU budget, evaluate it on Town03/Town04, write the report.
 
     Also evaluates the privileged route follower as an upper bound beside it.
 
     \b
     Examples:
       town-gym demo
-      town-gym demo --algo ppo --preset debug --out runs/demo_ppo
+      town-gym demo --algo ppo --budget debug --out runs/demo_ppo
     """
     from cli import protocol
 
+    budget = chosen_budgets(budget, preset_alias, "demo")
     out = Path(out)
     try:  # every check before anything is written
         seed_ints = [int(s) for s in _csv_list(seeds)]
@@ -733,13 +766,13 @@ def demo(out, algo, preset, seeds, episodes, progress):
         raise click.UsageError("--seeds needs at least one seed and --episodes at least 1")
     try:
         for s in seed_ints if algo != registry.FOLLOWER else ():
-            protocol.make_run_config(algo, s, preset)
+            protocol.make_run_config(algo, s, budget)
     except (registry.RegistryError, ValueError, TypeError) as e:
         raise click.UsageError(str(e).splitlines()[0]) from e
     top = _missing_top(out)
     t0 = time.time()
     try:
-        files = _demo_runs(out, algo, preset, seed_ints, episodes, progress)
+        files = _demo_runs(out, algo, budget, seed_ints, episodes, progress)
     except BaseException:
         _remove_empty_dirs(out, top)  # trained runs stay (a rerun resumes them), empty folders go
         raise
@@ -754,28 +787,28 @@ def demo(out, algo, preset, seeds, episodes, progress):
             ci = "" if lo != lo else f" [{lo:.1f}, {hi:.1f}]"  # nan: a single seed has no interval
             click.echo(f"  {row['town']}  {row['method']:30s} {float(row['mean']):5.1f}{ci}")
     click.echo(f"demo finished in {time.time() - t0:.0f} s")
-    if preset == "demo":
-        click.echo("(the demo preset trains for minutes: it shows the protocol end to end, it does not")
+    if budget == "demo":
+        click.echo("(the demo budget trains for minutes: it shows the protocol end to end, it does not")
         click.echo(" learn to drive; learning budgets and figures: docs/cli.md, section 'Learning sanity')")
     click.echo(f"report (Markdown): {files.markdown}")
     click.echo("tables (CSV): " + ", ".join(str(p) for p in files.csv))
     click.echo("figures (PNG): " + ", ".join(str(p) for p in files.png))
 
 
-def _demo_runs(out: Path, algo: str, preset: str, seeds: list[int], episodes: int, progress: bool):
+def _demo_runs(out: Path, algo: str, budget: str, seeds: list[int], episodes: int, progress: bool):
     """Train and evaluate the demo's runs and the follower; build the report (the body of ``demo``)."""
     from cli.report import build_report
 
     for s in seeds:
         rd = RunDir(out / algo / f"seed_{s}")
         if not rd.reached("trained"):
-            run_train(algo, s, preset=preset, out=rd.root, resume=rd.config.is_file(), progress=progress)
+            run_train(algo, s, budget=budget, out=rd.root, resume=rd.config.is_file(), progress=progress)
         if not rd.reached("evaluated"):
             run_eval(rd.root, [], episodes, "auto", progress)
     fol = RunDir(out / registry.FOLLOWER / "seed_0")
     if not fol.reached("trained"):
         run_train(
-            registry.FOLLOWER, 0, preset="none", out=fol.root, device="cpu", progress=False, overwrite=True
+            registry.FOLLOWER, 0, budget="none", out=fol.root, device="cpu", progress=False, overwrite=True
         )
     if not fol.reached("evaluated"):
         run_eval(fol.root, [], episodes, "cpu", progress)

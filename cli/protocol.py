@@ -83,7 +83,9 @@ class RunConfig:
     Attributes:
         algo: registry name.
         seed: training seed (the paper uses 2, 3, 4, 5, 6).
-        preset: hyperparameter preset of the algorithm's YAML.
+        budget: the run budget(s) of the algorithm's hyperparameters, comma-separated and merged
+            left to right (``cpu_camera``, ``cpu,debug``; :func:`cli.registry.resolve_hyperparams`).
+            A ``config.yaml`` written before budgets were named so records it as ``preset``.
         steps: training budget in environment steps.
         eval_every: environment steps between validations.
         val_episodes: validation episodes per validation.
@@ -109,7 +111,7 @@ class RunConfig:
 
     algo: str
     seed: int
-    preset: str
+    budget: str
     steps: int
     eval_every: int
     val_episodes: int
@@ -135,7 +137,15 @@ class RunConfig:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> RunConfig:
-        """Rebuild from :meth:`to_dict` output, rejecting unknown keys."""
+        """Rebuild from :meth:`to_dict` output, rejecting unknown keys.
+
+        A config of a run made before budgets were named records its budget as ``preset``; it
+        reads as the same run.
+        """
+        if "preset" in d:
+            if "budget" in d:
+                raise ConfigError("config has both 'budget' and its old name 'preset'; keep 'budget' only")
+            d = {("budget" if k == "preset" else k): v for k, v in d.items()}
         names = {f.name for f in fields(cls)}
         unknown = set(d) - names
         if unknown:
@@ -162,14 +172,17 @@ def parse_value(text: str) -> Any:
 def make_run_config(
     algo: str,
     seed: int,
-    preset: str = "paper",
+    budget: str | Sequence[str] = "paper",
     steps: int | None = None,
     eval_every: int | None = None,
     val_episodes: int | None = None,
     device: str = "auto",
     sets: Sequence[str] = (),
 ) -> RunConfig:
-    """Resolve a run's configuration: YAML defaults, the preset, explicit options, then ``--set``.
+    """Resolve a run's configuration: the YAMLs' defaults, the budgets, explicit options, then ``--set``.
+
+    ``budget`` names one budget or several (``"cpu,debug"`` or ``["cpu", "debug"]``), merged left
+    to right (:func:`cli.registry.resolve_hyperparams`).
 
     ``--set`` keys: ``algo.<constructor kwarg>``, ``env.<environment kwarg>`` (a nested
     ``env.camera.<field>`` or ``env.ego.<field>`` sets one field of that sub-config), or a
@@ -178,14 +191,15 @@ def make_run_config(
     :data:`START_NOISE`, under the YAML's ``env`` and ``--set``.
 
     Raises:
-        registry.RegistryError: unknown algorithm or preset.
+        registry.RegistryError: unknown algorithm or budget.
         ConfigError: malformed or unknown ``--set`` key, or a held-out town in the environment.
     """
     check_seed(seed)
     check_device(device)
     spec = registry.get_algorithm(algo)
     cls = spec.load()
-    hp = registry.resolve_hyperparams(algo, preset)
+    budgets = registry.parse_budgets(budget)
+    hp = registry.resolve_hyperparams(algo, budgets)
     algo_kwargs = dict(hp.get("algo") or {})
     env_kwargs = {**START_NOISE, **dict(hp.get("env") or {})}
     proto = {k: hp[k] for k in registry.PROTOCOL_KEYS if k in hp}
@@ -201,7 +215,7 @@ def make_run_config(
             proto[k] = v
     environment.check_training_env_kwargs(env_kwargs)
     _check_protocol_keys(proto)
-    check_algo_kwargs(cls, algo_kwargs, f"{algo} (preset {preset!r} with --set)")
+    check_algo_kwargs(cls, algo_kwargs, f"{algo} (budget {','.join(budgets)!r} with --set)")
     env_probe = environment.make_env(environment.SOURCE_ENV_ID, env_kwargs, training=True)
     try:
         policy = registry.choose_policy(cls, env_probe.observation_space)
@@ -212,7 +226,7 @@ def make_run_config(
     return RunConfig(
         algo=algo,
         seed=int(seed),
-        preset=preset,
+        budget=",".join(budgets),
         steps=int(proto["steps"]),
         eval_every=int(proto["eval_every"]),
         val_episodes=int(proto["val_episodes"]),
@@ -362,7 +376,7 @@ def follower_config(seed: int = 0, sets: Sequence[str] = ()) -> RunConfig:
     return RunConfig(
         algo=registry.FOLLOWER,
         seed=int(seed),
-        preset="none",
+        budget="none",
         steps=0,
         eval_every=1,
         val_episodes=1,

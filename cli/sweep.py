@@ -97,8 +97,8 @@ class SweepSpec:
         algos: algorithm names.
         seeds: training seeds.
         out: output folder (absolute: Ray workers do not share the driver's working directory).
-        preset: hyperparameter preset of new runs.
-        steps: training budget of new runs in environment steps (``None``: the preset's).
+        budget: run budget(s) of new runs (``"cpu,debug"``: merged left to right).
+        steps: environment steps of new runs (``None``: the budget's).
         sets: ``--set KEY=VALUE`` overrides of new runs.
         device: torch device of ``train`` and ``eval``.
         towns: held-out towns to evaluate (empty: all).
@@ -108,7 +108,7 @@ class SweepSpec:
     algos: tuple[str, ...]
     seeds: tuple[int, ...]
     out: Path
-    preset: str = "paper"
+    budget: str = "paper"
     steps: int | None = None
     sets: tuple[str, ...] = ()
     device: str = "auto"
@@ -159,7 +159,7 @@ def commands(spec: SweepSpec, algo: str, seed: int) -> list[list[str]]:
         if rd.config.is_file():
             cmd.append("--resume")
         else:
-            cmd += ["--preset", spec.preset, "--device", spec.device]
+            cmd += ["--budget", spec.budget, "--device", spec.device]
             cmd += ["--steps", str(spec.steps)] if spec.steps else []
             for s in spec.sets:
                 cmd += ["--set", s]

@@ -24,7 +24,7 @@ def _fails(args, *needles):
     "extra, needles",
     [
         (["--algo", "nope"], ("unknown algorithm 'nope'", "ppo", "follower")),
-        (["--algo", "ppo", "--preset", "huge"], ("unknown preset 'huge'", "debug", "paper")),
+        (["--algo", "ppo", "--budget", "huge"], ("unknown budget 'huge'", "debug", "paper")),
         (["--algo", "ppo", "--set", "algo.n_stepz=3"], ("algo.n_stepz", "algo.n_steps")),
         (["--algo", "ppo", "--set", "env.observaton=state"], ("env.observaton", "env.observation")),
         (["--algo", "ppo", "--set", "bogus=1"], ("bogus", "steps")),
@@ -52,7 +52,7 @@ def test_train_failure_after_config_removes_run_dir(tmp_path):
             "train",
             "--algo",
             "ppo",
-            "--preset",
+            "--budget",
             "debug",
             "--set",
             "algo.n_steps=abc",
@@ -146,7 +146,7 @@ def test_eval_missing_checkpoint_and_unfinished_run(tmp_path):
     out = tmp_path / "ppo"
     assert (
         CliRunner()
-        .invoke(cli, ["train", "--algo", "ppo", "--preset", "debug", "--out", str(out), "--no-progress"])
+        .invoke(cli, ["train", "--algo", "ppo", "--budget", "debug", "--out", str(out), "--no-progress"])
         .exit_code
         == 0
     )
@@ -156,5 +156,5 @@ def test_eval_missing_checkpoint_and_unfinished_run(tmp_path):
     (out / "status.json").write_text('{"status": "training"}')
     _fails(["eval", str(out), "--episodes", "1"], "not finished training", "--resume")
     _fails(
-        ["train", "--algo", "ppo", "--preset", "debug", "--out", str(out)], "already holds a run", "--resume"
+        ["train", "--algo", "ppo", "--budget", "debug", "--out", str(out)], "already holds a run", "--resume"
     )

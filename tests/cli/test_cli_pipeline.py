@@ -1,6 +1,6 @@
 """train -> eval -> report through click's test runner, on two algorithms and two seeds.
 
-Tiny budgets (the ``debug`` presets): the numbers are checked for consistency between files, not
+Tiny runs (the ``debug`` budgets): the numbers are checked for consistency between files, not
 for learning.
 """
 
@@ -43,7 +43,7 @@ def runs(tmp_path_factory):
                         algo,
                         "--seed",
                         str(seed),
-                        "--preset",
+                        "--budget",
                         "debug",
                         "--out",
                         str(out),
@@ -58,7 +58,7 @@ def runs(tmp_path_factory):
 def test_run_directory_files(runs):
     rd = RunDir(runs / "ppo" / "seed_2")
     cfg = yaml.safe_load(rd.config.read_text())
-    assert cfg["algo"] == "ppo" and cfg["seed"] == 2 and cfg["preset"] == "debug"
+    assert cfg["algo"] == "ppo" and cfg["seed"] == 2 and cfg["budget"] == "debug"
     assert cfg["env_id"] == "TownGym/SourceTowns-v0" and cfg["steps"] == 256 and cfg["eval_every"] == 128
     assert cfg["algo_kwargs"]["n_steps"] == 64
     assert (rd.logs / "progress.csv").is_file()
@@ -150,7 +150,7 @@ def test_sweep_skips_finished_and_resumes_broken(runs):
                 "ppo",
                 "--seeds",
                 "2,3",
-                "--preset",
+                "--budget",
                 "debug",
                 "--episodes",
                 str(EPISODES),
@@ -178,7 +178,7 @@ def test_dreamer_variant_through_the_cli(tmp_path):
     out = tmp_path / "dreamer_std" / "seed_2"
     _ok(
         CliRunner().invoke(
-            cli, ["train", "--algo", "dreamer_std", "--preset", "debug", "--out", str(out), "--no-progress"]
+            cli, ["train", "--algo", "dreamer_std", "--budget", "debug", "--out", str(out), "--no-progress"]
         )
     )
     cfg = yaml.safe_load((out / "config.yaml").read_text())
@@ -197,7 +197,7 @@ def test_training_on_one_source_town_still_validates_on_both(tmp_path):
                 "train",
                 "--algo",
                 "ppo",
-                "--preset",
+                "--budget",
                 "debug",
                 "--set",
                 "env.towns=[Town05]",
@@ -265,7 +265,7 @@ def test_other_baselines_train_and_evaluate(algo, tmp_path):
     out = tmp_path / algo
     _ok(
         CliRunner().invoke(
-            cli, ["train", "--algo", algo, "--preset", "debug", "--out", str(out), "--no-progress"]
+            cli, ["train", "--algo", algo, "--budget", "debug", "--out", str(out), "--no-progress"]
         )
     )
     _ok(CliRunner().invoke(cli, ["eval", str(out), "--towns", "Town03", "--episodes", "1", "--no-progress"]))

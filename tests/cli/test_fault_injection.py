@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[2]
 HARNESS = Path(__file__).with_name("fault_train.py")
 EVERY = 32
 TRAIN = [
-    "train", "--algo", "dreamer_std", "--preset", "debug", "--steps", "224", "--eval-every", str(EVERY),
+    "train", "--algo", "dreamer_std", "--budget", "debug", "--steps", "224", "--eval-every", str(EVERY),
     "--val-episodes", "1", "--set", "env.observation=state", "--set", "env.max_steps=60", "--no-progress",
 ]  # fmt: skip
 

@@ -48,7 +48,7 @@ def runs(tmp_path_factory):
     try:
         for algo, extra in (("ppo", []), ("dreamer_std", ["--set", "env.observation=state"])):
             out = root / algo / "seed_2"
-            _ok(["train", "--algo", algo, "--preset", "debug", "--out", str(out), "--no-progress", *extra])
+            _ok(["train", "--algo", algo, "--budget", "debug", "--out", str(out), "--no-progress", *extra])
             _ok(["eval", str(out), "--episodes", "1", "--towns", "Town03", "--no-progress"])
     finally:
         os.umask(old)
@@ -167,7 +167,7 @@ def test_cuda_without_a_gpu_is_an_error(tmp_path, monkeypatch):
     out = tmp_path / "run"
     for device in ("cuda", "cuda:1"):
         _fails(
-            ["train", "--algo", "ppo", "--preset", "debug", "--device", device, "--out", str(out)],
+            ["train", "--algo", "ppo", "--budget", "debug", "--device", device, "--out", str(out)],
             device,
             "cpu",
         )
@@ -200,7 +200,7 @@ def test_set_values_of_the_wrong_type_fail_before_the_run(tmp_path, monkeypatch,
     built = []
     monkeypatch.setattr(protocol, "prepare_run_dir", lambda *a, **k: built.append(a))
     out = tmp_path / "run"
-    _fails(["train", "--algo", "ppo", "--preset", "debug", "--set", setting, "--out", str(out)], *needles)
+    _fails(["train", "--algo", "ppo", "--budget", "debug", "--set", setting, "--out", str(out)], *needles)
     assert not built and not out.exists()
 
 
@@ -214,7 +214,7 @@ def test_dreamer_set_types_come_from_its_config():
 
 
 def test_negative_seed():
-    msg = _fails(["train", "--algo", "ppo", "--seed", "-1", "--preset", "debug"], "--seed", "-1")
+    msg = _fails(["train", "--algo", "ppo", "--seed", "-1", "--budget", "debug"], "--seed", "-1")
     assert "-1000" not in msg
     _fails(["train", "--algo", "follower", "--seed", "-3"], "--seed", "-3")
 
@@ -249,10 +249,10 @@ def test_failed_demo_leaves_no_empty_directory(tmp_path, monkeypatch):
 
     monkeypatch.setattr(protocol, "train", broken)
     out = tmp_path / "demo"
-    _fails(["demo", "--algo", "ppo", "--preset", "debug", "--out", str(out), "--no-progress"], "simulated")
+    _fails(["demo", "--algo", "ppo", "--budget", "debug", "--out", str(out), "--no-progress"], "simulated")
     assert not out.exists()
-    _fails(["demo", "--algo", "ppo", "--preset", "debug", "--seeds", "a", "--out", str(out)], "--seeds")
-    _fails(["demo", "--algo", "ppo", "--preset", "nope", "--out", str(out)], "nope")
+    _fails(["demo", "--algo", "ppo", "--budget", "debug", "--seeds", "a", "--out", str(out)], "--seeds")
+    _fails(["demo", "--algo", "ppo", "--budget", "nope", "--out", str(out)], "nope")
     assert not out.exists()
 
 

@@ -2,7 +2,7 @@
 
 With route commands the camera observation is ``Dict(camera=image, command=vector)``; the CLI
 picks ``MultiInputPolicy`` and the run trains, validates, selects and evaluates as any other.
-Tiny budgets (the ``debug`` presets, 40-step episodes): the files and the wiring are checked,
+Tiny runs (the ``debug`` budgets, 40-step episodes): the files and the wiring are checked,
 not learning.
 """
 
@@ -26,7 +26,7 @@ from cli.rundir import RunDir
 from town_gym.routes.commands import COMMAND_KEY, COMMANDS
 
 COMMANDS_ON = ["--set", "env.route_commands=true", "--set", "env.max_steps=40"]
-TINY = ["--preset", "debug", "--steps", "64", "--eval-every", "64", "--val-episodes", "1", "--no-progress"]
+TINY = ["--budget", "debug", "--steps", "64", "--eval-every", "64", "--val-episodes", "1", "--no-progress"]
 
 
 def _ok(res):

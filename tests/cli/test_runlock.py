@@ -54,7 +54,7 @@ def _wait_for(cond, timeout, proc):
 def test_second_writer_fails_and_a_killed_run_resumes(tmp_path):
     out = tmp_path / "ppo"
     rd = RunDir(out)
-    cmd = [sys.executable, "-m", "cli.main", "train", "--algo", "ppo", "--preset", "debug"]
+    cmd = [sys.executable, "-m", "cli.main", "train", "--algo", "ppo", "--budget", "debug"]
     cmd += ["--steps", "100000", "--out", str(out), "--no-progress"]
     train = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
@@ -66,7 +66,7 @@ def test_second_writer_fails_and_a_killed_run_resumes(tmp_path):
                 "train",
                 "--algo",
                 "ppo",
-                "--preset",
+                "--budget",
                 "debug",
                 "--overwrite",
                 "--out",

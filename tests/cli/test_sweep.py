@@ -86,7 +86,7 @@ def _validated(rd):
 def test_killed_local_sweep_leaves_no_live_child(tmp_path, sig):
     out, printed = tmp_path / "sweep", tmp_path / "sweep.out"
     rd = RunDir(out / "ppo" / "seed_2")
-    cmd = [sys.executable, "-m", "cli.main", "sweep", "--algos", "ppo", "--seeds", "2", "--preset", "debug"]
+    cmd = [sys.executable, "-m", "cli.main", "sweep", "--algos", "ppo", "--seeds", "2", "--budget", "debug"]
     cmd += ["--steps", "100000", "--episodes", "1", "--out", str(out), "--refresh", "0.5"]
     with open(printed, "w") as f:
         sweep = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT)
@@ -177,7 +177,7 @@ def ray_sweep(ray_cluster, tmp_path_factory):
     watcher = threading.Thread(target=kill_worker_mid_training, daemon=True)
     watcher.start()
     t0 = time.monotonic()
-    args = ["sweep", "--backend", "ray", "--algos", "ppo", "--seeds", "2,3", "--preset", "debug"]
+    args = ["sweep", "--backend", "ray", "--algos", "ppo", "--seeds", "2,3", "--budget", "debug"]
     args += [
         "--steps",
         str(STEPS),
