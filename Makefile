@@ -15,7 +15,7 @@ $(VENV)/.installed: pyproject.toml
 
 setup: $(VENV)/.installed
 
-# The main job: train sem_adv_aux (CPU demo preset), evaluate zero-shot on Town03/Town04 beside
+# The main job: train sem_adv_aux (CPU demo budget), evaluate zero-shot on Town03/Town04 beside
 # the privileged route follower, write the report (runs/demo/report/).
 demo: setup
 	$(VENV)/bin/town-gym demo --out runs/demo

@@ -206,5 +206,5 @@ def check_sb3_image_size(space: Any, policy: str, algo_kwargs: Mapping[str, Any]
             raise ConfigError(
                 f"the {key!r} observation is {w} x {h} px, too small for SB3's NatureCNN ({policy}), "
                 f"which needs at least {NATURE_CNN_MIN_PX} x {NATURE_CNN_MIN_PX}; set "
-                f"{prefix}width and {prefix}height to {NATURE_CNN_MIN_PX} or more (preset cpu_camera: 64)"
+                f"{prefix}width and {prefix}height to {NATURE_CNN_MIN_PX} or more (budget cpu_camera: 64)"
             )

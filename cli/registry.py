@@ -11,8 +11,17 @@ where ``MyAlgo(policy, env, seed=..., device=..., **hyperparameters)`` has SB3's
 ``predict``, ``save`` and class-method ``load``. Optional class attributes refine how the CLI
 treats it: ``display_name`` (report label), ``ac_input`` (``"f_t"`` or ``"s_t"``, the
 actor-critic input used to group the report's success chart) and ``report_rank`` (its place in
-the report, before the builtins). ``dreamer_plugin`` registers its variants the same way, and its
-classes carry all three (made from ``dreamer_plugin.variants.VARIANTS``).
+the report, before the builtins).
+
+A family of algorithms registers through one entry point that names a mapping of algorithm
+names to classes (or a function returning one); each member is an algorithm of its own, and the
+entry point's name is the family's (its hyperparameter file)::
+
+    my_family = "my_package.module:ALGORITHMS"     # {"my_algo": MyAlgo, "my_algo_big": MyAlgoBig}
+
+``dreamer_plugin`` registers its 11 variants so (``dreamer = "dreamer_plugin.variants:
+VARIANT_CLASSES"``), and its classes carry all three attributes (made from
+``dreamer_plugin.variants.VARIANTS``).
 
 Hyperparameters are data, one YAML per algorithm in ``cli/hyperparams/`` (as rl-zoo does), each
 merged onto ``protocol.yaml``, the paper's protocol and the run budgets every algorithm shares.
@@ -29,13 +38,13 @@ A run's hyperparameters are the protocol's defaults, the file's defaults, then f
 named (``--budget cpu,debug``, left to right) the protocol's budget and the file's of that name,
 deep-merged in that order (:func:`resolve_hyperparams`).
 
-A family of algorithms that differ in a few values shares one file (``dreamer.yaml`` serves the
-11 Dreamer variants): its ``variants`` maps each algorithm it serves to that algorithm's own
-per-budget overrides, deep-merged onto the shared budget::
+A family's members share the family's file (``dreamer.yaml`` serves the 11 Dreamer variants),
+unless one has a file of its own. Its ``when`` picks overrides by a boolean class attribute of the
+member: each ``when.<attribute>`` maps budgets to overrides, deep-merged after the budget's other
+layers for every member whose class has that attribute true::
 
-    variants:
-      my_algo: {}                               # the shared budgets as they are
-      my_algo_big: {debug: {algo: {units: 64}}}
+    when:
+      big: {debug: {algo: {units: 64}}}        # the members with MyAlgo.big = True
 """
 
 from __future__ import annotations
@@ -78,7 +87,7 @@ FOLLOWER = "follower"
 
 
 class RegistryError(LookupError):
-    """An unknown or unloadable algorithm or preset; the message lists the valid choices."""
+    """An unknown or unloadable algorithm or budget; the message lists the valid choices."""
 
 
 @dataclass(frozen=True)
@@ -89,21 +98,25 @@ class AlgoSpec:
         name: the registry name (``--algo``).
         target: ``"module:attribute"`` of the class.
         source: ``"builtin"`` or the distribution that declared the entry point.
+        family: the name of the family entry point that registered it (None: its own entry point).
     """
 
     name: str
     target: str
     source: str
+    family: str | None = None
 
     def load(self) -> type:
         """Import and return the algorithm class."""
-        module, _, attr = self.target.partition(":")
         try:
-            obj = importlib.import_module(module)
-            for part in attr.split("."):
-                obj = getattr(obj, part)
-        except (ImportError, AttributeError) as e:
+            obj = _import(self.target)
+        except Exception as e:  # noqa: BLE001 - any error of a plugin's import is its own, reported here
             raise RegistryError(f"algorithm {self.name!r} ({self.target}) cannot be loaded: {e}") from e
+        if not inspect.isclass(obj):
+            raise RegistryError(
+                f"algorithm {self.name!r} ({self.target}) is a {type(obj).__name__}, not a class (a family "
+                "entry point names a mapping of algorithm names to classes, or a function returning one)"
+            )
         return obj
 
     @property
@@ -135,18 +148,46 @@ class AlgoSpec:
         return hyperparams_path(self.name) or HYPERPARAMS_DIR / f"{self.name}.yaml"
 
 
+def _import(target: str) -> Any:
+    module, _, attr = target.partition(":")
+    obj = importlib.import_module(module)
+    for part in attr.split(".") if attr else ():
+        obj = getattr(obj, part)
+    return obj
+
+
+def expand_entry_point(ep: metadata.EntryPoint) -> list[AlgoSpec]:
+    """The algorithms of one entry point: one class, or the members of a family.
+
+    A family entry point names a mapping of algorithm names to classes, or a function returning
+    one; each class becomes an :class:`AlgoSpec` of that family. An entry point that cannot be
+    imported, or names anything else, stays one spec whose :meth:`AlgoSpec.load` says why.
+    """
+    dist = ep.dist.name if getattr(ep, "dist", None) is not None else "unknown"
+    single = [AlgoSpec(ep.name, ep.value, dist)]
+    try:
+        obj = _import(ep.value)
+        if not inspect.isclass(obj) and callable(obj) and not isinstance(obj, Mapping):
+            obj = obj()
+    except Exception:  # noqa: BLE001 - reported by the spec's load(), where the user asks for it
+        return single
+    if not isinstance(obj, Mapping) or not all(inspect.isclass(c) for c in obj.values()):
+        return single
+    return [AlgoSpec(str(name), f"{c.__module__}:{c.__qualname__}", dist, ep.name) for name, c in obj.items()]
+
+
 def algorithms() -> dict[str, AlgoSpec]:
     """Every registered algorithm: the builtins, then entry points of ``town_gym.algorithms``.
 
-    An entry point that reuses a builtin name is ignored (the builtin wins) so a third-party
-    package cannot silently replace a baseline.
+    A family entry point adds each of its members (:func:`expand_entry_point`). An entry point or
+    member that reuses a builtin name is ignored (the builtin wins) so a third-party package
+    cannot silently replace a baseline.
     """
     specs = {name: AlgoSpec(name, target, "builtin") for name, target in _BUILTINS.items()}
     for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name in specs:
-            continue
-        dist = ep.dist.name if ep.dist is not None else "unknown"
-        specs[ep.name] = AlgoSpec(ep.name, ep.value, dist)
+        for spec in expand_entry_point(ep):
+            if spec.name not in _BUILTINS:
+                specs[spec.name] = spec
     return specs
 
 
@@ -178,6 +219,9 @@ def get_algorithm(name: str) -> AlgoSpec:
                 known[name].load()
             except RegistryError as e:
                 why = f" ({e})"
+        else:
+            broken = [f"{n} ({s.target})" for n, s in known.items() if n not in avail]
+            why = f" (entry points that do not load: {', '.join(broken)})" if broken else ""
         raise RegistryError(f"unknown algorithm {name!r}{why}; valid: {', '.join(names)}")
     return avail[name]
 
@@ -241,7 +285,7 @@ def _deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, A
     return out
 
 
-_TOP_LEVEL_KEYS = ("defaults", "budgets", "description", "variants")
+_TOP_LEVEL_KEYS = ("defaults", "budgets", "description", "when")
 _PROTOCOL_KEYS = ("defaults", "budgets", "description")
 
 
@@ -256,7 +300,7 @@ def _read_hyperparams(path: Path, valid: Sequence[str] = _TOP_LEVEL_KEYS) -> dic
         raise RegistryError(
             f"{path}: unknown top-level keys {sorted(unknown)}{hint}; valid: {', '.join(valid)}"
         )
-    for key in ("defaults", "budgets"):
+    for key in ("defaults", "budgets", "when"):
         if not isinstance(data.get(key) or {}, Mapping):
             raise RegistryError(f"{path}: {key} must be a mapping, got {data[key]!r}")
     return data
@@ -274,27 +318,44 @@ def _protocol() -> dict[str, Any]:
     return _read_hyperparams(path, _PROTOCOL_KEYS)
 
 
-def _algorithm_files() -> list[Path]:
-    return [p for p in sorted(HYPERPARAMS_DIR.glob("*.yaml")) if p.stem != PROTOCOL_NAME]
+def hyperparams_path(name: str, spec: AlgoSpec | None = None) -> Path | None:
+    """The YAML of algorithm ``name``: ``<name>.yaml``, else its family's ``<family>.yaml``; or None.
 
-
-def _served_by() -> dict[str, Path]:
-    """Algorithm name -> the shared file whose ``variants`` serves it."""
-    served: dict[str, Path] = {}
-    for path in _algorithm_files():
-        for name in _read_hyperparams(path).get("variants") or {}:
-            if name in served or (HYPERPARAMS_DIR / f"{name}.yaml").is_file():
-                raise RegistryError(f"{path}: hyperparameters of {name!r} are also given elsewhere")
-            served[name] = path
-    return served
-
-
-def hyperparams_path(name: str) -> Path | None:
-    """The YAML of algorithm ``name``: ``<name>.yaml``, or the shared file listing it in ``variants``."""
-    own = HYPERPARAMS_DIR / f"{name}.yaml"
+    ``spec`` is the algorithm's registration (looked up when not given).
+    """
     if name == PROTOCOL_NAME:
         return None
-    return own if own.is_file() else _served_by().get(name)
+    own = HYPERPARAMS_DIR / f"{name}.yaml"
+    if own.is_file():
+        return own
+    spec = spec or algorithms().get(name)
+    family = HYPERPARAMS_DIR / f"{spec.family}.yaml" if spec is not None and spec.family else None
+    return family if family is not None and family.is_file() else None
+
+
+def _when_layers(path: Path, data: Mapping[str, Any], name: str, table: Mapping[str, Any]) -> dict[str, list]:
+    """Budget -> the ``when`` overrides that apply to algorithm ``name`` (its class's attributes)."""
+    when = data.get("when") or {}
+    if not when:
+        return {}
+    cls = get_algorithm(name).load()
+    out: dict[str, list] = {}
+    for attr, budgets_ in when.items():
+        value = getattr(cls, str(attr), None)
+        if not isinstance(value, bool):
+            raise RegistryError(
+                f"{path}: when.{attr}: {name}'s class {cls.__name__} has no boolean attribute {attr!r}"
+            )
+        unknown = set(budgets_ or {}) - set(table)
+        if unknown:
+            raise RegistryError(
+                f"{path}: when.{attr} overrides unknown budget(s) {sorted(unknown)}; "
+                f"valid: {', '.join(table)}"
+            )
+        if value:
+            for b, v in (budgets_ or {}).items():
+                out.setdefault(b, []).append(v or {})
+    return out
 
 
 def load_hyperparams(name: str) -> dict[str, Any]:
@@ -302,32 +363,30 @@ def load_hyperparams(name: str) -> dict[str, Any]:
 
     Returns:
         ``{"file": path, "defaults": [protocol's, file's], "budgets": {budget: [protocol's,
-        file's, variant's]}}``: each value a list of the mappings merged in that order, for every
-        budget the protocol or the file defines (the protocol's first, in its order, then the
-        file's own).
+        file's, the file's ``when`` overrides that apply]}}``: each value a list of the mappings
+        merged in that order, for every budget the protocol or the file defines (the protocol's
+        first, in its order, then the file's own).
 
     Raises:
-        RegistryError: when the algorithm has no hyperparameter file, or a shared file's
-            ``variants`` names a budget no file defines.
+        RegistryError: when the algorithm has no hyperparameter file, or the file's ``when``
+            names an attribute the algorithm's class lacks or a budget no file defines.
     """
     path = hyperparams_path(name)
     if path is None:
-        own_files = [p.stem for p in _algorithm_files() if "variants" not in _read_hyperparams(p)]
-        have = ", ".join(sorted([*own_files, *_served_by()]))
-        raise RegistryError(f"no hyperparameter file {name}.yaml for {name!r}; files exist for: {have}")
+        specs = algorithms()
+        have = ", ".join(sorted(n for n, spec in specs.items() if hyperparams_path(n, spec)))
+        stale = ""
+        if name in specs and specs[name].source != "builtin" and specs[name].family is None:
+            stale = f" (in a family? reinstall {specs[name].source}: its entry points may be stale)"
+        raise RegistryError(
+            f"no hyperparameter file {name}.yaml for {name!r}{stale}; files exist for: {have}"
+        )
     data, proto = _read_hyperparams(path), _protocol()
     table = {b: [v or {}] for b, v in (proto.get("budgets") or {}).items()}
     for b, v in (data.get("budgets") or {}).items():
         table.setdefault(b, []).append(v or {})
-    own = (data.get("variants") or {}).get(name) or {}
-    unknown = set(own) - set(table)
-    if unknown:
-        raise RegistryError(
-            f"{path}: variants.{name} overrides unknown budget(s) {sorted(unknown)}; "
-            f"valid: {', '.join(table)}"
-        )
-    for b, v in own.items():
-        table[b].append(v or {})
+    for b, layers in _when_layers(path, data, name, table).items():
+        table[b].extend(layers)
     defaults = [proto.get("defaults") or {}, data.get("defaults") or {}]
     return {"file": path, "defaults": defaults, "budgets": table}
 
@@ -354,8 +413,9 @@ def resolve_hyperparams(name: str, budget: str | Sequence[str]) -> dict[str, Any
     """The hyperparameters of algorithm ``name`` under one or several budgets.
 
     The protocol's defaults, the algorithm's defaults, then for each budget left to right the
-    protocol's budget of that name, the algorithm's, and its variant's overrides, deep-merged in
-    that order (``"cpu,debug"``: ``debug`` wins where both set a key).
+    protocol's budget of that name, the algorithm file's, and the file's ``when`` overrides for
+    that algorithm, deep-merged in that order (``"cpu,debug"``: ``debug`` wins where both set a
+    key).
 
     Raises:
         RegistryError: for an unknown budget (the message lists the valid ones).

@@ -1,12 +1,12 @@
 """DreamerV3-style learner (2023 recipe) in PyTorch with the Stable-Baselines3 API shape.
 
-Public API: :class:`DreamerV3`, :func:`make_config`, :class:`DreamerConfig`, :data:`PRESETS`, and
+Public API: :class:`DreamerV3`, :func:`make_config`, :class:`DreamerConfig`, :data:`SIZES`, and
 the extension point :class:`LossTerm` (with :class:`PosteriorContext`, :class:`TermOutput`,
 :class:`FieldSpec`) for auxiliary losses. See ``docs/dreamer.md``.
 """
 
 from .agent import DreamerPolicy, DreamerV3
-from .config import PRESETS, DreamerConfig, make_config
+from .config import DEFAULT_SIZE, SIZES, DreamerConfig, make_config
 from .rssm import RSSM, LoggedRollout, State
 from .world_model import FieldSpec, LossTerm, PosteriorContext, TermOutput, WorldModel
 
@@ -14,7 +14,8 @@ __all__ = [
     "DreamerV3",
     "DreamerPolicy",
     "DreamerConfig",
-    "PRESETS",
+    "SIZES",
+    "DEFAULT_SIZE",
     "make_config",
     "LossTerm",
     "PosteriorContext",

@@ -16,8 +16,8 @@ Example::
     action, state = model.predict(obs, state=None, episode_start=np.ones(1, bool))
 
 Extension points for subclasses (the paper's auxiliaries):
-    - ``config_class`` / ``presets``: a :class:`DreamerConfig` subclass with extra fields and
-      variant presets (``make_config`` rejects unknown keys for them too).
+    - ``config_class`` / ``sizes``: a :class:`DreamerConfig` subclass with extra fields and a size
+      table with a variant's switches folded in (``make_config`` rejects unknown keys for them too).
     - ``build_terms()``: return the :class:`~dreamer_plugin.world_model.LossTerm` modules to attach
       to the world model; their replay fields, recorders, losses and features are wired in
       automatically, and they are rebuilt from the saved config on ``load``.
@@ -50,7 +50,15 @@ from torch import nn
 from town_gym.atomic_write import atomic_write
 
 from .behavior import ActorCritic
-from .config import PRESETS, DreamerConfig, _check_keys, config_from_dict, config_to_dict, make_config
+from .config import (
+    DEFAULT_SIZE,
+    SIZES,
+    DreamerConfig,
+    _check_keys,
+    config_from_dict,
+    config_to_dict,
+    make_config,
+)
 from .nets import init_stream
 from .replay import Replay
 from .rssm import State
@@ -149,7 +157,8 @@ class DreamerV3(BaseAlgorithm):
             world-model agent; the name is checked against the observation space.
         env: Gymnasium env, env id, or VecEnv (DummyVecEnv and SubprocVecEnv work).
         seed: Seed of torch, numpy, the env and the replay sampler.
-        size: Size preset (see :data:`dreamer_plugin.config.PRESETS`).
+        size: The learner's size, one of :data:`dreamer_plugin.config.SIZES` (default: the paper's,
+            :data:`~dreamer_plugin.config.DEFAULT_SIZE`; ``"debug"`` trains on a CPU).
         device: "auto" (CUDA when available), "cpu", "cuda", ...
         verbose: 0 silent, 1 info (SB3's stdout logger).
         tensorboard_log: Folder for tensorboard logs (None = off).
@@ -166,7 +175,7 @@ class DreamerV3(BaseAlgorithm):
     """
 
     config_class: ClassVar[type[DreamerConfig]] = DreamerConfig
-    presets: ClassVar[dict[str, dict[str, Any]]] = PRESETS
+    sizes: ClassVar[dict[str, dict[str, Any]]] = SIZES
     policy_aliases: ClassVar[dict[str, type]] = {name: DreamerPolicy for name in _POLICIES}
     policy: DreamerPolicy
 
@@ -175,7 +184,7 @@ class DreamerV3(BaseAlgorithm):
         policy: str,
         env: GymEnv | str | None,
         seed: int | None = None,
-        size: str = "debug",
+        size: str = DEFAULT_SIZE,
         device: torch.device | str = "auto",
         verbose: int = 0,
         tensorboard_log: str | None = None,
@@ -188,7 +197,7 @@ class DreamerV3(BaseAlgorithm):
         if not isinstance(policy, str) or policy not in _POLICIES:
             raise ValueError(f"Unknown policy {policy!r}; DreamerV3 accepts one of {', '.join(_POLICIES)}")
         if config is None:
-            self.cfg = make_config(size, config_class=self.config_class, presets=self.presets, **overrides)
+            self.cfg = make_config(size, config_class=self.config_class, sizes=self.sizes, **overrides)
         else:
             if not isinstance(config, self.config_class):
                 raise TypeError(f"config must be a {self.config_class.__name__}, got {type(config).__name__}")

@@ -1,11 +1,13 @@
-"""Configuration of the DreamerV3 learner: one frozen dataclass, size presets, and a strict builder.
+"""Configuration of the DreamerV3 learner: one frozen dataclass, named sizes, and a strict builder.
 
 The defaults are the 2023 DreamerV3 recipe as the paper's protocol table states it (Hafner et al.,
-"Mastering Diverse Domains through World Models"); the size presets change only the network sizes
-and, for ``debug``, the replay batch so that a CPU can train in minutes.
+"Mastering Diverse Domains through World Models"), at the paper's size; the other sizes of
+:data:`SIZES` change only the network sizes and, for ``debug``, the replay batch so that a CPU can
+train in minutes. A config with no size named has the paper's (:data:`DEFAULT_SIZE`), whether it
+is built by the dataclass, :func:`make_config` or an agent.
 
 Build a configuration with :func:`make_config`, which starts from the dataclass defaults, applies
-one size preset, then the overrides, and rejects any key the dataclass does not have::
+one size, then the overrides, and rejects any key the dataclass does not have::
 
     cfg = make_config("small", deter=768, augment=True)
 
@@ -25,7 +27,7 @@ import re
 from dataclasses import dataclass, fields
 from typing import Any, TypeVar
 
-__all__ = ["DreamerConfig", "PRESETS", "make_config", "config_to_dict", "config_from_dict"]
+__all__ = ["DreamerConfig", "SIZES", "DEFAULT_SIZE", "make_config", "config_to_dict", "config_from_dict"]
 
 
 @dataclass(frozen=True)
@@ -61,7 +63,7 @@ class DreamerConfig:
         return_bootstrap: Which critic the lambda-returns bootstrap from (and the actor's baseline
             is): "critic" (the live critic, DreamerV3 2023, whose slow critic only regularises) or
             "slow" (the slowly updated target critic V^-, as the paper writes the return; the
-            ``paper`` preset and every variant preset of :mod:`dreamer_plugin.variants`).
+            ``paper`` size and every size of the variants of :mod:`dreamer_plugin.variants`).
         actor_entropy: Entropy bonus coefficient of the actor.
         retnorm_decay: EMA decay of the 5th/95th return percentiles.
         retnorm_low: Lower percentile (in percent) of the return normaliser.
@@ -243,11 +245,17 @@ class DreamerConfig:
                 ) from None
 
 
-#: Size presets (ordered small to large). Only sizes and, for ``debug``, the batch length and the
-#: critic's learning rate differ from the DreamerV3 recipe; every other learning rate and loss
-#: setting stays the recipe's, and ``paper`` also bootstraps the returns from the slow critic as
-#: the paper does.
-PRESETS: dict[str, dict[str, Any]] = {
+#: The fields a size sets (``paper``: the dataclass's defaults).
+_SIZE_FIELDS = ("deter", "hidden", "stoch", "classes", "units", "mlp_layers", "head_layers", "cnn_depth")
+
+#: The size of a config that names none: the paper's, the dataclass's own sizes.
+DEFAULT_SIZE = "paper"
+
+#: The learner's sizes (ordered small to large). Only sizes and, for ``debug``, the batch length and
+#: the critic's learning rate differ from the DreamerV3 recipe; every other learning rate and loss
+#: setting stays the recipe's, and ``paper`` also bootstraps the returns from the slow critic as the
+#: paper does.
+SIZES: dict[str, dict[str, Any]] = {
     # CPU size: trains CartPole on one core (shorter chunks: 16 x 32 steps per batch). Its critic
     # learns 10x faster than the recipe's 3e-5: a CPU run makes a few thousand updates, and at 3e-5
     # the critic (zero-initialised two-hot head) stays far below its lambda-return targets (CartPole,
@@ -279,19 +287,12 @@ PRESETS: dict[str, dict[str, Any]] = {
     "large": dict(
         deter=3072, hidden=768, stoch=32, classes=32, units=768, mlp_layers=4, head_layers=4, cnn_depth=64
     ),
-    # the paper's protocol table: deter 4096, hidden 1024, stoch 32 x 32; the paper's lambda-return
-    # bootstraps from the slow target critic V^-
-    "paper": dict(
-        deter=4096,
-        hidden=1024,
-        stoch=32,
-        classes=32,
-        units=1024,
-        mlp_layers=5,
-        head_layers=5,
-        cnn_depth=96,
-        return_bootstrap="slow",
-    ),
+    # the paper's protocol table, the dataclass's defaults: deter 4096, hidden 1024, stoch 32 x 32;
+    # the paper's lambda-return bootstraps from the slow target critic V^-
+    "paper": {
+        **{name: DreamerConfig.__dataclass_fields__[name].default for name in _SIZE_FIELDS},
+        "return_bootstrap": "slow",
+    },
 }
 
 C = TypeVar("C", bound=DreamerConfig)
@@ -322,19 +323,19 @@ def _check_keys(cls: type, keys: Any, where: str) -> None:
 
 
 def make_config(
-    size: str = "debug",
+    size: str = DEFAULT_SIZE,
     config_class: type[C] = DreamerConfig,
-    presets: dict | None = None,
+    sizes: dict | None = None,
     **overrides: Any,
 ) -> C:
-    """Build a configuration from a size preset plus overrides.
+    """Build a configuration from a size plus overrides.
 
     Args:
-        size: The size preset, one of ``PRESETS`` (``debug``, ``small``, ``medium``, ``large``,
-            ``paper``), or of ``presets`` when given.
+        size: The size, one of ``SIZES`` (``debug``, ``small``, ``medium``, ``large``, ``paper``),
+            or of ``sizes`` when given.
         config_class: The dataclass to build (a subclass of :class:`DreamerConfig` for extensions).
-        presets: Preset table to use instead of ``PRESETS`` (extensions add variant presets).
-        **overrides: Field values that replace the preset's.
+        sizes: Size table to use instead of ``SIZES`` (the variants fold their switches into it).
+        **overrides: Field values that replace the size's.
 
     Returns:
         The frozen configuration.
@@ -344,10 +345,10 @@ def make_config(
         TypeError: If an override names a field the dataclass does not have (the message lists the
             valid keys).
     """
-    table = PRESETS if presets is None else presets
+    table = SIZES if sizes is None else sizes
     if size not in table:
         raise ValueError(f"Unknown size {size!r}; choose one of: {', '.join(table)}")
-    _check_keys(config_class, table[size], f"size preset {size!r}")
+    _check_keys(config_class, table[size], f"size {size!r}")
     _check_keys(config_class, overrides, "overrides")
     return config_class(**{**table[size], **overrides})
 

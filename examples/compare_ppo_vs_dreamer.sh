@@ -3,18 +3,18 @@
 # under the paper's protocol: train on Town05/Town06 with source-town checkpoint selection,
 # evaluate zero-shot on Town03/Town04, then build the tables with seed-paired tests.
 #
-#   PRESET=paper SEEDS=2,3,4,5,6 JOBS=1 examples/compare_ppo_vs_dreamer.sh    # the paper's budget (GPU)
-#   PRESET=cpu   SEEDS=2,3        JOBS=2 examples/compare_ppo_vs_dreamer.sh    # a CPU-sized comparison
+#   BUDGET=paper SEEDS=2,3,4,5,6 JOBS=1 examples/compare_ppo_vs_dreamer.sh    # the paper's budget (GPU)
+#   BUDGET=cpu   SEEDS=2,3        JOBS=2 examples/compare_ppo_vs_dreamer.sh    # a CPU-sized comparison
 set -euo pipefail
-PRESET=${PRESET:-cpu}
+BUDGET=${BUDGET:-cpu}
 SEEDS=${SEEDS:-2,3}
 JOBS=${JOBS:-2}
 EPISODES=${EPISODES:-60}
-OUT=${OUT:-runs/compare_${PRESET}}
+OUT=${OUT:-runs/compare_${BUDGET}}
 TOWN_GYM=${TOWN_GYM:-town-gym}
 
 # resumable: rerunning skips finished runs and restarts broken ones from their last checkpoint
-$TOWN_GYM sweep --algos ppo,dreamer_aug,sem_adv_aux --seeds "$SEEDS" --preset "$PRESET" \
+$TOWN_GYM sweep --algos ppo,dreamer_aug,sem_adv_aux --seeds "$SEEDS" --budget "$BUDGET" \
     --jobs "$JOBS" --episodes "$EPISODES" --out "$OUT"
 # the privileged route follower as an upper bound
 $TOWN_GYM sweep --algos follower --seeds 0 --episodes "$EPISODES" --out "$OUT"

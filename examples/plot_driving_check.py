@@ -2,7 +2,7 @@
 
 Reads each run directory's ``selection.csv`` (the source-town validations that ``town-gym train``
 writes) and ``config.yaml``, and draws validation success, mean return and mean speed against
-training steps, one line per run; ``--summary-csv`` also writes one row per run (preset, seed,
+training steps, one line per run; ``--summary-csv`` also writes one row per run (budget, seed,
 steps reached, best validation success and its step, wall time to the last validation).
 
     .venv/bin/python examples/plot_driving_check.py runs/drive_std_s0 runs/drive_sem_s0 \
@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"wrote {args.png}")
 
     if args.summary_csv is not None:
-        fields = ["run", "algo", "preset", "seed", "steps_reached", "best_success_pct", "best_step",
+        fields = ["run", "algo", "budget", "seed", "steps_reached", "best_success_pct", "best_step",
                   "last_success_pct", "wall_min", "success_by_step"]
         args.summary_csv.parent.mkdir(parents=True, exist_ok=True)
         with args.summary_csv.open("w", newline="") as fh:
@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
                 w.writerow({
                     "run": names.get(run, run.name),
                     "algo": cfg.get("algo"),
-                    "preset": cfg.get("preset"),
+                    "budget": cfg.get("budget", cfg.get("preset")),  # "preset": a run made before the rename
                     "seed": cfg.get("seed"),
                     "steps_reached": rows[-1]["step"],
                     "best_success_pct": f"{float(best['success_pct']):.1f}",

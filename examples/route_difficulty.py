@@ -41,7 +41,7 @@ from town_gym.routes import route_turn_deg
 from town_gym.towns import HELD_OUT_TOWNS, TOWN_NAMES, get_town
 from town_gym.vehicle.actions import N_ACTIONS, index_to_control
 
-VAL_EPISODES = 20  # the paper preset's validation list (val_episodes in cli/hyperparams/*.yaml)
+VAL_EPISODES = 20  # the paper budget's validation list (val_episodes in cli/hyperparams/*.yaml)
 MAX_NOISE = {"start_lateral_noise": 0.7, "start_heading_noise": 0.3}  # m, rad: EnvConfig's upper bounds
 NOISE_SAMPLE = 2  # noisy episodes per route of a list driven by every constant action
 

@@ -43,7 +43,7 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument(
-        "--train-ratio", type=float, default=None, help="replayed steps per env step (default: the preset's)"
+        "--train-ratio", type=float, default=None, help="replayed steps per env step (default: the size's)"
     )
     p.add_argument("--eval-freq", type=int, default=2000, help="env steps between evaluations")
     p.add_argument(

@@ -1,4 +1,4 @@
-description: "the 11 dreamer_plugin variants of the paper; switches and loss weights are each variant's own, fixed in dreamer_plugin.variants.VARIANTS"
+description: "the 11 dreamer_plugin variants of the paper (the family entry point 'dreamer'); switches and loss weights are each variant's own, fixed in dreamer_plugin.variants.VARIANTS"
 # Deviations from protocol.yaml (the protocol and the shared budgets). `algo.size` picks a
 # dreamer_plugin size (debug, small, medium, large, paper); any other `algo.<key>` overrides a field
 # of the agent's config (DreamerConfig / AuxConfig).
@@ -73,14 +73,10 @@ budgets:
       batch_length: 8
       prefill: 32
       train_ratio: 4
-# The algorithms this file serves (the variants of dreamer_plugin.variants.VARIANTS), each with its
-# own per-budget overrides, deep-merged onto the budgets above.
-variants:
-  dreamer_std: {}
-  dreamer_aug: {}
-  dreamer_dann: {}
-  # the variants with the semantic branch size it, and run OpenCLIP without pretrained weights on a CPU
-  sem_adv_aux: &semantic
+# Overrides for the variants whose class has the attribute true (made from their row of
+# dreamer_plugin.variants.VARIANTS), deep-merged after the budgets above.
+when:
+  sem_proj:          # the variants with the semantic branch size it, and run OpenCLIP without pretrained weights on a CPU
     cpu:
       algo:
         clip_pretrained: null   # randomly initialised OpenCLIP ViT-B-32: no weights can be downloaded here
@@ -106,10 +102,3 @@ variants:
         aux_hidden: 32
         adv_hidden: 32
         clip_pretrained: null
-  semsty_noloss: *semantic
-  sem_rollout_aux: *semantic
-  full_aux: *semantic
-  sem_adv_only: *semantic
-  policy_sem_noloss: *semantic
-  small_grl_sem_policy: *semantic
-  large_grl_sem_policy: *semantic

@@ -10,9 +10,12 @@
 - :mod:`.clip_targets`: frozen OpenCLIP ViT-B-32 (``laion2b_s34b_b79k``) targets from local weights.
 - :mod:`.config`: :class:`AuxConfig`, every switch of the paper's component table.
 - :mod:`.module`: :class:`PaperAuxiliaries`, all of the above as one learner ``LossTerm``.
+- :mod:`.clip_batches`: :class:`~.clip_batches.ClipTargetQueue`, OpenCLIP targets embedded in
+  batches (queue, background thread, flush) and written into replay.
+- :mod:`.agent`: :class:`~.agent.AuxDreamer`, the learner with that term, base of every variant.
 - :mod:`.diagnostics`: the paper's source-training diagnostic figure from ``progress.csv`` logs.
 
-The 11 paper variants are presets in :mod:`dreamer_plugin.variants`. See ``docs/auxiliaries.md``.
+The 11 paper variants are the rows of :mod:`dreamer_plugin.variants`. See ``docs/auxiliaries.md``.
 """
 
 from .clip_targets import (

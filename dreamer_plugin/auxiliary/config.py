@@ -8,7 +8,7 @@ augmentation). Build it like the learner's config, with unknown keys rejected::
     cfg = make_config("debug", config_class=AuxConfig, sem_proj=True, context=True, sem_rollout=True,
                       lambda_sem=0.3, adv_input="s", lambda_adv=1.0, gamma_max=1.0)
 
-The 11 paper variants are presets of it in :mod:`dreamer_plugin.variants`.
+The 11 paper variants are switch settings of it, one row each of :mod:`dreamer_plugin.variants`.
 """
 
 from __future__ import annotations

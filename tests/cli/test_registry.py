@@ -5,7 +5,6 @@ from importlib import metadata
 import gymnasium as gym
 import numpy as np
 import pytest
-import yaml
 
 from cli import protocol, registry
 
@@ -38,6 +37,7 @@ def test_builtins_and_variants_registered():
     assert algos["sem_adv_aux"].display == "Sem+Adv-Aux (Ours)"
     for name in PAPER_VARIANTS:
         assert algos[name].source != "builtin"  # discovered through the entry-point group
+        assert algos[name].family == "dreamer"  # all through the package's one entry point
 
 
 def test_third_party_entry_point_is_discovered(monkeypatch):
@@ -134,8 +134,7 @@ def test_one_file_serves_the_dreamer_variants_with_their_own_differences():
     assert {n: registry.hyperparams_path(n).name for n in PAPER_VARIANTS} == dict.fromkeys(
         PAPER_VARIANTS, "dreamer.yaml"
     )
-    shared = yaml.safe_load((registry.HYPERPARAMS_DIR / "dreamer.yaml").read_text())
-    assert list(shared["variants"]) == list(VARIANTS)
+    assert {registry.algorithms()[n].family for n in PAPER_VARIANTS} == {"dreamer"}
     assert registry.hyperparams_path("ppo").name == "ppo.yaml"
     std, ours = (registry.resolve_hyperparams(n, "debug") for n in ("dreamer_std", "sem_adv_aux"))
     assert ours["algo"] == {**std["algo"], "sem_dim": 32, "ctx_dim": 32, "aux_hidden": 32, "adv_hidden": 32,
@@ -147,25 +146,96 @@ def test_one_file_serves_the_dreamer_variants_with_their_own_differences():
         assert registry.resolve_hyperparams("sem_adv_aux", budget)["algo"]["clip_pretrained"] is None
         assert "clip_pretrained" not in registry.resolve_hyperparams("dreamer_std", budget)["algo"]
     assert registry.resolve_hyperparams("sem_adv_aux", "cpu_state")["algo"]["clip_pipeline"] is True
+    # the semantic overrides follow the row's sem_proj column, not a list of names
+    for name, row in VARIANTS.items():
+        algo = registry.resolve_hyperparams(name, "debug")["algo"]
+        assert ("sem_dim" in algo) is row.sem_proj, name
 
 
-def test_shared_hyperparameter_file_errors_name_the_file(tmp_path, monkeypatch):
+class Plain:
+    big = False
+
+
+class Big:
+    big = True
+
+
+FAMILY = {"fam_plain": Plain, "fam_big": Big}
+
+
+def family_function():
+    return dict(FAMILY)
+
+
+def _ep(name, value):
+    return metadata.EntryPoint(name, value, registry.ENTRY_POINT_GROUP)
+
+
+def test_a_family_entry_point_expands_to_its_members():
+    here = __name__
+    for value in (f"{here}:FAMILY", f"{here}:family_function"):
+        specs = registry.expand_entry_point(_ep("fam", value))
+        assert [(s.name, s.target, s.family) for s in specs] == [
+            ("fam_plain", f"{here}:Plain", "fam"),
+            ("fam_big", f"{here}:Big", "fam"),
+        ]
+        assert [s.load() for s in specs] == [Plain, Big]
+    single = registry.expand_entry_point(_ep("my_a2c", "stable_baselines3:A2C"))  # a third party's class
+    assert [(s.name, s.family) for s in single] == [("my_a2c", None)] and single[0].load().__name__ == "A2C"
+    broken = registry.expand_entry_point(_ep("broken", "no_such_module:FAMILY"))
+    assert [s.name for s in broken] == ["broken"]
+    with pytest.raises(registry.RegistryError, match="no_such_module"):
+        broken[0].load()
+    not_classes = registry.expand_entry_point(_ep("odd", f"{here}:PAPER_VARIANTS"))
+    with pytest.raises(registry.RegistryError, match="is a tuple, not a class"):
+        not_classes[0].load()
+
+
+def test_the_package_registers_the_variants_through_one_entry_point():
+    import tomllib
+
+    from dreamer_plugin.variants import VARIANTS
+
+    pyproject = tomllib.loads((registry.HYPERPARAMS_DIR.parents[1] / "pyproject.toml").read_text())
+    eps = pyproject["project"]["entry-points"][registry.ENTRY_POINT_GROUP]
+    assert list(eps) == ["dreamer"]
+    specs = registry.expand_entry_point(_ep("dreamer", eps["dreamer"]))
+    assert [s.name for s in specs] == list(VARIANTS)
+    assert [s.load().variant for s in specs] == list(VARIANTS)
+    assert {registry.hyperparams_path(s.name, s).name for s in specs} == {"dreamer.yaml"}
+
+
+def test_family_file_errors_name_the_file(tmp_path, monkeypatch):
+    real = registry.metadata.entry_points
+
+    def fake(**kw):
+        eps = list(real(**kw))
+        if kw.get("group") == registry.ENTRY_POINT_GROUP:
+            eps.append(_ep("fam", f"{__name__}:FAMILY"))
+        return eps
+
+    monkeypatch.setattr(registry.metadata, "entry_points", fake)
     monkeypatch.setattr(registry, "HYPERPARAMS_DIR", tmp_path)
     (tmp_path / "protocol.yaml").write_text("defaults: {eval_every: 5}\nbudgets: {debug: {}}\n")
-    (tmp_path / "family.yaml").write_text(
-        "defaults: {steps: 10}\nbudgets: {debug: {}}\nvariants: {a: {}, b: {debgu: {steps: 1}}}\n"
+    (tmp_path / "fam.yaml").write_text(
+        "defaults: {steps: 10}\nbudgets: {debug: {steps: 9}}\nwhen: {big: {debug: {algo: {units: 64}}}}\n"
     )
-    assert registry.resolve_hyperparams("a", "debug")["steps"] == 10
-    with pytest.raises(registry.RegistryError, match=r"family.yaml: variants.b overrides unknown .*debgu"):
-        registry.load_hyperparams("b")
-    with pytest.raises(registry.RegistryError, match=r"no hyperparameter file c.yaml.*files exist for: a, b"):
+    plain = registry.resolve_hyperparams("fam_plain", "debug")
+    assert plain == {"steps": 9, "eval_every": 5, "env": {}, "algo": {}}
+    assert registry.resolve_hyperparams("fam_big", "debug")["algo"] == {"units": 64}
+    (tmp_path / "fam.yaml").write_text("budgets: {debug: {}}\nwhen: {bigg: {debug: {}}}\n")
+    with pytest.raises(registry.RegistryError, match=r"fam.yaml: when.bigg: fam_plain's class Plain has no "):
+        registry.load_hyperparams("fam_plain")
+    (tmp_path / "fam.yaml").write_text("budgets: {debug: {}}\nwhen: {big: {debgu: {}}}\n")
+    with pytest.raises(registry.RegistryError, match=r"fam.yaml: when.big overrides unknown .*debgu"):
+        registry.load_hyperparams("fam_big")
+    with pytest.raises(registry.RegistryError, match=r"file c.yaml.*exist for: fam_big, fam_plain"):
         registry.load_hyperparams("c")
-    (tmp_path / "a.yaml").write_text("defaults: {}\nbudgets: {}\n")
-    with pytest.raises(registry.RegistryError, match="family.yaml: hyperparameters of 'a' are also given"):
-        registry.load_hyperparams("b")
-    (tmp_path / "a.yaml").write_text("defaults: {}\nvarients: {}\n")
-    with pytest.raises(registry.RegistryError, match=r"a.yaml: unknown top-level keys \['varients'\]"):
-        registry.load_hyperparams("a")
+    (tmp_path / "fam_big.yaml").write_text("defaults: {steps: 3}\n")  # a member's own file wins
+    assert registry.resolve_hyperparams("fam_big", "debug")["steps"] == 3
+    (tmp_path / "fam_big.yaml").write_text("defaults: {}\nvariants: {}\n")
+    with pytest.raises(registry.RegistryError, match=r"fam_big.yaml: unknown top-level keys \['variants'\]"):
+        registry.load_hyperparams("fam_big")
 
 
 def test_report_lists_the_variants_in_the_papers_results_order():

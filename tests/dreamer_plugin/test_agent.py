@@ -106,10 +106,10 @@ def test_agent_leaves_the_thread_count_to_the_caller():
         torch.set_num_threads(1)
 
 
-def test_presets_and_config():
+def test_sizes_and_config():
     for name in ("debug", "small", "medium", "large", "paper"):
         cfg = make_config(name)
-        # the CPU preset's critic learns 10x faster (a few thousand updates; docs/dreamer.md)
+        # the CPU size's critic learns 10x faster (a few thousand updates; docs/dreamer.md)
         assert cfg.model_lr == 1e-4 and cfg.actor_lr == 3e-5
         assert cfg.critic_lr == (3e-4 if name == "debug" else 3e-5)
         assert (
@@ -126,6 +126,21 @@ def test_presets_and_config():
     assert (paper.batch_size, paper.batch_length) == (16, 64)
     with pytest.raises(dataclasses_error()):
         paper.deter = 3
+
+
+def test_one_default_size_the_papers():
+    import inspect
+
+    from dreamer_plugin.config import DEFAULT_SIZE, SIZES, DreamerConfig
+    from dreamer_plugin.variants import SemAdvAux
+
+    assert DEFAULT_SIZE == "paper"
+    sizes = {k: SIZES["paper"][k] for k in ("deter", "hidden", "stoch", "classes", "units", "cnn_depth")}
+    plain = DreamerConfig()
+    assert {k: getattr(plain, k) for k in sizes} == sizes == {k: getattr(make_config(), k) for k in sizes}
+    assert make_config() == make_config("paper")
+    for cls in (DreamerV3, SemAdvAux):  # the agents name no default of their own
+        assert inspect.signature(cls.__init__).parameters["size"].default == DEFAULT_SIZE
 
 
 def dataclasses_error():

@@ -147,14 +147,14 @@ def test_one_pass_loss_equals_the_two_pass_computation(discrete, bootstrap):
     assert not torch.allclose(other[1].detach(), c1)
 
 
-def test_return_bootstrap_presets():
+def test_return_bootstrap_of_each_size():
     from dreamer_plugin.config import make_config
     from dreamer_plugin.variants import VARIANT_CLASSES
 
     assert make_config("debug").return_bootstrap == "critic"  # DreamerV3 2023
     assert make_config("paper").return_bootstrap == "slow"  # the paper's V^-
     for cls in VARIANT_CLASSES.values():
-        for size, preset in cls.presets.items():
-            assert preset["return_bootstrap"] == "slow", (cls.__name__, size)
+        for size, values in cls.sizes.items():
+            assert values["return_bootstrap"] == "slow", (cls.__name__, size)
     with pytest.raises(ValueError, match="return_bootstrap"):
         make_config("debug", return_bootstrap="fast")

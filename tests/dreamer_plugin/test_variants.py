@@ -13,7 +13,7 @@ from gymnasium import spaces
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from dreamer_plugin import variants
-from dreamer_plugin.config import PRESETS
+from dreamer_plugin.config import SIZES
 from dreamer_plugin.variants import (
     VARIANT_CLASSES,
     VARIANTS,
@@ -91,23 +91,41 @@ def test_there_are_exactly_the_papers_11_variants():
 ENTRY_POINT_GROUP = "town_gym.algorithms"
 
 
-def test_pyproject_entry_points_are_the_table():
+def test_the_family_registers_through_one_entry_point():
     tomllib = pytest.importorskip("tomllib")  # Python 3.11+
     pyproject = tomllib.loads((Path(__file__).parents[2] / "pyproject.toml").read_text())
     entry_points = pyproject["project"]["entry-points"][ENTRY_POINT_GROUP]
-    assert entry_points == {n: f"dreamer_plugin.variants:{v.class_name}" for n, v in VARIANTS.items()}
+    assert entry_points == {"dreamer": "dreamer_plugin.variants:VARIANT_CLASSES"}
+    assert list(VARIANT_CLASSES) == list(VARIANTS)  # one class per row: adding a row adds an algorithm
 
 
-def test_installed_entry_points_resolve_to_the_variant_classes():
+def test_installed_entry_point_resolves_to_the_variant_classes():
     try:
         metadata.distribution("town-gym")
     except metadata.PackageNotFoundError:
         pytest.skip("town-gym is not installed (pip install -e .)")
     group = metadata.entry_points(group=ENTRY_POINT_GROUP)
     installed = {ep.name: ep for ep in group if ep.dist is not None and ep.dist.name == "town-gym"}
-    assert sorted(installed) == sorted(VARIANTS)
-    for name, ep in installed.items():
-        assert ep.load() is VARIANT_CLASSES[name], name
+    assert sorted(installed) == ["dreamer"], "stale entry points: reinstall town-gym (pip install -e .)"
+    assert installed["dreamer"].load() is VARIANT_CLASSES
+
+
+def test_the_docstring_table_is_made_from_the_rows():
+    table = variants.variant_table().splitlines()
+    assert len(table) == 2 + len(VARIANTS) and table[2].startswith("| dreamer_std | Dreamer-Std | f_t | - |")
+    ours = "| sem_adv_aux | Sem+Adv-Aux (Ours) | f_t | Y | Y | Y | - | Y | - | - | 0.3 | 1 | 1 | 0 |"
+    assert table[5] == ours
+    assert variants.__doc__.rstrip().endswith(table[-1])
+
+
+def test_the_clip_batching_lives_in_the_auxiliary_package():
+    from dreamer_plugin.auxiliary.agent import AuxDreamer as Home
+    from dreamer_plugin.auxiliary.clip_batches import ClipTargetQueue
+
+    assert AuxDreamer is Home and AuxDreamer.__module__ == "dreamer_plugin.auxiliary.agent"
+    assert ClipTargetQueue.__module__ == "dreamer_plugin.auxiliary.clip_batches"
+    source = Path(variants.__file__).read_text()
+    assert "ThreadPoolExecutor" not in source and "class AuxDreamer" not in source
 
 
 @pytest.mark.parametrize("name", list(PAPER))
@@ -118,15 +136,16 @@ def test_each_variant_class_is_made_from_its_row(name):
     assert pickle.loads(pickle.dumps(cls)) is cls  # importable by name, as SB3-style load and Ray need
     assert (cls.display_name, cls.ac_input, cls.report_rank) == (PAPER_NAMES[name], f"{spec.ac_input}_t",
                                                                  spec.results_row)
+    assert cls.sem_proj is spec.sem_proj  # picks dreamer.yaml's `when: sem_proj` overrides
     assert issubclass(cls, AuxDreamer) and spec.paper_name in cls.__doc__
-    assert list(cls.presets) == list(PRESETS)
-    for size, values in cls.presets.items():
-        assert values == {**PRESETS[size], "return_bootstrap": "slow", **variant_overrides(name)}, size
+    assert list(cls.sizes) == list(SIZES)
+    for size, values in cls.sizes.items():
+        assert values == {**SIZES[size], "return_bootstrap": "slow", **variant_overrides(name)}, size
     assert sorted(v.results_row for v in VARIANTS.values()) == list(range(len(VARIANTS)))
 
 
 @pytest.mark.parametrize("name", list(PAPER))
-def test_preset_switches_match_the_papers_tables(name):
+def test_switches_match_the_papers_tables(name):
     assert variant_overrides(name) == PAPER[name]
 
 
@@ -157,21 +176,21 @@ class TownImageEnv(gym.Env):
         return self._obs(), float(action == 1), self.t >= self.length, False, self._info()
 
 
-# debug size (the learner's CPU preset) with a small replay batch and few updates, so 11 variants fit CI
+# debug size (the learner's CPU size) with a small replay batch and few updates, so 11 variants fit CI
 DEBUG = dict(size="debug", batch_size=4, batch_length=16, prefill=64, train_ratio=8, log_every=1,
              clip_pretrained=None, clip_batch_size=64)
 STEPS = 256
 
 
 @pytest.mark.parametrize("name", list(PAPER))
-def test_resolved_config_of_each_class_is_its_preset(name):
+def test_resolved_config_of_each_class_is_its_row(name):
     model = VARIANT_CLASSES[name]("CnnPolicy", TownImageEnv(), seed=0, **DEBUG)
     cfg = dataclasses.asdict(model.cfg)
     assert {k: cfg[k] for k in PAPER[name]} == PAPER[name]
-    assert model.cfg.deter == PRESETS["debug"]["deter"] and model.cfg.sem_dim == 512
+    assert model.cfg.deter == SIZES["debug"]["deter"] and model.cfg.sem_dim == 512
     assert model.cfg.horizons == (1, 2, 3, 4, 5)
     assert model.cfg.ctx_alpha == 0.9 and model.cfg.adv_hidden == 256 and model.cfg.aux_hidden == 512
-    # overrides still apply on top of the preset
+    # overrides still apply on top of the row's switches
     changed = VARIANT_CLASSES[name]("CnnPolicy", TownImageEnv(), **{**DEBUG, "lambda_adv": 0.5})
     assert changed.cfg.lambda_adv == 0.5
     with pytest.raises(TypeError, match="lamda_sem"):
