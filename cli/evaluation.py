@@ -34,6 +34,7 @@ import numpy as np
 
 from cli import environment, registry
 from cli.rundir import RunDir, atomic_write_csv, atomic_write_json, read_run_file
+from cli.runtime import set_torch_threads
 
 #: Seed of the generator that draws the held-out evaluation episode lists (route and env seed).
 EVAL_SEED = 20260
@@ -440,14 +441,6 @@ def load_selected_actor(
         "retrain with `town-gym train --overwrite` (or restore the file)",
     )
     return ModelActor(model, deterministic=deterministic), int(sel["selected_step"])
-
-
-def set_torch_threads(n: int) -> None:
-    """``torch.set_num_threads(n)`` when ``n`` > 0 (0 leaves torch's default)."""
-    if n > 0:
-        import torch
-
-        torch.set_num_threads(n)
 
 
 def evaluate_run(

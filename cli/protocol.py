@@ -35,8 +35,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from cli import environment, registry, resume
 from cli.checks import ConfigError, check_algo_kwargs, check_device, check_sb3_image_size, check_seed
-from cli.evaluation import EpisodeSpec, ModelActor, aggregate, run_episodes, set_torch_threads
+from cli.evaluation import EpisodeSpec, ModelActor, aggregate, run_episodes
 from cli.rundir import RunDir, atomic_write_csv, atomic_write_json, atomic_write_yaml, read_run_file
+from cli.runtime import set_torch_threads
 
 #: Seed of the generator that draws the source-town validation episodes.
 VALIDATION_SEED = 10101
