@@ -1,11 +1,10 @@
-"""The registry: builtins, entry-point discovery, policy choice, every preset resolves."""
+"""The registry: builtins, entry-point discovery, policy choice, every budget resolves."""
 
 from importlib import metadata
 
 import gymnasium as gym
 import numpy as np
 import pytest
-import yaml
 
 from cli import protocol, registry
 
@@ -38,6 +37,7 @@ def test_builtins_and_variants_registered():
     assert algos["sem_adv_aux"].display == "Sem+Adv-Aux (Ours)"
     for name in PAPER_VARIANTS:
         assert algos[name].source != "builtin"  # discovered through the entry-point group
+        assert algos[name].family == "dreamer"  # all through the package's one entry point
 
 
 def test_third_party_entry_point_is_discovered(monkeypatch):
@@ -74,9 +74,9 @@ def test_policy_choice():
 
 
 @pytest.mark.parametrize("algo", sorted(registry.algorithms()))  # an import error fails, not shrinks
-def test_every_preset_resolves(algo):
-    for preset in registry.presets(algo):
-        cfg = protocol.make_run_config(algo, 2, preset)
+def test_every_budget_resolves(algo):
+    for budget in registry.budgets(algo):
+        cfg = protocol.make_run_config(algo, 2, budget)
         assert cfg.steps >= cfg.eval_every >= 1 and cfg.env_id == "TownGym/SourceTowns-v0"
         assert protocol.RunConfig.from_dict(cfg.to_dict()) == cfg
 
@@ -99,7 +99,7 @@ def test_set_values_are_parsed():
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sem_adv_aux"])
-def test_paper_preset_renders_512_and_downsamples_to_128(algo):
+def test_paper_budget_renders_512_and_downsamples_to_128(algo):
     from cli import environment
 
     cfg = protocol.make_run_config(algo, 2, "paper")
@@ -111,7 +111,7 @@ def test_paper_preset_renders_512_and_downsamples_to_128(algo):
         assert env.observation_space.shape == (128, 128, 3)
     finally:
         env.close()
-    # one field of the camera can be set on its own, keeping the preset's others
+    # one field of the camera can be set on its own, keeping the budget's others
     cfg = protocol.make_run_config(algo, 2, "paper", sets=["env.camera.width=64", "env.camera.height=64"])
     assert cfg.env["camera"] == {"supersample": 4, "width": 64, "height": 64}
     with pytest.raises(ValueError, match="unknown camera config key"):
@@ -120,7 +120,7 @@ def test_paper_preset_renders_512_and_downsamples_to_128(algo):
         protocol.make_run_config(algo, 2, "paper", sets=["env.observation.x=1"])
 
 
-def test_every_paper_preset_sets_the_papers_camera():
+def test_every_paper_budget_sets_the_papers_camera():
     names = [n for n in registry.algorithms() if registry.hyperparams_path(n) is not None]
     assert len(names) >= 16
     for name in names:
@@ -134,37 +134,108 @@ def test_one_file_serves_the_dreamer_variants_with_their_own_differences():
     assert {n: registry.hyperparams_path(n).name for n in PAPER_VARIANTS} == dict.fromkeys(
         PAPER_VARIANTS, "dreamer.yaml"
     )
-    shared = yaml.safe_load((registry.HYPERPARAMS_DIR / "dreamer.yaml").read_text())
-    assert list(shared["variants"]) == list(VARIANTS)
+    assert {registry.algorithms()[n].family for n in PAPER_VARIANTS} == {"dreamer"}
     assert registry.hyperparams_path("ppo").name == "ppo.yaml"
     std, ours = (registry.resolve_hyperparams(n, "debug") for n in ("dreamer_std", "sem_adv_aux"))
     assert ours["algo"] == {**std["algo"], "sem_dim": 32, "ctx_dim": 32, "aux_hidden": 32, "adv_hidden": 32,
                             "clip_pretrained": None}
     assert {k: v for k, v in ours.items() if k != "algo"} == {k: v for k, v in std.items() if k != "algo"}
-    presets = ["paper", "cpu", "cpu_state", "demo", "debug"]
-    assert registry.presets("sem_adv_aux") == registry.presets("dreamer_std") == presets
-    for preset in ("cpu", "cpu_state"):  # no OpenCLIP weights can be downloaded on a CPU run
-        assert registry.resolve_hyperparams("sem_adv_aux", preset)["algo"]["clip_pretrained"] is None
-        assert "clip_pretrained" not in registry.resolve_hyperparams("dreamer_std", preset)["algo"]
+    budgets = ["paper", "cpu", "cpu_camera", "debug", "cpu_state", "demo"]  # the protocol's, then its own
+    assert registry.budgets("sem_adv_aux") == registry.budgets("dreamer_std") == budgets
+    for budget in ("cpu", "cpu_state", "cpu_camera"):  # no OpenCLIP weights can be downloaded on a CPU run
+        assert registry.resolve_hyperparams("sem_adv_aux", budget)["algo"]["clip_pretrained"] is None
+        assert "clip_pretrained" not in registry.resolve_hyperparams("dreamer_std", budget)["algo"]
     assert registry.resolve_hyperparams("sem_adv_aux", "cpu_state")["algo"]["clip_pipeline"] is True
+    # the semantic overrides follow the row's sem_proj column, not a list of names
+    for name, row in VARIANTS.items():
+        algo = registry.resolve_hyperparams(name, "debug")["algo"]
+        assert ("sem_dim" in algo) is row.sem_proj, name
 
 
-def test_shared_hyperparameter_file_errors_name_the_file(tmp_path, monkeypatch):
+class Plain:
+    big = False
+
+
+class Big:
+    big = True
+
+
+FAMILY = {"fam_plain": Plain, "fam_big": Big}
+
+
+def family_function():
+    return dict(FAMILY)
+
+
+def _ep(name, value):
+    return metadata.EntryPoint(name, value, registry.ENTRY_POINT_GROUP)
+
+
+def test_a_family_entry_point_expands_to_its_members():
+    here = __name__
+    for value in (f"{here}:FAMILY", f"{here}:family_function"):
+        specs = registry.expand_entry_point(_ep("fam", value))
+        assert [(s.name, s.target, s.family) for s in specs] == [
+            ("fam_plain", f"{here}:Plain", "fam"),
+            ("fam_big", f"{here}:Big", "fam"),
+        ]
+        assert [s.load() for s in specs] == [Plain, Big]
+    single = registry.expand_entry_point(_ep("my_a2c", "stable_baselines3:A2C"))  # a third party's class
+    assert [(s.name, s.family) for s in single] == [("my_a2c", None)] and single[0].load().__name__ == "A2C"
+    broken = registry.expand_entry_point(_ep("broken", "no_such_module:FAMILY"))
+    assert [s.name for s in broken] == ["broken"]
+    with pytest.raises(registry.RegistryError, match="no_such_module"):
+        broken[0].load()
+    not_classes = registry.expand_entry_point(_ep("odd", f"{here}:PAPER_VARIANTS"))
+    with pytest.raises(registry.RegistryError, match="is a tuple, not a class"):
+        not_classes[0].load()
+
+
+def test_the_package_registers_the_variants_through_one_entry_point():
+    import tomllib
+
+    from dreamer_plugin.variants import VARIANTS
+
+    pyproject = tomllib.loads((registry.HYPERPARAMS_DIR.parents[1] / "pyproject.toml").read_text())
+    eps = pyproject["project"]["entry-points"][registry.ENTRY_POINT_GROUP]
+    assert list(eps) == ["dreamer"]
+    specs = registry.expand_entry_point(_ep("dreamer", eps["dreamer"]))
+    assert [s.name for s in specs] == list(VARIANTS)
+    assert [s.load().variant for s in specs] == list(VARIANTS)
+    assert {registry.hyperparams_path(s.name, s).name for s in specs} == {"dreamer.yaml"}
+
+
+def test_family_file_errors_name_the_file(tmp_path, monkeypatch):
+    real = registry.metadata.entry_points
+
+    def fake(**kw):
+        eps = list(real(**kw))
+        if kw.get("group") == registry.ENTRY_POINT_GROUP:
+            eps.append(_ep("fam", f"{__name__}:FAMILY"))
+        return eps
+
+    monkeypatch.setattr(registry.metadata, "entry_points", fake)
     monkeypatch.setattr(registry, "HYPERPARAMS_DIR", tmp_path)
-    (tmp_path / "family.yaml").write_text(
-        "defaults: {steps: 10}\npresets: {debug: {}}\nvariants: {a: {}, b: {debgu: {steps: 1}}}\n"
+    (tmp_path / "protocol.yaml").write_text("defaults: {eval_every: 5}\nbudgets: {debug: {}}\n")
+    (tmp_path / "fam.yaml").write_text(
+        "defaults: {steps: 10}\nbudgets: {debug: {steps: 9}}\nwhen: {big: {debug: {algo: {units: 64}}}}\n"
     )
-    assert registry.resolve_hyperparams("a", "debug")["steps"] == 10
-    with pytest.raises(registry.RegistryError, match=r"family.yaml: variants.b overrides unknown .*debgu"):
-        registry.load_hyperparams("b")
-    with pytest.raises(registry.RegistryError, match=r"no hyperparameter file c.yaml.*files exist for: a, b"):
+    plain = registry.resolve_hyperparams("fam_plain", "debug")
+    assert plain == {"steps": 9, "eval_every": 5, "env": {}, "algo": {}}
+    assert registry.resolve_hyperparams("fam_big", "debug")["algo"] == {"units": 64}
+    (tmp_path / "fam.yaml").write_text("budgets: {debug: {}}\nwhen: {bigg: {debug: {}}}\n")
+    with pytest.raises(registry.RegistryError, match=r"fam.yaml: when.bigg: fam_plain's class Plain has no "):
+        registry.load_hyperparams("fam_plain")
+    (tmp_path / "fam.yaml").write_text("budgets: {debug: {}}\nwhen: {big: {debgu: {}}}\n")
+    with pytest.raises(registry.RegistryError, match=r"fam.yaml: when.big overrides unknown .*debgu"):
+        registry.load_hyperparams("fam_big")
+    with pytest.raises(registry.RegistryError, match=r"file c.yaml.*exist for: fam_big, fam_plain"):
         registry.load_hyperparams("c")
-    (tmp_path / "a.yaml").write_text("defaults: {}\npresets: {}\n")
-    with pytest.raises(registry.RegistryError, match="family.yaml: hyperparameters of 'a' are also given"):
-        registry.load_hyperparams("b")
-    (tmp_path / "a.yaml").write_text("defaults: {}\nvarients: {}\n")
-    with pytest.raises(registry.RegistryError, match=r"a.yaml: unknown top-level keys \['varients'\]"):
-        registry.load_hyperparams("a")
+    (tmp_path / "fam_big.yaml").write_text("defaults: {steps: 3}\n")  # a member's own file wins
+    assert registry.resolve_hyperparams("fam_big", "debug")["steps"] == 3
+    (tmp_path / "fam_big.yaml").write_text("defaults: {}\nvariants: {}\n")
+    with pytest.raises(registry.RegistryError, match=r"fam_big.yaml: unknown top-level keys \['variants'\]"):
+        registry.load_hyperparams("fam_big")
 
 
 def test_report_lists_the_variants_in_the_papers_results_order():
