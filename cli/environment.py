@@ -87,6 +87,13 @@ def env_config_class() -> type:
     return EnvConfig
 
 
+def env_default(name: str) -> Any:
+    """The environment's default value of the setting ``name`` (a field of its config dataclass)."""
+    from town_gym.config import EnvConfig
+
+    return EnvConfig.__dataclass_fields__[name].default
+
+
 #: Environment settings that are themselves configs, so ``--set env.<name>.<field>=v`` sets one field.
 NESTED_ENV = ("camera", "ego")
 

@@ -36,7 +36,14 @@ from stable_baselines3.common.callbacks import BaseCallback
 from cli import environment, registry, resume
 from cli.checks import ConfigError, check_algo_kwargs, check_device, check_sb3_image_size, check_seed
 from cli.evaluation import EpisodeSpec, ModelActor, aggregate, run_episodes, set_torch_threads
-from cli.rundir import RunDir, atomic_write_csv, atomic_write_json, atomic_write_yaml, read_run_file
+from cli.rundir import (
+    ENV_DEFAULTS_BEFORE,
+    RunDir,
+    atomic_write_csv,
+    atomic_write_json,
+    atomic_write_yaml,
+    read_run_file,
+)
 
 #: Seed of the generator that draws the source-town validation episodes.
 VALIDATION_SEED = 10101
@@ -199,6 +206,7 @@ def make_run_config(
     for k, v in (("steps", steps), ("eval_every", eval_every), ("val_episodes", val_episodes)):
         if v is not None:
             proto[k] = v
+    record_changed_defaults(env_kwargs)
     environment.check_training_env_kwargs(env_kwargs)
     _check_protocol_keys(proto)
     check_algo_kwargs(cls, algo_kwargs, f"{algo} (preset {preset!r} with --set)")
@@ -316,6 +324,17 @@ def _positive_float(name: str, value: Any) -> float:
     return float(value)
 
 
+def record_changed_defaults(env_kwargs: dict[str, Any]) -> None:
+    """Write every key of :data:`~cli.rundir.ENV_DEFAULTS_BEFORE` into a new run's ``env`` settings.
+
+    A key not set by the YAML or ``--set`` gets the environment's current default, so the run's
+    ``config.yaml`` says which value it ran with (``env.map: carla``) and reads the same after
+    the default changes again.
+    """
+    for k in ENV_DEFAULTS_BEFORE:
+        env_kwargs.setdefault(k, environment.env_default(k))
+
+
 def apply_env_sets(env_kwargs: dict[str, Any], sets: Sequence[str], who: str) -> dict[str, Any]:
     """Apply ``--set env.<key>=value`` items to ``env_kwargs`` in place (any other key is an error).
 
@@ -356,6 +375,7 @@ def follower_config(seed: int = 0, sets: Sequence[str] = ()) -> RunConfig:
     check_seed(seed)
     env_kwargs: dict[str, Any] = dict(START_NOISE)
     apply_env_sets(env_kwargs, sets, "the follower")
+    record_changed_defaults(env_kwargs)
     environment.check_training_env_kwargs(env_kwargs)
     # invalid values fail here, before any file
     environment.make_env(environment.SOURCE_ENV_ID, env_kwargs).close()

@@ -35,6 +35,7 @@ import zipfile
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, TypeVar
 
 import yaml
@@ -220,6 +221,17 @@ def _json_default(o: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
+#: Environment keys whose default changed, each with the value that runs written before the change
+#: used. ``config.yaml`` of a new run names every one of them (``cli.protocol`` writes them out), and
+#: :meth:`RunDir.read_config` fills in the old value where a run's ``config.yaml`` lacks the key, so
+#: eval, report, video and resume of an older run use the environment it was trained in. Add a key
+#: here in the commit that changes its default in ``town_gym.config.EnvConfig``.
+ENV_DEFAULTS_BEFORE: Mapping[str, Any] = MappingProxyType(
+    {
+        "map": "builtin",  # the hand-built towns, before CARLA's real towns became the default map
+    }
+)
+
 RESUME_LOGS = "resume_"  # logs/resume_<N>/: the logs of the process that resumed from step N
 
 
@@ -297,6 +309,9 @@ class RunDir:
     def read_config(self) -> dict[str, Any]:
         """Load the resolved configuration, with a clear error when this is not a run directory.
 
+        An ``env`` key of :data:`ENV_DEFAULTS_BEFORE` that the file lacks (a run written before
+        that key's default changed) comes back with the value the run was trained with.
+
         Raises:
             FileNotFoundError: there is no ``config.yaml``.
             RunFileError: ``config.yaml`` is unreadable or lacks ``algo`` or ``seed``.
@@ -310,6 +325,8 @@ class RunDir:
             with open(p) as f:
                 data = yaml.safe_load(f)
             _check_mapping(data, ("algo", "seed"))
+            if isinstance(data.get("env"), dict):
+                data["env"] = {**ENV_DEFAULTS_BEFORE, **data["env"]}
             return data
 
         return read_run_file(

@@ -1,6 +1,8 @@
-"""town-gym: CARLA Town03-06-like driving environments for zero-shot cross-town transfer.
+"""town-gym: CARLA's Town03-06 as Gymnasium environments for zero-shot cross-town transfer.
 
-Importing the package registers the environments with Gymnasium:
+Importing the package registers the environments with Gymnasium. The towns are CARLA's real
+road networks ("CARLA Simulator, Computer Vision Center (CVC), UAB"), converted from their
+OpenDRIVE files by :mod:`town_gym.towns.opendrive`:
 
 ==========================  ==========================================
 id                          towns (sampled uniformly at each reset)
@@ -13,8 +15,12 @@ id                          towns (sampled uniformly at each reset)
 ``TownGym/HeldOutTowns-v0`` Town03, Town04
 ==========================  ==========================================
 
-The real CARLA towns (road networks of "CARLA Simulator, Computer Vision Center (CVC), UAB",
-converted from their OpenDRIVE files by :mod:`town_gym.towns.opendrive`):
+``gym.make(..., map="builtin")`` on these ids loads the hand-built look-alike of each town
+instead, the default map of town-gym before CARLA's towns were converted
+(``town-gym train ... --set env.map=builtin``; :attr:`town_gym.config.EnvConfig.map`).
+
+The real towns by their explicit names (``info["town"]`` is ``"CarlaTown05"``; ``map`` does
+not change them):
 
 ================================  ==============================================
 id                                towns
@@ -24,9 +30,6 @@ id                                towns
 ``TownGym/CarlaHeldOutTowns-v0``  CarlaTown03, CarlaTown04 (the paper's held-out towns)
 ``TownGym/CarlaExtraTowns-v0``    CarlaTown01, CarlaTown02, CarlaTown07 (additional held-out towns)
 ================================  ==============================================
-
-``gym.make(..., map="carla")`` on a built-in id loads the real town behind each name instead
-(``town-gym train ... --set env.map=carla``).
 
 ``gym.make("town_gym:TownGym/Town05-v0")`` imports the package first, so it also works in
 subprocess vector envs.
@@ -52,12 +55,11 @@ ENV_TOWNS: dict[str, tuple[str, ...]] = {
 }
 """Registered environment ids and their town pools."""
 
-# ---- the real CARLA towns (issue 15) ----
+# the real towns by their explicit names (EnvConfig.map does not change them)
 ENV_TOWNS.update({f"TownGym/{t}-v0": (t,) for t in CARLA_TOWN_NAMES})
 ENV_TOWNS["TownGym/CarlaSourceTowns-v0"] = ("CarlaTown05", "CarlaTown06")
 ENV_TOWNS["TownGym/CarlaHeldOutTowns-v0"] = ("CarlaTown03", "CarlaTown04")
 ENV_TOWNS["TownGym/CarlaExtraTowns-v0"] = ("CarlaTown01", "CarlaTown02", "CarlaTown07")
-# ---- end of the real CARLA towns ----
 
 for _env_id, _towns in ENV_TOWNS.items():
     if _env_id not in registry:

@@ -86,11 +86,12 @@ class EnvConfig:
             the paper's ego-only runs). See :mod:`town_gym.road_users.traffic` and ``docs/traffic.md``.
         pedestrians: walkers on the sidewalks, per km of sidewalk near the ego (0 to 200; default
             0: none). See :mod:`town_gym.road_users.pedestrians`.
-        map: which geometry the built-in town names load: ``"builtin"`` (default, the
-            hand-built towns) or ``"carla"`` (the real CARLA towns from their OpenDRIVE files:
-            ``Town05`` loads ``CarlaTown05``; :func:`map_town`). The pool, the reset options and
-            ``info["town"]`` keep the names, so ``town-gym train ... --set env.map=carla`` runs the
-            paper's protocol and split on the real towns.
+        map: which geometry the town names ``Town03`` ... ``Town06`` load: ``"carla"`` (default:
+            CARLA's real towns from their OpenDRIVE files, ``Town05`` loads ``CarlaTown05``;
+            :func:`map_town`) or ``"builtin"`` (the hand-built look-alikes of earlier versions).
+            The pool, the reset options and ``info["town"]`` keep the names, so the paper's
+            protocol and split read the same on either map (``--set env.map=builtin``). A
+            ``CarlaTownNN`` name is always the real town.
 
     The evaluation protocol of ``town-gym`` turns the three start noises on (``cli.protocol.START_NOISE``);
     a plain ``gym.make`` keeps the paper's fixed start poses.
@@ -113,7 +114,7 @@ class EnvConfig:
     weather: str = "clear_noon"
     traffic_density: float = 0.0
     pedestrians: float = 0.0
-    map: str = "builtin"
+    map: str = "carla"
 
     def __post_init__(self) -> None:
         check_weather(self.weather)

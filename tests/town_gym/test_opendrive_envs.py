@@ -61,8 +61,9 @@ def test_carla_town03_env_runs_with_the_camera():
     env.close()
 
 
-def test_map_switch_loads_the_real_towns_under_the_builtin_names():
-    env = gym.make("TownGym/SourceTowns-v0", map="carla", observation="state")
+def test_default_ids_load_the_real_towns_under_their_names():
+    """``TownGym/SourceTowns-v0`` as made, no ``map`` given: CARLA's Town05 and Town06."""
+    env = gym.make("TownGym/SourceTowns-v0", observation="state")
     seen = set()
     for seed in range(6):
         _, info = env.reset(seed=seed)
@@ -77,10 +78,19 @@ def test_map_switch_loads_the_real_towns_under_the_builtin_names():
     assert env.unwrapped.town.name == "CarlaTown06"
     assert env.unwrapped.route is get_town("CarlaTown06").routes["R3"]
     env.close()
-    builtin = gym.make("TownGym/Town05-v0", observation="state")
+    for env_id in ("TownGym/Town03-v0", "TownGym/Town04-v0", "TownGym/HeldOutTowns-v0"):
+        env = gym.make(env_id, observation="state")
+        _, info = env.reset(seed=0)
+        assert env.unwrapped.town.name == f"Carla{info['town']}" and info["domain_label"] == -1
+        env.close()
+    builtin = gym.make("TownGym/Town05-v0", observation="state", map="builtin")
     builtin.reset(seed=0)
-    assert builtin.unwrapped.town.name == "Town05"
+    assert builtin.unwrapped.town.name == "Town05" and builtin.unwrapped.town is get_town("Town05")
     builtin.close()
+    real = gym.make("TownGym/CarlaTown05-v0", observation="state", map="builtin")  # an explicit real name
+    real.reset(seed=0)
+    assert real.unwrapped.town.name == "CarlaTown05"
+    real.close()
 
 
 def test_unknown_map_is_a_one_line_error():
@@ -116,8 +126,8 @@ def test_town03_routes_pass_the_roundabout_and_the_five_leg_junction():
     assert math.isfinite(ring["R0"].length)
 
 
-def test_protocol_switch_runs_the_paper_protocol_on_the_real_towns(tmp_path):
-    """``town-gym train ... --set env.map=carla``: validation and held-out evaluation on real geometry."""
+def test_protocol_runs_on_the_real_towns_by_default(tmp_path):
+    """``town-gym train`` with no map setting: validation and held-out evaluation on real geometry."""
     import json
 
     import yaml
@@ -127,7 +137,7 @@ def test_protocol_switch_runs_the_paper_protocol_on_the_real_towns(tmp_path):
     from cli.main import cli
 
     out = tmp_path / "follower"
-    args = ["train", "--algo", "follower", "--out", str(out), "--set", "env.map=carla"]
+    args = ["train", "--algo", "follower", "--out", str(out)]
     res = CliRunner().invoke(cli, args)
     assert res.exit_code == 0, res.output
     cfg = yaml.safe_load((out / "config.yaml").read_text())

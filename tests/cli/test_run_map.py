@@ -1,0 +1,56 @@
+"""A run directory records its map; a run written before the default changed keeps the built-in towns."""
+
+from __future__ import annotations
+
+import yaml
+from click.testing import CliRunner
+
+from cli.evaluation import make_eval_env
+from cli.main import cli
+from cli.protocol import RunConfig, make_training_env
+from cli.rundir import ENV_DEFAULTS_BEFORE, RunDir
+
+
+def _train_follower(out, *sets):
+    args = ["train", "--algo", "follower", "--out", str(out)]
+    for s in sets:
+        args += ["--set", s]
+    res = CliRunner().invoke(cli, args)
+    assert res.exit_code == 0, res.output
+    return yaml.safe_load((out / "config.yaml").read_text())
+
+
+def _town_of(env, town="Town04"):
+    env.reset(seed=0, options={"town": town, "route": "R1"})
+    name = env.unwrapped.town.name
+    env.close()
+    return name
+
+
+def test_new_runs_write_every_changed_key(tmp_path):
+    cfg = _train_follower(tmp_path / "real")
+    assert {k: cfg["env"][k] for k in ENV_DEFAULTS_BEFORE} == {"map": "carla"}
+    cfg = _train_follower(tmp_path / "builtin", "env.map=builtin")
+    assert cfg["env"]["map"] == "builtin"
+    assert _town_of(make_eval_env(RunDir(tmp_path / "builtin").read_config())) == "Town04"
+
+
+def test_a_run_written_before_the_change_keeps_the_builtin_towns(tmp_path):
+    """An old-style ``config.yaml`` (no ``env.map``) evaluates and resumes on the built-in towns."""
+    out = tmp_path / "old"
+    cfg = _train_follower(out)
+    assert _town_of(make_eval_env(RunDir(out).read_config())) == "CarlaTown04"
+    del cfg["env"]["map"]  # what a run trained before the change wrote
+    (out / "config.yaml").write_text(yaml.safe_dump(cfg))
+    read = RunDir(out).read_config()
+    assert read["env"]["map"] == "builtin"
+    assert {k: v for k, v in read["env"].items() if k != "map"} == cfg["env"]
+    assert _town_of(make_eval_env(read)) == "Town04"  # eval and video build their env from it
+    venv = make_training_env(RunConfig.from_dict(read))  # resume builds its training env from it too
+    try:
+        assert {e.unwrapped.town.name for e in venv.envs} <= {"Town05", "Town06"}
+    finally:
+        venv.close()
+    res = CliRunner().invoke(cli, ["eval", str(out), "--episodes", "1", "--no-progress"])
+    assert res.exit_code == 0, res.output
+    assert yaml.safe_load((out / "config.yaml").read_text()) == cfg  # the file is left as written
