@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from highway_env.road.lane import CircularLane, StraightLane
 
+from town_gym.towns import get_town
 from town_gym.towns.opendrive.carla_towns import (
     CARLA_TOWNS,
     find_opendrive,
@@ -211,6 +212,54 @@ def test_successors_through_junctions_share_nodes():
     assert town.junction_lanes == frozenset({c.lane_id})
 
 
+@pytest.mark.parametrize("name", CARLA_TOWNS)
+def test_successors_are_every_opendrive_link(name):
+    """``Town.successors`` returns each lane the file links a lane to, joins with a jump included."""
+    net = get_carla_network(name)
+    town = get_town(f"Carla{name}")
+    n = 0
+    for nl in net.lanes.values():
+        if nl.lane_id is None:
+            continue
+        linked = [net.lanes[q].lane_id for q in nl.successors if q in net.lanes and net.lanes[q].lane_id]
+        assert town.successors(nl.lane_id) == linked, nl.key
+        n += len(linked)
+    assert n > 200
+
+
+TOWN06_JUMPS = (  # linked lanes whose centre lines are 0.5 m apart at the join
+    (("505", 1, 3), ("505", 0, 3)), (("379", 1, 3), ("379", 0, 6)), (("701", 0, -3), ("701", 1, -3)),
+)
+
+
+def test_town06_joins_with_a_lateral_jump_are_successors():
+    net, town = get_carla_network("Town06"), get_town("CarlaTown06")
+    for a, b in TOWN06_JUMPS:
+        la, lb = net.lanes[a].lane_id, net.lanes[b].lane_id
+        end, start = town.lane(la).position(town.lane(la).length, 0.0), town.lane(lb).position(0.0, 0.0)
+        assert float(np.hypot(*(end - start))) == pytest.approx(0.5, abs=0.01)  # not a geometric join
+        assert lb in town.successors(la)
+
+
+def _along(lane, s, d):
+    """The centre-line point at ``s`` moved ``d`` metres along the lane's heading there."""
+    h = lane.heading_at(s)
+    return lane.position(s, 0.0) + d * np.array([math.cos(h), math.sin(h)])
+
+
+@pytest.mark.parametrize("name", ["CarlaTown03", "CarlaTown06", "Town05"])
+def test_lane_ends_locate_in_their_lane(name):
+    """A lane's first and last points moved 0.5 mm out along its heading locate in it; 1 cm out, not."""
+    town = get_town(name)
+    for lid in town.lane_ids:
+        lane = town.lane(lid)
+        for s, d in ((0.0, -5e-4), (lane.length, 5e-4)):
+            hits = {h[0]: h[1] for h in town.locate(*map(float, _along(lane, s, d)))}
+            assert lid in hits, (lid, s)
+            assert hits[lid] == pytest.approx(s, abs=1e-9)  # s is clamped to the lane
+        assert lid not in town.lanes_at(*map(float, _along(lane, 0.0, -0.01)))
+
+
 def test_town_lookup_follows_a_varying_width():
     text = _xodr(_road("1", LINE, 20, _lane(-1, a=3.0, b=0.1)))
     town = build_opendrive_town(build_network(parse_opendrive(text)), "Taper")
@@ -300,13 +349,16 @@ def carla():
 def test_lanes_match_carla(carla, name):
     net = get_carla_network(name)
     ref = carla.Map(name, gzip.open(find_opendrive(name), "rt").read())
-    pos_err, width_err, z_err, mark_bad, n = 0.0, 0.0, 0.0, [], 0
+    town = get_town(f"Carla{name}")
+    pos_err, width_err, z_err, mark_bad, unlocated, n = 0.0, 0.0, 0.0, [], [], 0
     for w in ref.generate_waypoints(WAYPOINT_SPACING):
         if (str(w.road_id), w.section_id) in net.degenerate_sections:
             continue  # shorter than a micrometre: no lane here
         nl = net.lane_of(w.road_id, w.section_id, w.lane_id)
         s = nl.lane_s(w.s)
         loc = w.transform.location
+        if nl.lane_id is not None and nl.lane_id not in town.lanes_at(loc.x, -loc.y):
+            unlocated.append((nl.key, round(w.s, 3)))  # CARLA's waypoints at s = 0 of a lane included
         p = nl.lane.position(s, 0.0)
         pos_err = max(pos_err, math.hypot(p[0] - loc.x, p[1] + loc.y))  # CARLA (UE4) y = -OpenDRIVE y
         width_err = max(width_err, abs(nl.lane.width_at(s) - w.lane_width))
@@ -321,6 +373,7 @@ def test_lanes_match_carla(carla, name):
     assert n > 900
     assert pos_err < 0.05 and width_err < 0.02 and z_err < 0.05
     assert not mark_bad, mark_bad[:5]
+    assert not unlocated, unlocated[:5]
 
 
 _CARLA_MARK = {

@@ -37,6 +37,13 @@ _CHORD = 2
 _wrap_jit = numba.njit(cache=True, inline="always")(wrap_angle)  # the kernels' copy of the one helper
 
 _CURVE_SPACING = 0.5  # metres between centre-line samples of curved lanes
+END_TOLERANCE = 1e-3
+"""Metres beyond either end of a lane that still count as on it (``locate``, ``lanes_at``).
+
+A lane's first and last point locate in it although their projection falls a rounding error
+outside ``[0, length]`` (CARLA's waypoints at ``s = 0`` of a lane lie up to 2e-5 m before our
+lane's start, where the predecessor also ends); the reported ``s`` is clamped to the lane.
+"""
 _STRAIGHT_PIECE = 5.0  # metres; straight lanes are cut into pieces so that grid boxes stay tight
 
 
@@ -122,10 +129,12 @@ def _locate_kernel(x, y, grid, ptr, segs, fl, it, out_lane, out_s, out_lat):  # 
         if it[j, _ARC] == 1:
             # exact annulus sector of a circular lane
             t, lat, _, _ = _arc_local(x, y, j, fl)
-            if t >= -1e-9 and t <= fl[j, _SLEN] + 1e-9 and abs(lat) <= h:
+            lo = -END_TOLERANCE if it[j, _FIRST] == 1 else -1e-9
+            hi = fl[j, _SLEN] + (END_TOLERANCE if it[j, _LAST] == 1 else 1e-9)
+            if t >= lo and t <= hi and abs(lat) <= h:
                 if n < cap:
                     out_lane[n] = ln
-                    out_s[n] = fl[j, _S0] + t
+                    out_s[n] = max(0.0, min(fl[j, _S0] + t, fl[j, _S0] + fl[j, _SLEN]))
                     out_lat[n] = lat
                     n += 1
                     found = ln
@@ -133,9 +142,11 @@ def _locate_kernel(x, y, grid, ptr, segs, fl, it, out_lane, out_s, out_lat):  # 
         t, lat, dx, dy = _straight_local(x, y, j, fl)
         inside = False
         s = 0.0
-        if t >= -1e-9 and t <= fl[j, _LEN] + 1e-9 and abs(lat) <= h:
+        lo = -END_TOLERANCE if it[j, _FIRST] == 1 else -1e-9
+        hi = fl[j, _LEN] + (END_TOLERANCE if it[j, _LAST] == 1 else 1e-9)
+        if t >= lo and t <= hi and abs(lat) <= h:
             inside = True
-            s = fl[j, _S0] + t * fl[j, _SCALE]
+            s = fl[j, _S0] + max(0.0, min(t, fl[j, _LEN])) * fl[j, _SCALE]
         elif it[j, _FIRST] == 0 and t < 0.0:
             # outer side of a bend: the wedge between this segment and the previous one
             d2 = dx * dx + dy * dy
@@ -381,7 +392,7 @@ class LaneIndex:
         nx, ny = int(nx), int(ny)
         ex = fl[:, _AX] + fl[:, _UX] * fl[:, _LEN]
         ey = fl[:, _AY] + fl[:, _UY] * fl[:, _LEN]
-        grow = fl[:, _HW] + margin + 1e-6
+        grow = fl[:, _HW] + margin + END_TOLERANCE + 1e-6
         ix0 = np.floor((np.minimum(fl[:, _AX], ex) - grow - x0) * inv).astype(np.int64)
         ix1 = np.floor((np.maximum(fl[:, _AX], ex) + grow - x0) * inv).astype(np.int64)
         iy0 = np.floor((np.minimum(fl[:, _AY], ey) - grow - y0) * inv).astype(np.int64)

@@ -170,6 +170,9 @@ class Town:
         lane_heights: per lane, ``(s, z)`` samples of its centre line's height, metres (the real
             towns, whose decks cross other roads); ``None`` for a flat town. See
             :meth:`lanes_near_height`.
+        successor_links: per lane, the lanes its source links it to (the real towns: OpenDRIVE's
+            lane links, some with a lateral jump at the join); ``None``: :meth:`successors` finds
+            them by geometry (the built-in towns).
     """
 
     def __init__(
@@ -185,8 +188,12 @@ class Town:
         bounds: tuple[float, float, float, float] | None = None,
         description: str = "",
         lane_heights: Mapping[LaneId, tuple[np.ndarray, np.ndarray]] | None = None,
+        successor_links: Mapping[LaneId, Iterable[LaneId]] | None = None,
     ) -> None:
         self.name = name
+        self.successor_links = None
+        if successor_links is not None:
+            self.successor_links = {tuple(a): tuple(map(tuple, b)) for a, b in successor_links.items()}
         self.lane_heights = None if lane_heights is None else dict(lane_heights)
         self.domain_label = domain_label
         self.network = network
@@ -233,7 +240,11 @@ class Town:
             raise KeyError(f"{self.name} has no lane {tuple(lane_id)!r}") from None
 
     def lanes_at(self, x: float, y: float) -> list[LaneId]:
-        """Lanes whose surface contains the point (0 <= s <= length, |lat| <= width / 2)."""
+        """Lanes whose surface contains the point (0 <= s <= length, |lat| <= width / 2).
+
+        A lane's ends reach :data:`~town_gym.road.lane_index.END_TOLERANCE` (1 mm) further, so a point
+        at ``s = 0`` of a lane is on it whatever the rounding.
+        """
         return self.lane_index.lanes_at(x, y)
 
     def locate(self, x: float, y: float) -> list[tuple[LaneId, float, float]]:
@@ -278,9 +289,16 @@ class Town:
         return [(where[lid], lid, s, lat) for lid, s, lat in self.locate(x, y) if lid in where]
 
     def successors(self, lane_id: LaneId) -> list[LaneId]:
-        """Lanes that start at the node where this lane ends and continue it geometrically."""
+        """Lanes that continue this one.
+
+        A real town's are the lanes its OpenDRIVE file links it to (``successor_links``), every
+        one of them; a built-in town's, the lanes that start at the node where this one ends
+        and within 0.1 m of its end.
+        """
         a, b, i = lane_id
-        end = self.lane(lane_id).position(self.lane(lane_id).length, 0.0)
+        end = self.lane(lane_id).position(self.lane(lane_id).length, 0.0)  # KeyError for an unknown id
+        if self.successor_links is not None:
+            return list(self.successor_links.get(tuple(lane_id), ()))
         out = []
         for c, lane_list in self.network.graph.get(b, {}).items():
             for j, lane in enumerate(lane_list):

@@ -131,9 +131,25 @@ def build_opendrive_town(
         junction_lanes=junction_lanes,
         description=description,
         lane_heights={nl.lane_id: (nl.s_lane, nl.z) for nl in network.lanes.values() if nl.lane_id},
+        successor_links=successor_links(network),
     )
     flat = Town(ceilings=(), **parts)
     return Town(ceilings=deck_ceilings(network, flat), **parts)
+
+
+def successor_links(network: OpenDriveNetwork) -> dict:
+    """Per graph lane, the graph lanes its OpenDRIVE lane links continue into (``Town.successor_links``).
+
+    Every link counts, also where the next lane's centre line starts off this one's end (Town06
+    has joins with a 0.5 m lateral jump).
+    """
+    out = {}
+    for nl in network.lanes.values():
+        if nl.lane_id is None:
+            continue
+        nxt = (network.lanes.get(q) for q in nl.successors)
+        out[nl.lane_id] = tuple(q.lane_id for q in nxt if q is not None and q.lane_id is not None)
+    return out
 
 
 def deck_ceilings(network: OpenDriveNetwork, town: Town) -> list[Ceiling]:
@@ -213,4 +229,6 @@ def _strip(points: np.ndarray, half: float) -> np.ndarray:
     return np.concatenate([points + half * n, (points - half * n)[::-1]])
 
 
-__all__ = ["SURFACE_OF_LANE_TYPE", "TOWN_LANE_TYPES", "build_opendrive_town", "marking_kind"]
+__all__ = [
+    "SURFACE_OF_LANE_TYPE", "TOWN_LANE_TYPES", "build_opendrive_town", "marking_kind", "successor_links",
+]
