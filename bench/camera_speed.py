@@ -1,6 +1,6 @@
 """Camera speed: env steps/s with the 128 x 128 camera per town, beside highway-env's image env.
 
-    .venv/bin/python bench/camera_speed.py                       # all built towns, 3000 steps each
+    .venv/bin/python bench/camera_speed.py                       # Town03-06 of both maps, 3000 steps each
     .venv/bin/python bench/camera_speed.py --towns Town05 --steps 1000
     .venv/bin/python bench/camera_speed.py --supersample 2       # the smoother, slower camera
     .venv/bin/python bench/camera_speed.py --compare HEAD~1      # this kernel against a git revision's
@@ -85,7 +85,7 @@ def job_town(town: str, steps: int, observation: str, supersample: int) -> dict:
     from town_gym.env import TownDrivingEnv
 
     kw = {"camera": {"supersample": supersample}} if observation != "state" else {}
-    env = TownDrivingEnv(towns=town, observation=observation, **kw)
+    env = TownDrivingEnv(towns=town, observation=observation, map="builtin", **kw)  # CarlaTownNN: real
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=0)
     for _ in range(50):  # warm-up (compiles / loads the kernels' caches)
@@ -416,7 +416,8 @@ def _run(args: list[str]) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--towns", nargs="*", default=None, help="towns (default: every built town)")
+    ap.add_argument("--towns", nargs="*", default=None,
+                    help="towns: Town03-06 built-in, CarlaTown01-07 real (default: the four of both)")
     ap.add_argument("--steps", type=int, default=3000, help="timed env steps per town")
     ap.add_argument("--highway-steps", type=int, default=300, help="timed highway-env steps")
     ap.add_argument("--supersample", type=int, default=1, help="camera rays per pixel along each axis")
@@ -446,7 +447,7 @@ def main() -> None:
         return
     from town_gym.towns import TOWN_NAMES
 
-    towns = a.towns or list(TOWN_NAMES)
+    towns = a.towns or [t for b in TOWN_NAMES for t in (b, f"Carla{b}")]  # TownNN: built-in
     if a.compare:
         run_compare(a.compare, towns, a.frames, a.rounds, a.supersample)
         return

@@ -67,7 +67,7 @@ def main() -> None:
     print("| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |")
     for builtin, real in pairs:
         envs = {
-            (t, obs): TownDrivingEnv(towns=(t,), observation=obs)
+            (t, obs): TownDrivingEnv(towns=(t,), observation=obs, map="builtin")  # CarlaTownNN: real
             for t in (builtin, real)
             for obs in ("state", "camera")
         }

@@ -6,7 +6,10 @@ machine) and the privileged route follower (full routes; only the env's ``step``
 are timed, not the follower). The env is the one ``gym.make`` returns (with Gymnasium's
 wrappers). Prints a Markdown table.
 
-    python bench/env_speed.py [--steps 20000] [--towns Town05 Town06]
+    python bench/env_speed.py [--steps 20000] [--towns Town05 CarlaTown05]
+
+``Town03`` ... ``Town06`` are the built-in towns here (``map="builtin"``), ``CarlaTown03`` ... the
+real ones (the default map of the ids); by default both, each real town beside its namesake.
 """
 import argparse
 import platform
@@ -62,16 +65,16 @@ def follower_rate(env, steps):
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=20000, help="steps per town and driver")
-    p.add_argument("--towns", nargs="*", default=None, help="towns (default: all four)")
+    p.add_argument("--towns", nargs="*", default=None, help="towns (default: the four of both maps)")
     args = p.parse_args()
-    towns = args.towns or list(TOWN_NAMES)
+    towns = args.towns or [t for b in TOWN_NAMES for t in (b, f"Carla{b}")]
     print(f"# env steps/s, state observation, one process ({platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()}, {args.steps} steps per cell)\n")
     print("| town | lanes | random (steps/s) | random (steps per CPU-s) | episodes | follower (steps/s) "
           "| episodes |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for t in towns:
-        env = gym.make(f"TownGym/{t}-v0", observation="state")
+        env = gym.make(f"TownGym/{t}-v0", observation="state", map="builtin")  # CarlaTownNN: real anyway
         env.reset(seed=0)  # builds the town outside the timing
         random_rate(env, 2000)  # warm-up (numba kernels, caches)
         r_rate, r_cpu, r_eps = random_rate(env, args.steps)

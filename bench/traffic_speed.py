@@ -42,8 +42,8 @@ class Runner:
     """One env driven by the follower over its town's routes, timed step by step."""
 
     def __init__(self, town, observation, density, pedestrians):
-        self.env = TownDrivingEnv(towns=(town,), observation=observation, traffic_density=density,
-                                  pedestrians=pedestrians)
+        self.env = TownDrivingEnv(towns=(town,), observation=observation, map="builtin",  # CarlaTownNN: real
+                                  traffic_density=density, pedestrians=pedestrians)
         self.follower = RouteFollower()
         self.env.reset(seed=0)  # builds the town outside the timing
         self.routes = sorted(self.env.town.routes)

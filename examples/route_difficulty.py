@@ -106,10 +106,13 @@ def noise_sample(specs: Sequence[EpisodeSpec], per_route: int = NOISE_SAMPLE) ->
 
 
 def state_env(town: str, **env_kwargs):
-    """An unwrapped :class:`town_gym.env.TownDrivingEnv` on one town with the state observation."""
+    """An unwrapped :class:`town_gym.env.TownDrivingEnv` on one town with the state observation.
+
+    ``Town03`` here is the built-in town (``map="builtin"``), ``CarlaTown03`` the real one.
+    """
     from town_gym.env import TownDrivingEnv
 
-    return TownDrivingEnv(towns=(town,), observation="state", **env_kwargs)
+    return TownDrivingEnv(towns=(town,), observation="state", **{"map": "builtin", **env_kwargs})
 
 
 def drive(env, route: str, policy, seed: int | None = 0) -> Outcome:

@@ -96,7 +96,7 @@ def test_same_seed_same_route_and_seeds_differ():
 def test_route_option_still_picks_a_fixed_route_and_bad_settings_fail():
     env = gym.make("TownGym/Town05-v0", observation="state", routes="random")
     _, info = env.reset(seed=0, options={"route": "R3"})
-    assert info["route"] == "R3" and env.unwrapped.route is get_town("Town05").routes["R3"]
+    assert info["route"] == "R3" and env.unwrapped.route is get_town("CarlaTown05").routes["R3"]
     with pytest.raises(ValueError, match="routes must be one of"):
         make_config(routes="everywhere")
     with pytest.raises(ValueError, match="leave route unset"):

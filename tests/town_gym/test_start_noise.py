@@ -42,10 +42,11 @@ def test_noisy_start_stays_on_the_route_lane():
 
 
 def test_longitudinal_noise_moves_the_start_along_its_lane():
-    x0, y0, yaw0 = start_pose(0)[0].route.start
+    # built-in Town05 R0 starts on a straight lane: the shifted start keeps lat 0 and the heading
+    x0, y0, yaw0 = start_pose(0, map="builtin")[0].route.start
     offsets = []
     for seed in range(30):
-        env, (x, y, yaw) = start_pose(seed, start_longitudinal_noise=2.0)
+        env, (x, y, yaw) = start_pose(seed, start_longitudinal_noise=2.0, map="builtin")
         lane = env.town.lane(env.route.lanes[0])
         s0, _ = lane.local_coordinates(np.array([x0, y0]))
         s, lat = lane.local_coordinates(np.array([x, y]))

@@ -285,8 +285,9 @@ def test_the_route_follower_crosses_no_marking(town_name):
 
     from town_gym.vehicle.follower import RouteFollower
 
+    # built-in towns (the real ones have a few crossings: docs/opendrive.md, "Built-in and real towns")
     env = gym.make(f"TownGym/{town_name}-v0", observation="state", start_lateral_noise=0.3,
-                   start_longitudinal_noise=2.0, start_heading_noise=0.1).unwrapped
+                   start_longitudinal_noise=2.0, start_heading_noise=0.1, map="builtin").unwrapped
     for route in sorted(env._town(town_name).routes):
         env.reset(seed=1, options={"route": route})
         follower = RouteFollower()

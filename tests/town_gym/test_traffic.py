@@ -18,15 +18,20 @@ from town_gym.vehicle.follower import RouteFollower
 from town_gym.views.state_observation import NEIGHBOUR_FIELDS, STATE_FIELDS
 
 # The default env's state observations, rewards and episode ends over _default_run, recorded on
-# main (341e874) before traffic existed. A change here means the paper's protocol changed. (The
-# default camera frames are checked the same way in test_weather.py.)
+# main (341e874) before traffic existed, on the built-in towns (then the default map). A change here
+# means the protocol changed. (The camera frames are checked the same way in test_weather.py.)
 DEFAULT_REFERENCE = Path(__file__).parent / "data" / "default_protocol_reference.npz"
 DEFAULT_RUNS = [("Town05", "R0"), ("Town03", "R2")]
 
 
+def _env(towns, **kwargs):
+    """A state-observation env on built-in towns: these scenarios are laid out on their geometry."""
+    return TownDrivingEnv(towns=towns, observation="state", map="builtin", **kwargs)
+
+
 def _default_run(town, route, steps=400, seed=3, **kwargs):
-    """Follower actions with every third one random: observations, rewards and episode ends."""
-    env = TownDrivingEnv(towns=(town,), observation="state", **kwargs)
+    """Follower actions with every third one random: observations, rewards and episode ends (built-in map)."""
+    env = _env((town,), **kwargs)
     obs, _ = env.reset(seed=seed, options={"route": route})
     seen, rewards, ends = [obs], [], []
     follower = RouteFollower()
@@ -116,7 +121,7 @@ def test_traffic_follows_idm_exactly_behind_a_leader():
     from town_gym.vehicle.behavior import JAM_GAP, idm_acceleration
 
     town, route, s0 = _straight_start()
-    env = TownDrivingEnv(towns=(town,), observation="state", traffic_density=0.01)
+    env = _env((town,), traffic_density=0.01)
     env.reset(seed=0, options={"route": route})
     lane = env.route.lanes[0]
     back = env.traffic.add_vehicle(lane, s0 + 40.0, 6.0, 0.0)
@@ -143,7 +148,7 @@ def _straight_start():
 
 def _braking_scenario(ego_brakes: bool):
     town, route, s0 = _straight_start()
-    env = TownDrivingEnv(towns=(town,), observation="state", traffic_density=0.01)  # no spawns near
+    env = _env((town,), traffic_density=0.01)  # no spawns near
     env.reset(seed=0, options={"route": route})
     assert not env.traffic.vehicles
     lead = env.traffic.add_vehicle(env.route.lanes[0], s0 + 20.0, 5.0, 5.0)
@@ -187,7 +192,7 @@ def test_the_follower_brakes_behind_a_vehicle_that_brakes():
 
 @pytest.mark.parametrize("town", TOWN_NAMES)
 def test_vehicles_never_overlap_each_other(town):
-    env = TownDrivingEnv(towns=(town,), observation="state", traffic_density=20, pedestrians=20)
+    env = _env((town,), traffic_density=20, pedestrians=20)
     env.reset(seed=1, options={"route": "R2"})
     traffic = env.traffic
     follower = RouteFollower()
@@ -210,7 +215,7 @@ def test_vehicles_never_overlap_each_other(town):
 def test_spawn_density_matches_the_setting(density):
     ratios = []
     for town in TOWN_NAMES:
-        env = TownDrivingEnv(towns=(town,), observation="state", traffic_density=density)
+        env = _env((town,), traffic_density=density)
         for seed, route in enumerate(("R0", "R3")):
             env.reset(seed=seed, options={"route": route})
             tr, ego = env.traffic, env.ego
@@ -221,7 +226,7 @@ def test_spawn_density_matches_the_setting(density):
 
 
 def test_density_holds_while_driving():
-    env = TownDrivingEnv(towns=("Town05",), observation="state", traffic_density=10)
+    env = _env(("Town05",), traffic_density=10)
     env.reset(seed=4, options={"route": "R3"})
     follower = RouteFollower()
     follower.reset()
@@ -239,7 +244,7 @@ def test_density_holds_while_driving():
 
 def _walker_scenario(ego_brakes: bool):
     town, route, s0 = _straight_start()
-    env = TownDrivingEnv(towns=(town,), observation="state", pedestrians=0.01)
+    env = _env((town,), pedestrians=0.01)
     env.reset(seed=0, options={"route": route})
     lane = env.town.lane(env.route.lanes[0])
     p = lane.position(s0 + 15.0, 0.0)
@@ -259,7 +264,7 @@ def test_the_follower_stops_for_a_pedestrian():
 
 
 def test_pedestrians_walk_and_cross():
-    env = TownDrivingEnv(towns=("Town03",), observation="state", pedestrians=40)
+    env = _env(("Town03",), pedestrians=40)
     env.reset(seed=2, options={"route": "R0"})
     crowd = env.traffic.crowd
     assert crowd.walkers
@@ -296,7 +301,7 @@ def _follow_to_the_end(env, route):
 
 @pytest.mark.parametrize("town,route", [("Town05", "R3"), ("Town06", "R1"), ("Town03", "R2")])
 def test_follower_finishes_routes_with_traffic(town, route):
-    env = TownDrivingEnv(towns=(town,), observation="state", traffic_density=10, pedestrians=20)
+    env = _env((town,), traffic_density=10, pedestrians=20)
     info = _follow_to_the_end(env, route)
     assert info["termination"] == "goal"
     assert info["episode_metrics"]["collisions"] == 0
@@ -308,7 +313,7 @@ def test_follower_drives_all_routes_with_traffic_without_collision():
     the paper's low-speed rule (the follower waited more than 10 s at a busy junction)."""
     done = 0
     for town in TOWN_NAMES:
-        env = TownDrivingEnv(towns=(town,), observation="state", traffic_density=10, pedestrians=20)
+        env = _env((town,), traffic_density=10, pedestrians=20)
         for route in sorted(get_town(town).routes):
             info = _follow_to_the_end(env, route)
             assert info["episode_metrics"]["collisions"] == 0, (town, route)
@@ -331,11 +336,10 @@ def test_traffic_is_seeded():
                 break
         return np.stack(out)
 
-    env = TownDrivingEnv(towns=("Town03",), observation="state", traffic_density=10, pedestrians=20)
+    env = _env(("Town03",), traffic_density=10, pedestrians=20)
     first = run(env)
     assert np.array_equal(first, run(env))
-    assert np.array_equal(first, run(TownDrivingEnv(towns=("Town03",), observation="state",
-                                                    traffic_density=10, pedestrians=20)))
+    assert np.array_equal(first, run(_env(("Town03",), traffic_density=10, pedestrians=20)))
     assert first[:, len(STATE_FIELDS)].max() == 1.0  # a road user was in the first slot
 
 
@@ -344,7 +348,7 @@ def test_the_inline_leader_idm_and_pose_equal_the_helpers(town):
     """_drive writes _leader, _idm and _pose out for speed; with cross_check on it compares every
     vehicle's inline results with the calls', at every step of dense traffic through junctions.
     """
-    env = TownDrivingEnv(towns=(town,), observation="state", traffic_density=25)
+    env = _env((town,), traffic_density=25)
     env.reset(seed=5, options={"route": "R0"})
     env.traffic.cross_check = True
     follower = RouteFollower()

@@ -18,8 +18,8 @@ from town_gym.views.camera.style import town_style
 from town_gym.views.camera.weather import WEATHERS
 
 # ClearNoon frames of the code before the weather presets (commit 720c245's renderer, rendered on
-# the development machine and checked there against its SHA-256 digests): every town at six route
-# poses with a car ahead (camera) and beside (bird's-eye view), and a default env episode.
+# the development machine and checked there against its SHA-256 digests): every built-in town at six
+# route poses with a car ahead (camera) and beside (bird's-eye view), and a built-in Town05 episode.
 REFERENCE = Path(__file__).parent / "data" / "clear_noon_reference.npz"
 
 
@@ -45,7 +45,7 @@ def clear_noon_frames():
             frames.append(cam.render(x, y, yaw, ahead))
             tops.append(bev.render(x, y, yaw, 4.6, 2.0, np.array([[x + 8.0, y, 0.0, 4.5, 1.9]])))
         out[f"{name}_camera"], out[f"{name}_birdview"] = np.stack(frames), np.stack(tops)
-    env = gym.make("TownGym/Town05-v0")
+    env = gym.make("TownGym/Town05-v0", map="builtin")
     obs, _ = env.reset(seed=3)
     frames = [obs] + [env.step(a)[0] for a in (94, 94, 80, 108, 94, 60, 60, 130)]
     env.close()
