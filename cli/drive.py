@@ -42,9 +42,19 @@ def key_action(up: bool, down: bool, left: bool, right: bool, hold_steps: int) -
 
 
 def keyboard_drive(
-    town: str, route: str, seed: int, max_steps: int | None, fps: int, echo: Callable[[str], None]
+    town: str,
+    route: str,
+    seed: int,
+    max_steps: int | None,
+    fps: int,
+    echo: Callable[[str], None],
+    map_name: str = "carla",
 ) -> dict:
-    """Drive ``town``/``route`` with the keyboard in a pygame window; returns the last episode summary."""
+    """Drive ``town``/``route`` with the keyboard in a pygame window; returns the last episode summary.
+
+    ``town`` is Town03-06, loaded on ``map_name`` (``env.map``), or a real town's explicit name
+    (``CarlaTown01``).
+    """
     try:
         import pygame
     except ImportError as e:  # pragma: no cover - pygame-ce ships with highway-env
@@ -53,7 +63,7 @@ def keyboard_drive(
 
     import town_gym  # noqa: F401
 
-    env = gym.make(f"TownGym/{town}-v0", render_mode="rgb_array")
+    env = gym.make(f"TownGym/{town}-v0", render_mode="rgb_array", map=map_name)
     obs, info = env.reset(seed=seed, options={"town": town, "route": route})
     frame = np.asarray(env.render())
     pygame.init()
@@ -115,7 +125,10 @@ def _metrics_line(info: dict, ret: float) -> str:
 
 
 def render_maps(towns: list[str], out: Path) -> list[Path]:
-    """Write ``<town>.png`` maps with the six routes overlaid (``town_gym.views.map_plot.plot_town_map``)."""
+    """Write ``<town>.png`` maps with the six routes overlaid (``town_gym.views.map_plot.plot_town_map``).
+
+    ``towns`` are names ``town_gym.towns.get_town`` serves (``Town03``, ``CarlaTown03``).
+    """
     from town_gym.towns import get_town
     from town_gym.views.map_plot import plot_town_map
 

@@ -34,18 +34,49 @@ def held_out_towns() -> tuple[str, ...]:
     return HELD_OUT_TOWNS
 
 
+#: Values of ``env.map`` (``town_gym.config.MAPS``), the default first.
+MAPS = ("carla", "builtin")
+
+
+def real_towns() -> tuple[str, ...]:
+    """CARLA's real towns by their explicit names (``CarlaTown01`` ... ``CarlaTown07``)."""
+    from town_gym.towns.opendrive import CARLA_TOWN_NAMES  # names only: light to import
+
+    return CARLA_TOWN_NAMES
+
+
+def map_town(town: str, map_name: str) -> str:
+    """The town that the name ``town`` loads on map ``map_name`` (``Town03`` on ``carla``: ``CarlaTown03``).
+
+    ``town`` is one of :func:`all_towns` or :func:`real_towns` (a real town's name ignores the map).
+
+    Raises:
+        ValueError: an unknown town or map (the message lists the valid ones).
+    """
+    if map_name not in MAPS:
+        raise ValueError(f"unknown map {map_name!r}; valid: {', '.join(MAPS)}")
+    if town in real_towns():
+        return town
+    check_town(town, real=True)
+    return f"Carla{town}" if map_name == "carla" else town
+
+
 def routes(town: str) -> tuple[str, ...]:
     """Route names of ``town`` (R0 ... R5)."""
     from town_gym.routes import ROUTE_NAMES  # loads the town model (numba, highway-env): only when asked
 
-    check_town(town)
+    check_town(town, real=True)
     return ROUTE_NAMES
 
 
-def check_town(town: str) -> None:
-    """Raise ValueError listing the valid towns when ``town`` is unknown."""
-    if town not in all_towns():
-        raise ValueError(f"unknown town {town!r}; valid: {', '.join(all_towns())}")
+def check_town(town: str, real: bool = False) -> None:
+    """Raise ValueError listing the valid towns when ``town`` is unknown.
+
+    ``real``: CARLA's towns by their explicit names (:func:`real_towns`) are valid too.
+    """
+    valid = all_towns() + (real_towns() if real else ())
+    if town not in valid:
+        raise ValueError(f"unknown town {town!r}; valid: {', '.join(valid)}")
 
 
 def check_route(town: str, route: str) -> None:

@@ -550,17 +550,29 @@ def report(runs_dir, baselines, out):
 # list
 
 
+MAP_OPTION = click.option(
+    "--map",
+    "map_name",
+    type=click.Choice(["carla", "builtin"]),
+    default="carla",
+    show_default=True,
+    help="Which towns Town03-06 name: CARLA's real towns or the hand-built look-alikes (env.map).",
+)
+
+
 @cli.command("list", context_settings=CONTEXT)
 @click.option(
     "--routes", "route_details", is_flag=True, help="Also build the towns; show route lengths and tags."
 )
-def list_cmd(route_details):
+@MAP_OPTION
+def list_cmd(route_details, map_name):
     """Show algorithms (with presets), environments, observations, towns and routes.
 
     \b
     Examples:
       town-gym list
       town-gym list --routes
+      town-gym list --routes --map builtin
     """
     import gymnasium as gym
 
@@ -588,17 +600,26 @@ def list_cmd(route_details):
     from town_gym.views.observations import OBSERVATION_TYPES
 
     click.echo("Observations (--set env.observation=NAME): " + ", ".join(sorted(OBSERVATION_TYPES)))
-    click.echo("Towns and routes:")
+    what = "CARLA's real towns" if map_name == "carla" else "the hand-built look-alikes"
+    click.echo(f"Towns and routes (map {map_name}: {what}; --set env.map=NAME):")
+    from town_gym.towns import get_town
+
     for t in environment.all_towns():
         role = "source" if t in environment.source_towns() else "held-out"
         click.echo(f"  {t} ({role}): {', '.join(environment.routes(t))}")
         if route_details:
-            from town_gym.towns import get_town
+            _echo_routes(get_town(environment.map_town(t, map_name)))
+    extra = [t for t in environment.real_towns() if t.removeprefix("Carla") not in environment.all_towns()]
+    click.echo(f"  {', '.join(extra)} (real towns outside the protocol: drive, render-map, gym ids)")
+    if route_details:
+        for t in extra:
+            click.echo(f"  {t}:")
+            _echo_routes(get_town(t))
 
-            town = get_town(t)
-            for name in environment.routes(t):
-                r = town.routes[name]
-                click.echo(f"    {name}: {r.length:6.1f} m  {', '.join(r.tags)}")
+
+def _echo_routes(town) -> None:
+    for name, r in sorted(town.routes.items()):
+        click.echo(f"    {name}: {r.length:6.1f} m  {', '.join(r.tags)}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -613,49 +634,58 @@ def list_cmd(route_details):
     "--max-steps", type=int, default=None, help="Stop after this many steps (default: episode end)."
 )
 @click.option("--fps", type=int, default=20, show_default=True, help="Frames per second (20 = real time).")
-def drive(town, route, seed, max_steps, fps):
+@MAP_OPTION
+def drive(town, route, seed, max_steps, fps, map_name):
     """Drive a route with the keyboard in a pygame window.
 
     \b
     Keys: Up throttle, Down brake, Left/Right steer (hold for more), R reset, Esc quit.
     The 147-action table maps each key state to the nearest (steer, throttle, brake) action.
+    TOWN is Town03-06 (on --map) or one of CARLA's CarlaTown01-07.
 
     \b
     Examples:
       town-gym drive --town Town03 --route R2
-      town-gym drive --town Town05 --route R0 --fps 10
+      town-gym drive --town Town05 --route R0 --fps 10 --map builtin
+      town-gym drive --town CarlaTown01 --route R3
     """
     from cli import environment
     from cli.drive import keyboard_drive
 
     try:
-        environment.check_town(town)
+        environment.map_town(town, map_name)
         environment.check_route(town, route)
     except ValueError as e:
         raise click.UsageError(str(e)) from e
     try:
-        keyboard_drive(town, route, seed, max_steps, fps, click.echo)
+        keyboard_drive(town, route, seed, max_steps, fps, click.echo, map_name)
     except (RuntimeError, ImportError) as e:
         raise _fail(e) from e
 
 
 @cli.command("render-map", context_settings=CONTEXT)
-@click.option("--towns", default=None, help="Comma-separated towns [all four].")
+@click.option("--towns", default=None, help="Comma-separated towns: Town03-06, CarlaTown01-07 [Town03-06].")
 @click.option("--out", type=click.Path(path_type=Path), default=Path("runs/maps"), show_default=True)
-def render_map(towns, out):
-    """Write a PNG map of each town with its six routes overlaid.
+@MAP_OPTION
+def render_map(towns, out, map_name):
+    """Write a PNG map of each town with its six routes overlaid (OUT/<town>.png).
+
+    The file is named by the town drawn: Town03 on the default map writes CarlaTown03.png,
+    on --map builtin Town03.png.
 
     \b
     Examples:
       town-gym render-map
       town-gym render-map --towns Town03 --out maps
+      town-gym render-map --towns CarlaTown01,CarlaTown07
+      town-gym render-map --map builtin
     """
     from cli import environment
 
-    town_list = _csv_list(towns) or list(environment.all_towns())
-    for t in town_list:
+    town_list = []
+    for t in _csv_list(towns) or list(environment.all_towns()):
         try:
-            environment.check_town(t)
+            town_list.append(environment.map_town(t, map_name))
         except ValueError as e:
             raise click.UsageError(str(e)) from e
     from cli.drive import render_maps
