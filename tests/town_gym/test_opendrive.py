@@ -326,7 +326,7 @@ def test_conversion_is_cached_on_disk(tmp_path):
     path = tmp_path / "two.xodr.gz"
     path.write_bytes(gzip.compress(_two_roads().encode()))
     net1, town1 = load_opendrive_town(path, "Two", directory=tmp_path / "cache")
-    files = list((tmp_path / "cache").glob("Two-*.pkl"))
+    files = list((tmp_path / "cache").glob("Two-*.npz"))
     assert len(files) == 1
     net2, town2 = load_opendrive_town(path, "Two", directory=tmp_path / "cache")
     assert town2 is not town1 and town2.lane_ids == town1.lane_ids

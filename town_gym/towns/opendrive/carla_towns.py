@@ -11,10 +11,16 @@ are looked up, in this order, in
 
 as ``TownNN.xodr`` or gzip-compressed ``TownNN.xodr.gz``.
 
-Conversion (parse + lanes + town, 1-3 s per town) is cached on disk like the camera rasters
-(``$TOWN_GYM_CACHE`` or ``~/.cache/town_gym``, sub-folder ``opendrive``), keyed by a hash of the
-file, :data:`CONVERTER_VERSION`, the highway-env version and the converter's source; the entry is
-written to a temporary file and renamed, and a damaged or stale entry is rebuilt.
+Conversion (parse + lanes + town, 5-15 s per town with its generated scenery) is cached on disk
+like the camera rasters (``$TOWN_GYM_CACHE`` or ``~/.cache/town_gym``, sub-folder ``opendrive``),
+keyed by a hash of the file, :data:`CONVERTER_VERSION`, the highway-env version and the
+converter's source. An entry is data only (:mod:`town_gym.opendrive.store`: JSON and numpy arrays,
+read with ``allow_pickle=False``), so a shared cache folder cannot make a process run code; an
+entry that does not read (damaged, stale, foreign) is rebuilt. The build takes a lock file
+(``<name>.lock``), so processes that start together (a ``SubprocVecEnv``'s workers) convert a
+town once: the others wait and then load the entry, which is written to a temporary file and
+renamed. A process loads the town at once and the network only when :func:`get_carla_network`
+asks for it.
 
 >>> town = get_carla_town("Town03")        # doctest: +SKIP
 >>> town.name, len(town.lane_ids)           # doctest: +SKIP
@@ -23,9 +29,11 @@ written to a temporary file and renamed, and a damaged or stale entry is rebuilt
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
+import logging
 import os
-import pickle
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 
@@ -37,13 +45,15 @@ from town_gym.road import lane_index
 from town_gym.road import town as town_module
 from town_gym.road.town import Town
 from town_gym.towns.layouts import builder, geometry
-from town_gym.towns.opendrive import CARLA_TOWN_NAMES, CARLA_TOWNS
+from town_gym.towns.opendrive import CARLA_TOWN_NAMES, CARLA_TOWNS, store
 from town_gym.towns.opendrive.convert import build_opendrive_town
 from town_gym.towns.opendrive.network import OpenDriveNetwork, build_network
 from town_gym.towns.opendrive.parser import parse_opendrive, read_xodr
 from town_gym.towns.opendrive.scenery import STYLES, SceneryStyle
+from town_gym.towns.opendrive.store import Store, StoreError
 
-CONVERTER_VERSION = 2  # bump whenever the converted network or town would change
+_log = logging.getLogger(__name__)
+CONVERTER_VERSION = 3  # bump whenever the converted network or town would change
 ATTRIBUTION = "CARLA Simulator, Computer Vision Center (CVC), UAB"
 CARLA_DOMAIN_LABELS: dict[str, int] = {"Town05": 0, "Town06": 1}  # the paper's source towns
 PACKAGE_DATA = Path(__file__).resolve().parent / "data"
@@ -122,6 +132,22 @@ def cache_key(raw: bytes, name: str) -> str:
     return h.hexdigest()[:24]
 
 
+class CachedTown:
+    """A converted town: the :class:`Town` at once, its network on first use (from the cache entry)."""
+
+    def __init__(self, town: Town, network: OpenDriveNetwork | None = None, store: Store | None = None):
+        self.town = town
+        self._network = network
+        self._store = store
+
+    @property
+    def network(self) -> OpenDriveNetwork:  # noqa: D102
+        if self._network is None:
+            self._network = self._store.part("network")
+            self._store = None
+        return self._network
+
+
 def load_opendrive_town(
     path: str | Path,
     name: str,
@@ -147,19 +173,50 @@ def load_opendrive_town(
     Raises:
         OpenDriveError: bad or unsupported input (one line naming the file and road).
     """
+    got = open_opendrive_town(path, name, domain_label, cache, directory, style)
+    return got.network, got.town
+
+
+def cache_entry(path: str | Path, name: str, directory: Path | None = None) -> Path:
+    """The cache file of a town's conversion (it may not exist yet)."""
+    _, raw = read_xodr(Path(path))
+    folder = Path(directory) if directory is not None else cache_dir()
+    return folder / f"{name}-{cache_key(raw, name)}.npz"
+
+
+def open_opendrive_town(
+    path: str | Path,
+    name: str,
+    domain_label: int | None = None,
+    cache: bool = True,
+    directory: Path | None = None,
+    style: SceneryStyle | None = None,
+) -> CachedTown:
+    """:func:`load_opendrive_town`, with the network decoded only when it is first read."""
     path = Path(path)
     text, raw = read_xodr(path)
-    key = cache_key(raw, name)
     folder = Path(directory) if directory is not None else cache_dir()
-    target = folder / f"{name}-{key}.pkl"
-    if cache and target.is_file():
-        try:
-            with open(target, "rb") as f:
-                net, town = pickle.load(f)
-            if town.name == name and town.domain_label == domain_label:
-                return net, town
-        except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, ValueError):
-            pass  # a damaged or stale entry is rebuilt below
+    target = folder / f"{name}-{cache_key(raw, name)}.npz"
+    if not cache:
+        return _convert(text, path, name, domain_label, style)
+    got = _read_entry(target, name, domain_label)
+    if got is not None:
+        return got
+    folder.mkdir(parents=True, exist_ok=True)
+    with _lock(folder / f"{name}.lock"):
+        got = _read_entry(target, name, domain_label)  # built by another process while we waited
+        if got is not None:
+            return got
+        _log.info("%s: converting %s into the cache (%s)", name, path.name, target)
+        got = _convert(text, path, name, domain_label, style)
+        atomic_write(target, lambda f: store.write(f, {"town": got.town, "network": got.network}))
+        for old in [*folder.glob(f"{name}-*.npz"), *folder.glob(f"{name}-*.pkl")]:
+            if old != target:
+                old.unlink(missing_ok=True)  # an older conversion (a .pkl: the old format)
+    return got
+
+
+def _convert(text: str, path: Path, name: str, domain_label: int | None, style) -> CachedTown:
     net = build_network(parse_opendrive(text, source=path.name))
     town = build_opendrive_town(
         net,
@@ -168,16 +225,33 @@ def load_opendrive_town(
         description=f"{name}: road network of {ATTRIBUTION} (OpenDRIVE {path.name})",
         style=style,
     )
-    if cache:
-        folder.mkdir(parents=True, exist_ok=True)
-        atomic_write(target, lambda f: pickle.dump((net, town), f, protocol=pickle.HIGHEST_PROTOCOL))
-        for old in folder.glob(f"{name}-*.pkl"):
-            if old != target:
-                try:
-                    old.unlink()
-                except OSError:
-                    pass  # another process removed it first
-    return net, town
+    return CachedTown(town, network=net)
+
+
+def _read_entry(target: Path, name: str, domain_label: int | None) -> CachedTown | None:
+    """The cached conversion, or None when there is none or it does not read as one (rebuilt then)."""
+    if not target.is_file():
+        return None
+    try:
+        st = Store(target)
+        town = st.part("town")
+        if isinstance(town, Town) and town.name == name and town.domain_label == domain_label:
+            return CachedTown(town, store=st)
+        _log.warning("%s: cache entry %s holds another town; rebuilding it", name, target)
+    except (OSError, StoreError) as e:
+        _log.warning("%s: cache entry %s does not read (%s); rebuilding it", name, target, e)
+    return None
+
+
+@contextmanager
+def _lock(path: Path):
+    """An exclusive ``flock`` on ``path`` (created if missing; never deleted: others may wait on it)."""
+    with open(path, "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def build_carla_town(name: str) -> Town:
@@ -185,23 +259,26 @@ def build_carla_town(name: str) -> Town:
 
     Read from the disk cache when it holds the conversion, else converted (and cached).
     """
-    return _load(carla_name(name))[1]
+    return _load(carla_name(name)).town
 
 
-def _load(carla: str) -> tuple[OpenDriveNetwork, Town]:
-    return load_opendrive_town(
+def _load(carla: str) -> CachedTown:
+    return open_opendrive_town(
         find_opendrive(carla), town_name(carla), CARLA_DOMAIN_LABELS.get(carla), style=STYLES[carla]
     )
 
 
 @cache
-def _cached(carla: str) -> tuple[OpenDriveNetwork, Town]:
+def _cached(carla: str) -> CachedTown:
     return _load(carla)
 
 
 def get_carla_network(carla_name: str) -> OpenDriveNetwork:
-    """The converted network of a CARLA town (``"Town03"``), built or loaded once per process."""
-    return _cached(carla_name)[0]
+    """The converted network of a CARLA town (``"Town03"``), built or loaded once per process.
+
+    Its graph lanes are the lanes of :func:`get_carla_town`'s town (the same objects).
+    """
+    return _cached(carla_name).network
 
 
 def get_carla_town(carla_name: str) -> Town:
@@ -210,7 +287,7 @@ def get_carla_town(carla_name: str) -> Town:
     Raises:
         ValueError: an unknown name or a missing file (see :func:`find_opendrive`).
     """
-    return _cached(carla_name)[1]
+    return _cached(carla_name).town
 
 
 def get_carla_town_with_routes(name: str) -> Town:
