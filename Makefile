@@ -38,6 +38,7 @@ bench: setup
 	$(PY) bench/env_speed.py
 	$(PY) bench/lane_index.py
 	$(PY) bench/camera_speed.py
+	$(PY) bench/town_load.py
 	$(PY) bench/dreamer_speed.py
 	$(PY) bench/aux_speed.py
 	$(PY) bench/replay_size.py
@@ -45,7 +46,9 @@ bench: setup
 # The PNGs in docs/images (town maps, camera views, vehicle dynamics).
 images: setup
 	$(PY) examples/plot_town_maps.py
+	$(PY) examples/plot_carla_towns.py
 	$(PY) examples/render_camera_views.py
+	$(PY) examples/render_camera_views.py --map builtin
 	$(PY) examples/plot_dynamics.py
 
 clean:

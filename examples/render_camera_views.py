@@ -1,12 +1,14 @@
 """Write the front-camera view at the start, a junction and a curve of one route per town.
 
-    .venv/bin/python examples/render_camera_views.py            # -> docs/images/camera_<Town>_<where>.png
+    .venv/bin/python examples/render_camera_views.py               # the real towns (the default map)
+    .venv/bin/python examples/render_camera_views.py --map builtin # the hand-built towns
     .venv/bin/python examples/render_camera_views.py --out /tmp/views --scale 2
 
 Each PNG is exactly the 128 x 128 ``camera`` observation (``--scale`` enlarges it with nearest
-neighbour for viewing). ``camera_views.png`` puts them all on one sheet, a row per town, and
-``render_Town03.png`` is one ``render_mode="rgb_array"`` frame (chase view, camera, top-down view,
-metrics line).
+neighbour for viewing), named by the town drawn. ``camera_views.png`` (``--map builtin``:
+``camera_views_builtin.png``) puts them all on one sheet, a row per town, and ``render_Town03.png``
+(``render_builtin_Town03.png``) is one ``render_mode="rgb_array"`` frame (chase view, camera,
+top-down view, metrics line).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
-from town_gym.config import make_config
+from town_gym.config import MAPS, make_config, map_town
 from town_gym.towns import TOWN_NAMES, get_town
 from town_gym.views.camera.observation import CameraObservation
 from town_gym.views.step_view import view_at_rest
@@ -59,21 +61,23 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="docs/images", help="output folder")
     ap.add_argument("--scale", type=int, default=1, help="nearest-neighbour enlargement of each PNG")
+    ap.add_argument("--map", default="carla", choices=MAPS, help="which towns Town03-06 are (env.map)")
     a = ap.parse_args()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
+    suffix = "" if a.map == "carla" else "_builtin"
     for name in TOWN_NAMES:
-        town = get_town(name)
+        town = get_town(map_town(name, a.map))
         route = pick_route(town)
-        cam = CameraObservation(make_config(towns=name, observation="camera"))
+        cam = CameraObservation(make_config(towns=name, observation="camera", map=a.map))
         cam.reset(view_at_rest(town, route, *route.start), np.random.default_rng(0))
         row = []
         for where, i in view_indices(town, route).items():
             x, y = route.path[i]
             img = cam.observe(view_at_rest(town, route, float(x), float(y), float(route.heading[i])))
             row.append(img)
-            path = out / f"camera_{name}_{where}.png"
+            path = out / f"camera_{town.name}_{where}.png"
             Image.fromarray(img).resize((128 * a.scale, 128 * a.scale), Image.NEAREST).save(path)
             print(f"{path}  ({route.name} {'/'.join(route.tags)}, s = {route.s[i]:.0f} m)")
         rows.append((f"{name} {route.name}", row))
@@ -89,24 +93,26 @@ def main() -> None:
                     Image.fromarray(img).resize((128 * s, 128 * s), Image.NEAREST),
                     (4 + c * (128 * s + 4), y + 14),
                 )
-        sheet.save(out / "camera_views.png")
-        print(out / "camera_views.png")
-    print(write_render_frame(out))
+        sheet.save(out / f"camera_views{suffix}.png")
+        print(out / f"camera_views{suffix}.png")
+    print(write_render_frame(out, map_name=a.map))
 
 
-def write_render_frame(out: Path, town: str = "Town03", route: str = "R0", steps: int = 400) -> Path:
+def write_render_frame(
+    out: Path, town: str = "Town03", route: str = "R0", steps: int = 400, map_name: str = "carla"
+) -> Path:
     """Drive the route follower and save one ``render_mode="rgb_array"`` frame."""
     from town_gym.env import TownDrivingEnv
     from town_gym.vehicle.follower import RouteFollower
 
-    env = TownDrivingEnv(towns=town, render_mode="rgb_array")
+    env = TownDrivingEnv(towns=town, render_mode="rgb_array", map=map_name)
     env.reset(seed=0, options={"route": route})
     follower = RouteFollower()
     for _ in range(steps):
         *_, terminated, truncated, _ = env.step(follower.act(env))
         if terminated or truncated:
             break
-    path = out / f"render_{town}.png"
+    path = out / ("render_" + ("" if map_name == "carla" else "builtin_") + f"{town}.png")
     Image.fromarray(env.render()).save(path)
     env.close()
     return path

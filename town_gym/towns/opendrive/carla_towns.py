@@ -14,7 +14,7 @@ as ``TownNN.xodr`` or gzip-compressed ``TownNN.xodr.gz``.
 Conversion (parse + lanes + town, 5-15 s per town with its generated scenery) is cached on disk
 like the camera rasters (``$TOWN_GYM_CACHE`` or ``~/.cache/town_gym``, sub-folder ``opendrive``),
 keyed by a hash of the file, :data:`CONVERTER_VERSION`, the highway-env version and the
-converter's source. An entry is data only (:mod:`town_gym.opendrive.store`: JSON and numpy arrays,
+converter's source. An entry is data only (:mod:`town_gym.towns.opendrive.store`: JSON and numpy arrays,
 read with ``allow_pickle=False``), so a shared cache folder cannot make a process run code; an
 entry that does not read (damaged, stale, foreign) is rebuilt. The build takes a lock file
 (``<name>.lock``), so processes that start together (a ``SubprocVecEnv``'s workers) convert a
