@@ -30,7 +30,9 @@ STATE_WORLD_MODEL = ["--set", "env.observation=dict", "--set", "algo.encoder_key
 )
 def test_dreamer_variant_learns_to_drive_at_cpu_state(tmp_path, algo, extra):
     out = tmp_path / algo
-    args = ["train", "--algo", algo, "--preset", "cpu_state", "--seed", "0", "--out", str(out)]
+    # on the built-in towns, where the bound was measured (docs/dreamer.md, "Driving check")
+    args = ["train", "--algo", algo, "--preset", "cpu_state", "--seed", "0", "--out", str(out),
+            "--set", "env.map=builtin"]  # fmt: skip
     res = CliRunner().invoke(cli, [*args, "--no-progress", *extra])
     assert res.exit_code == 0, f"{res.output}\n{res.exception!r}"
     selection = json.loads((out / "selection.json").read_text())
