@@ -31,13 +31,13 @@ id                                towns
 ``gym.make("town_gym:TownGym/Town05-v0")`` imports the package first, so it also works in
 subprocess vector envs.
 
-Importing the package changes nothing else in the process (no environment variables): on a
-machine without a display, ``render_mode="human"`` and ``town-gym drive`` need
-``SDL_VIDEODRIVER=dummy`` set by the caller (the tests do it in ``tests/conftest.py``);
-``render_mode="rgb_array"`` and the camera need no display at all.
+Importing the package changes nothing else in the process (no environment variables). On a
+machine without a display, ``render_mode="human"`` and ``town-gym drive`` render offscreen and
+warn once (``town_gym.render.init_pygame_display``); ``render_mode="rgb_array"`` and the camera
+need no display at all.
 """
 
-from gymnasium.envs.registration import register, registry
+from gymnasium.envs.registration import WrapperSpec, register, registry
 
 from town_gym.task.termination import MAX_STEPS
 from town_gym.towns.opendrive import CARLA_TOWN_NAMES
@@ -59,6 +59,9 @@ ENV_TOWNS["TownGym/CarlaHeldOutTowns-v0"] = ("CarlaTown03", "CarlaTown04")
 ENV_TOWNS["TownGym/CarlaExtraTowns-v0"] = ("CarlaTown01", "CarlaTown02", "CarlaTown07")
 # ---- end of the real CARLA towns ----
 
+#: Outside Gymnasium's ``TimeLimit``: ``info["episode_metrics"]`` on a truncation it makes.
+_END_METRICS = WrapperSpec("EpisodeEndMetrics", "town_gym.env:EpisodeEndMetrics", {})
+
 for _env_id, _towns in ENV_TOWNS.items():
     if _env_id not in registry:
         register(
@@ -66,4 +69,5 @@ for _env_id, _towns in ENV_TOWNS.items():
             entry_point="town_gym.env:TownDrivingEnv",
             kwargs={"towns": _towns},
             max_episode_steps=MAX_STEPS,
+            additional_wrappers=(_END_METRICS,),
         )

@@ -14,9 +14,11 @@ from town_gym.routes import ROUTE_NAMES
 from town_gym.task.termination import MAX_STEPS
 from town_gym.towns import DOMAIN_LABELS, TOWN_NAMES
 from town_gym.towns.opendrive import CARLA_TOWN_NAMES
+from town_gym.vehicle.actions import ACTION_KINDS
 from town_gym.vehicle.dynamics import EgoParams
 from town_gym.views.camera.config import CameraConfig, make_camera_config
 from town_gym.views.camera.weather import check_weather
+from town_gym.views.state_observation import check_state_units
 
 POOL_TOWNS: tuple[str, ...] = TOWN_NAMES + CARLA_TOWN_NAMES
 """Every name an env's town pool may hold: the built-in towns and the real ``CarlaTown01`` ... ``07``."""
@@ -91,6 +93,14 @@ class EnvConfig:
             ``Town05`` loads ``CarlaTown05``; :func:`map_town`). The pool, the reset options and
             ``info["town"]`` keep the names, so ``town-gym train ... --set env.map=carla`` runs the
             paper's protocol and split on the real towns.
+        state_units: units of the ``state`` observation (also inside ``dict``): ``"scaled"``
+            (default: each entry divided by a fixed scale to about unit range,
+            ``town_gym.views.state_observation.STATE_SCALES``) or ``"raw"`` (the paper's m, m/s, 1/m).
+        reward_scale: factor on the reward ``step`` returns and on ``info["reward_terms"]``
+            (positive; default 1: the paper's units). The raw quantities in ``info`` and
+            ``info["episode_metrics"]["return"]`` stay in the paper's units.
+        action: ``"discrete"`` (default, the paper's ``Discrete(147)`` table) or ``"continuous"``
+            (``Box(-1, 1, (2,))``: steer, and throttle (+) / brake (-); :mod:`town_gym.vehicle.actions`).
 
     The evaluation protocol of ``town-gym`` turns the three start noises on (``cli.protocol.START_NOISE``);
     a plain ``gym.make`` keeps the paper's fixed start poses.
@@ -114,6 +124,9 @@ class EnvConfig:
     traffic_density: float = 0.0
     pedestrians: float = 0.0
     map: str = "builtin"
+    state_units: str = "scaled"
+    reward_scale: float = 1.0
+    action: str = "discrete"
 
     def __post_init__(self) -> None:
         check_weather(self.weather)
@@ -137,6 +150,14 @@ class EnvConfig:
             )
         if self.map not in MAPS:
             raise ValueError(f"unknown map {self.map!r}; valid maps: {list(MAPS)}")
+        check_state_units(self.state_units)
+        if (isinstance(self.reward_scale, bool) or not isinstance(self.reward_scale, (int, float))
+                or not 0.0 < self.reward_scale < float("inf")):
+            raise ValueError(
+                f"reward_scale must be a positive number (1: the paper's units), got {self.reward_scale!r}"
+            )
+        if self.action not in ACTION_KINDS:
+            raise ValueError(f"action must be one of {list(ACTION_KINDS)}, got {self.action!r}")
         if not isinstance(self.observation, str):
             raise ValueError(f"observation must be a name (str), got {self.observation!r}")
         if not isinstance(self.ego, EgoParams):

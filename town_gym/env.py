@@ -17,7 +17,13 @@ from town_gym.routes.reference_path import PathState, ReferencePath
 from town_gym.task.metrics import EpisodeMetrics
 from town_gym.task.reward import RewardInputs, reward_terms, total
 from town_gym.task.termination import GOAL_RADIUS, OVERSHOOT_MARGIN, TerminationTracker
-from town_gym.vehicle.actions import _CONTROLS, N_ACTIONS, validate_action
+from town_gym.vehicle.actions import (
+    _CONTROLS,
+    CONTINUOUS_SPACE_SHAPE,
+    N_ACTIONS,
+    continuous_to_control,
+    validate_action,
+)
 from town_gym.vehicle.dynamics import EgoState, initial_state
 from town_gym.vehicle.dynamics import step as dynamics_step
 from town_gym.views.observations import make_observation
@@ -55,7 +61,7 @@ class TownDrivingEnv(gym.Env):
 
     ## Action Space
 
-    ``Discrete(147)``: index = ``i_steer * 21 + i_long`` over steer
+    ``Discrete(147)`` (the default, ``action="discrete"``): index = ``i_steer * 21 + i_long`` over steer
     ``[-0.5, -0.25, -0.1, 0.0, 0.1, 0.25, 0.5]`` and longitudinal command
     ``[-1.0, -0.9, ..., 1.0]`` (positive throttle, negative brake magnitude); see
     :mod:`town_gym.vehicle.actions` (``ACTION_TABLE``, ``index_to_control``, ``control_to_index``). Steer 1
@@ -65,31 +71,40 @@ class TownDrivingEnv(gym.Env):
     (:mod:`town_gym.vehicle.dynamics`, ``docs/dynamics.md``). An index outside
     ``[0, 147)``, a float or an array of another shape raises ``ValueError``.
 
+    ``action="continuous"``: ``Box(-1, 1, (2,), float32)``, ``[steer, longitudinal]``: steer over
+    the full ``[-1, 1]``, longitudinal positive throttle, negative brake magnitude, into the same
+    dynamics (a table action's bins as a vector drive exactly as its index). Values outside
+    ``[-1, 1]`` are clipped; another shape or a non-finite value raises ``ValueError``.
+
     ## Observation Space
 
     Pluggable (``observation=`` argument, :mod:`town_gym.views.observations`): ``"camera"``, the
     default (the paper's front RGB camera, ``Box(0, 255, (128, 128, 3), uint8)``, channel-last),
     ``"birdview"`` (top-down), ``"dict"`` (camera and state) from :mod:`town_gym.views.camera.observation`,
     and ``"state"``, a privileged ``Box(28,)`` float32 vector (it sees the reference path, which
-    the paper's agents never do; use it for baselines and upper bounds only):
+    the paper's agents never do; use it for baselines and upper bounds only). By default
+    (``state_units="scaled"``) each entry is its raw value over the scale below, so that values
+    while driving lie in about ``[-1, 1]`` (within ``[-3, 3]`` on the routes; the box bounds are
+    the raw bounds over the same scales); ``state_units="raw"`` gives the raw units:
 
-    | index | field | unit |
-    |-------|-------|------|
-    | 0 | speed | m/s |
-    | 1 | lateral offset from the reference path (+ left) | m |
-    | 2, 3 | sin, cos of the heading error | - |
-    | 4, 5 | velocity along / across the path | m/s |
-    | 6-9 | path curvature 0, 5, 10, 20 m ahead | 1/m |
-    | 10-17 | path points 5, 10, 20, 40 m ahead in the ego frame (x fwd, y left) | m |
-    | 18, 19 | distance to the current lane's left / right edge | m |
-    | 20, 21 | off-road, wrong-lane indicators | - |
-    | 22 | remaining arc length to the goal | m |
-    | 23 | straight-line distance to the goal | m |
-    | 24-26 | last steer, throttle, brake | - |
-    | 27 | low-speed counter as a fraction of 10 s | - |
+    | index | field | raw unit | scale |
+    |-------|-------|----------|-------|
+    | 0 | speed | m/s | 10 |
+    | 1 | lateral offset from the reference path (+ left) | m | 2 |
+    | 2, 3 | sin, cos of the heading error | - | 1 |
+    | 4, 5 | velocity along / across the path | m/s | 10 |
+    | 6-9 | path curvature 0, 5, 10, 20 m ahead | 1/m | 0.1 |
+    | 10-17 | path points 5, 10, 20, 40 m ahead, ego frame (x fwd, y left) | m | 5, 10, 20, 40 |
+    | 18, 19 | distance to the current lane's left / right edge | m | 3.5 |
+    | 20, 21 | off-road, wrong-lane indicators | - | 1 |
+    | 22 | remaining arc length to the goal | m | 100 |
+    | 23 | straight-line distance to the goal | m | 100 |
+    | 24-26 | last steer, throttle, brake | - | 1 |
+    | 27 | low-speed counter as a fraction of 10 s | - | 1 |
 
-    With traffic or pedestrians on, 6 slots of 8 follow (``Box(76,)``): the nearest road users
-    (``town_gym.views.state_observation.NEIGHBOUR_FIELDS``, ``docs/traffic.md``).
+    (``town_gym.views.state_observation.STATE_SCALES``.) With traffic or pedestrians on, 6 slots of 8
+    follow (``Box(76,)``): the nearest road users (``town_gym.views.state_observation.NEIGHBOUR_FIELDS``,
+    positions over 50 m and velocities over 10 m/s when scaled, ``docs/traffic.md``).
 
     ## Rewards
 
@@ -97,6 +112,8 @@ class TownDrivingEnv(gym.Env):
     - 50 min(e_head, 0.5)^2 - (|v_par - 5| + 2 |v_perp| + 2 [v_par < -0.5]) + r_slow - 20 off
     - 5 n_inv - 500 n_col + 200 goal - 0.05``, with ``e_head = |Δψ| / π``. Every term is in
     ``info["reward_terms"]`` (they sum to the reward) and every raw quantity in ``info``.
+    ``reward_scale`` (default 1: the paper's units) multiplies the reward and its terms;
+    ``info["episode_metrics"]["return"]`` stays in the paper's units.
 
     ## Starting State
 
@@ -115,7 +132,10 @@ class TownDrivingEnv(gym.Env):
     (below 1.0 km/h for 10 s), ``"overshoot"`` (2 m past the goal along the path without reaching
     it). Off-road and wrong-lane only count after a 1.0 s
     grace period. Truncated: ``"timeout"`` after ``max_steps`` (2000) steps. At the end
-    ``info["episode_metrics"]`` holds the per-episode metrics of :mod:`town_gym.task.metrics`. The env
+    ``info["episode_metrics"]`` holds the per-episode metrics of :mod:`town_gym.task.metrics`, also when
+    Gymnasium's ``TimeLimit`` (``gym.make(id, max_episode_steps=N)``) truncates first: the
+    registered ids wrap it in :class:`EpisodeEndMetrics`, which adds them with
+    ``termination="timeout"``. The env
     never writes ``info["episode"]``: that key belongs to Gymnasium's ``RecordEpisodeStatistics``
     and SB3's ``Monitor`` (return ``r``, length ``l``, time ``t``), so both can wrap it.
 
@@ -131,12 +151,15 @@ class TownDrivingEnv(gym.Env):
     :mod:`town_gym.routes.random_routes`),
     ``traffic_density`` (vehicles per km of lane, default 0: none) and ``pedestrians`` (walkers per
     km of sidewalk, default 0: none; both in ``docs/traffic.md``), ``weather`` (``docs/weather.md``),
-    plus ``render_mode``.
+    ``state_units`` (``"scaled"`` or ``"raw"``), ``reward_scale``, ``action`` (``"discrete"`` or
+    ``"continuous"``), plus ``render_mode``.
     ``reset(seed=..., options={"town": "Town05", "route": "R2"})`` fixes the episode's town
     (which must be in the pool) and route. The registered ids also carry
-    ``max_episode_steps=2000`` (Gymnasium's ``TimeLimit``, which truncates without setting
-    ``info["termination"]``); for a horizon above 2000 pass both ``max_steps=N`` and
-    ``max_episode_steps=N`` to ``gym.make``.
+    ``max_episode_steps=2000`` (Gymnasium's ``TimeLimit``); for a horizon above 2000 pass both
+    ``max_steps=N`` and ``max_episode_steps=N`` to ``gym.make``.
+
+    The env pickles and deep-copies at any time (its renderer is left out and rebuilt on the next
+    ``render()``), so ``copy.deepcopy(env)`` and subprocess vector envs work after rendering.
 
     Registered ids: ``TownGym/Town03-v0`` ... ``TownGym/Town06-v0`` (one town each),
     ``TownGym/SourceTowns-v0`` (Town05, Town06) and ``TownGym/HeldOutTowns-v0`` (Town03, Town04).
@@ -150,7 +173,9 @@ class TownDrivingEnv(gym.Env):
     ## Version History
 
     * v0: initial version (ego-only; state, camera, birdview and dict observations); options
-      ``traffic_density`` and ``pedestrians`` (off by default, ``docs/traffic.md``).
+      ``traffic_density`` and ``pedestrians`` (off by default, ``docs/traffic.md``); the state
+      vector scaled by default (``state_units="raw"``: the earlier units), ``reward_scale``,
+      ``action="continuous"``.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
@@ -166,7 +191,12 @@ class TownDrivingEnv(gym.Env):
                 f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
             )
         self.render_mode = render_mode
-        self.action_space = gym.spaces.Discrete(N_ACTIONS)
+        self._continuous = self.config.action == "continuous"
+        self.action_space: gym.Space = (
+            gym.spaces.Box(-1.0, 1.0, CONTINUOUS_SPACE_SHAPE, dtype=np.float32)
+            if self._continuous else gym.spaces.Discrete(N_ACTIONS)
+        )
+        self._reward_scale = float(self.config.reward_scale)
         self._observation = make_observation(self.config.observation, self.config)
         self.observation_space = self._observation.space()
         self.dt = self.config.dt
@@ -340,10 +370,10 @@ class TownDrivingEnv(gym.Env):
 
     # ---- step ------------------------------------------------------------------------------
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
-        """Apply one of the 147 actions for one control step (0.05 s)."""
+        """Apply one action (an index of the 147, or ``[steer, longitudinal]``) for one step (0.05 s)."""
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (the episode has ended or never started)")
-        control = _CONTROLS[validate_action(action)]
+        control = continuous_to_control(action) if self._continuous else _CONTROLS[validate_action(action)]
         steer, throttle, brake = control
         prev = self.ego
         ego = dynamics_step(self.params, prev, steer, throttle, brake, self.dt)
@@ -376,11 +406,14 @@ class TownDrivingEnv(gym.Env):
         q = RewardInputs(dp, ps.distance, ps.e_head, ps.v_par, ps.v_perp, lane.wrong_lane, lane.off_road,
                          n_inv, n_col, goal, speed_kmh, self.tracker.n_slow)
         terms = reward_terms(q, self.dt)
+        paper_reward = total(terms)
+        if self._reward_scale != 1.0:
+            terms = {k: v * self._reward_scale for k, v in terms.items()}
         reward = total(terms)
         terminated = mode is not None and not truncated
         self.termination = mode
         step_dist = math.hypot(ego.x - prev.x, ego.y - prev.y)
-        self.metrics.add(step_dist, ps.distance, abs(ps.heading_error), ego.speed, n_inv, n_col, reward)
+        self.metrics.add(step_dist, ps.distance, abs(ps.heading_error), ego.speed, n_inv, n_col, paper_reward)
         info = {
             "town": self._town_name, "route": self.route.name, "domain_label": self._domain_label,
             "termination": mode, "reward_terms": terms,
@@ -401,6 +434,23 @@ class TownDrivingEnv(gym.Env):
             self.render()
         return obs, reward, terminated, truncated, info
 
+    def episode_summary(self, termination: str = "timeout") -> dict:
+        """The running episode's metrics (``info["episode_metrics"]``) as if it ended now, by ``termination``.
+
+        :class:`EpisodeEndMetrics` calls it when a wrapper (Gymnasium's ``TimeLimit``) ends the
+        episode before the env does.
+        """
+        if self.route is None:
+            raise RuntimeError("episode_summary() before reset(): call env.reset() first")
+        return self.metrics.summary(termination, self._town_name, self.route.name)
+
+    # ---- pickling ----------------------------------------------------------------------------
+    def __getstate__(self) -> dict:
+        """The env's state without its renderer (a font, a pygame window): rebuilt on the next render."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
     # ---- rendering -------------------------------------------------------------------------
     def render(self) -> Any:
         """Render through :func:`town_gym.views.render.make_renderer`."""
@@ -419,3 +469,27 @@ class TownDrivingEnv(gym.Env):
         if self._renderer is not None and hasattr(self._renderer, "close"):
             self._renderer.close()
         self._renderer = None
+
+
+class EpisodeEndMetrics(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Put ``info["episode_metrics"]`` (and ``termination="timeout"``) on a step that a wrapper truncated.
+
+    ``gym.make(id, max_episode_steps=N)`` wraps the env in Gymnasium's ``TimeLimit``, which ends
+    the episode at step ``N`` without the env knowing. The registered ids add this wrapper outside
+    it (``EnvSpec.additional_wrappers``), so the metrics are present however the episode ends. A
+    step the env itself ended passes through unchanged.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self)
+        gym.Wrapper.__init__(self, env)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+        """Step the env; on a wrapper's truncation add the episode's metrics to ``info``."""
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if (terminated or truncated) and "episode_metrics" not in info:
+            info = dict(info)
+            if info.get("termination") is None:
+                info["termination"] = "timeout"
+            info["episode_metrics"] = self.env.unwrapped.episode_summary(info["termination"])
+        return obs, reward, terminated, truncated, info

@@ -255,7 +255,7 @@ def test_seeded_sampling_and_determinism(towns):
 
 
 def test_state_observation_matches_env(towns):
-    env = make()
+    env = make(state_units="raw")  # the raw units (the scaled default: test_env_options.py)
     obs, _ = env.reset(options={"route": "R0"})
     assert obs.dtype == np.float32 and obs.shape == env.observation_space.shape
     assert obs[0] == 0.0 and obs[1] == pytest.approx(0.0) and obs[3] == pytest.approx(1.0)

@@ -15,7 +15,7 @@ from town_gym.road_users.traffic import SPAWN_RADIUS
 from town_gym.towns import TOWN_NAMES, get_town
 from town_gym.vehicle.actions import control_to_index
 from town_gym.vehicle.follower import RouteFollower
-from town_gym.views.state_observation import NEIGHBOUR_FIELDS, STATE_FIELDS
+from town_gym.views.state_observation import NEIGHBOUR_FIELDS, STATE_FIELDS, STATE_SCALES
 
 # The default env's state observations, rewards and episode ends over _default_run, recorded on
 # main (341e874) before traffic existed. A change here means the paper's protocol changed. (The
@@ -52,7 +52,9 @@ def test_default_protocol_is_identical_to_before_traffic(town, route):
     assert ends == json.loads(str(ref["ends"]))[f"{town}_{route}"]  # every termination on its step
     # bit-identical on the development machine; the tolerances leave room for another CPU's
     # rounding in the compiled kernels (and the one angle-wrap helper since moved rewards by ~1e-14)
-    np.testing.assert_allclose(obs, ref[f"{town}_{route}_obs"], rtol=0, atol=1e-5)
+    # the reference holds the state in the raw units it had then; the default now scales each entry
+    scaled_ref = ref[f"{town}_{route}_obs"] / np.array(STATE_SCALES, np.float32)
+    np.testing.assert_allclose(obs, scaled_ref, rtol=1e-6, atol=1e-5)
     np.testing.assert_allclose(rewards, ref[f"{town}_{route}_reward"], rtol=0, atol=1e-9)
 
 

@@ -1,4 +1,4 @@
-"""The paper's 147-action discrete control interface.
+"""The paper's 147-action discrete control interface, and the continuous one beside it.
 
 An action index ``i`` in ``[0, 147)`` encodes one steering bin and one longitudinal bin::
 
@@ -9,6 +9,11 @@ counter-clockwise yaw in the world frame) and ``LONG_BINS[i_long]`` the longitud
 a positive value is the throttle, a negative value is the brake magnitude. ``ACTION_TABLE`` holds
 the resulting ``(steer, throttle, brake)`` triple of every index; it is the one place the table
 lives.
+
+``EnvConfig.action="continuous"`` replaces the table with ``Box(-1, 1, (2,), float32)``
+(:data:`CONTINUOUS_SPACE_SHAPE`): ``[steer, longitudinal]``, the same commands without the bins
+(steer over the full ``[-1, 1]``, where the table stops at 0.5; longitudinal positive throttle,
+negative brake), driving the same dynamics (:func:`continuous_to_control`).
 
 Example:
     >>> from town_gym.vehicle.actions import ACTION_TABLE, index_to_control, control_to_index
@@ -31,6 +36,11 @@ STEER_BINS: tuple[float, ...] = (-0.5, -0.25, -0.1, 0.0, 0.1, 0.25, 0.5)
 
 LONG_BINS: tuple[float, ...] = tuple(round(k / 10, 1) for k in range(-10, 11))
 """Longitudinal commands ``-1.0, -0.9, ..., 1.0`` as exact decimals (positive throttle, negative brake)."""
+
+ACTION_KINDS: tuple[str, ...] = ("discrete", "continuous")
+"""Values of ``EnvConfig.action``."""
+CONTINUOUS_SPACE_SHAPE: tuple[int, ...] = (2,)
+"""Shape of the continuous action: ``[steer, longitudinal]``, each in ``[-1, 1]``."""
 
 N_STEER: int = len(STEER_BINS)
 N_LONG: int = len(LONG_BINS)
@@ -148,3 +158,37 @@ def control_to_index(steer: float, throttle: float, brake: float) -> int:
     i_steer = _nearest(STEER_BINS, float(steer))
     i_long = _nearest(LONG_BINS, float(throttle) - float(brake))
     return i_steer * N_LONG + i_long
+
+
+def continuous_to_control(action: object) -> tuple[float, float, float]:
+    """Map a continuous action ``[steer, longitudinal]`` to its control triple.
+
+    Each entry is clipped to ``[-1, 1]`` (as Gymnasium's continuous control envs do; SB3 clips
+    PPO's Gaussian actions the same way). The longitudinal entry is the throttle when positive and
+    the brake magnitude when negative, as in the discrete table, so
+    ``continuous_to_control([s, l]) == index_to_control(i)`` whenever ``(s, l)`` are the bins of ``i``.
+
+    Args:
+        action: an array-like of two finite numbers (any float or int dtype).
+
+    Returns:
+        ``(steer, throttle, brake)``: steer in ``[-1, 1]``, throttle and brake in ``[0, 1]``, at
+        most one of them non-zero.
+
+    Raises:
+        ValueError: if the action is not two finite numbers.
+    """
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"a continuous action is two numbers [steer, longitudinal], got {action!r}") from err
+    if a.shape != CONTINUOUS_SPACE_SHAPE:
+        raise ValueError(
+            f"a continuous action has shape {CONTINUOUS_SPACE_SHAPE} ([steer, longitudinal]); got shape "
+            f"{a.shape}. Pass one action per env (vector envs split the batch for you)."
+        )
+    if not np.isfinite(a).all():
+        raise ValueError(f"a continuous action must be finite, got {a.tolist()}")
+    steer = min(1.0, max(-1.0, float(a[0])))
+    lon = min(1.0, max(-1.0, float(a[1])))
+    return steer, (lon if lon > 0.0 else 0.0), (-lon if lon < 0.0 else 0.0)

@@ -7,7 +7,9 @@ speed, route progress, last step reward, episode return, and whether the episode
 (``env.termination``: the mode that ended it, or "running").
 ``render_mode="rgb_array"`` returns the frame (``gymnasium.wrappers.RecordVideo`` writes it to
 a video at the env's ``metadata["render_fps"]``); ``render_mode="human"`` shows it in a pygame
-window (pygame is imported only then).
+window (pygame is imported only then, and only its display and font modules are initialised:
+:func:`init_pygame_display`, no audio). With no display (no ``DISPLAY`` or ``WAYLAND_DISPLAY`` on
+Linux) human mode renders offscreen and says so once, in a warning.
 
 :func:`overview_frame` draws a large top-down view around the ego (forward up) with every road user (the
 ego green, vehicles in the style's colours, pedestrians as small squares): ``docs/images`` shows
@@ -18,9 +20,12 @@ The town map PNGs with the labelled routes are made by :mod:`town_gym.views.map_
 
 from __future__ import annotations
 
+import os
+import sys
 from dataclasses import replace
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
@@ -31,6 +36,43 @@ from town_gym.views.camera.weather import RANDOM_WEATHER, WEATHERS, get_weather
 FRAME_WIDTH, FRAME_HEIGHT = 640, 360
 _CHASE = (448, 336)  # width, height of the chase view
 _SIDE = 192  # width of the right column (camera above, top-down below)
+
+
+OFFSCREEN_DRIVERS = ("offscreen", "dummy")
+"""SDL video drivers that show nothing."""
+
+
+def _no_display() -> bool:
+    """Linux without an X or Wayland display, and no SDL video driver chosen by the caller."""
+    env = os.environ
+    return (sys.platform.startswith("linux") and not env.get("DISPLAY") and not env.get("WAYLAND_DISPLAY")
+            and not env.get("SDL_VIDEODRIVER"))
+
+
+def init_pygame_display() -> bool:
+    """Initialise pygame's display and font modules only (``pygame.init()`` also opens audio).
+
+    Without a display SDL is pointed at its ``offscreen`` driver for the initialisation (so it
+    does not probe Wayland and print an ``XDG_RUNTIME_DIR`` error); the process environment is
+    restored afterwards.
+
+    Returns:
+        True when the window is shown on a display, False when it renders offscreen.
+    """
+    import pygame
+
+    if not pygame.display.get_init():
+        if _no_display():
+            os.environ["SDL_VIDEODRIVER"] = "offscreen"
+            try:
+                pygame.display.init()
+            finally:
+                del os.environ["SDL_VIDEODRIVER"]
+        else:
+            pygame.display.init()
+    if not pygame.font.get_init():
+        pygame.font.init()
+    return pygame.display.get_driver() not in OFFSCREEN_DRIVERS
 
 
 def _resize(img: np.ndarray, width: int, height: int) -> np.ndarray:
@@ -53,7 +95,7 @@ class EnvRenderer:
         self._assets: TownAssets | None = None
         self._town: Any = None
         self._views: tuple[CameraRenderer, CameraRenderer, BirdviewRenderer] | None = None
-        self._font = ImageFont.load_default()
+        self._font: Any = None  # PIL's default font, loaded on the first frame
         self._window: Any = None
         self._clock: Any = None
         self._last_step = -1
@@ -122,6 +164,8 @@ class EnvRenderer:
         frame[_SIDE : _CHASE[1], _CHASE[0] :] = top.render(
             ego.x, ego.y, ego.yaw, ego.length, ego.width, others
         )
+        if self._font is None:
+            self._font = ImageFont.load_default()
         img = Image.fromarray(frame)
         draw = ImageDraw.Draw(img)
         draw.rectangle([0, _CHASE[1], FRAME_WIDTH, FRAME_HEIGHT], fill=(20, 20, 24))
@@ -139,7 +183,12 @@ class EnvRenderer:
         except ImportError as err:  # pragma: no cover - pygame ships with highway-env
             raise ImportError("render_mode='human' needs pygame: pip install pygame-ce") from err
         if self._window is None:
-            pygame.init()
+            if not init_pygame_display():
+                gym.logger.warn(
+                    "render_mode='human' found no display: the window is rendered offscreen and not shown "
+                    f"(SDL video driver {pygame.display.get_driver()!r}); use render_mode='rgb_array' for "
+                    "frames, or run where DISPLAY is set"
+                )
             pygame.display.set_caption("town-gym")
             self._window = pygame.display.set_mode((FRAME_WIDTH, FRAME_HEIGHT))
             self._clock = pygame.time.Clock()

@@ -1,5 +1,11 @@
 """The privileged ``state`` observation: a 28-entry float32 vector of the route-relative pose.
 
+By default (``EnvConfig.state_units="scaled"``) each entry is divided by a fixed scale of its own
+(:data:`STATE_SCALES`: 10 m/s for speeds, 2 m for the lateral offset, 0.1 1/m for curvatures, the
+preview distance for each preview point, 100 m for the distances to the goal), so that an episode's
+values lie in about ``[-1, 1]`` (a few reach 2 to 3) and an MLP can read them without a running
+normaliser. ``state_units="raw"`` gives the paper's units (m, m/s, 1/m), as before scaling existed.
+
 It reads the internal reference path (route-relative pose, the path's shape ahead, the distance to
 the goal), which the paper's agents never see. It is meant for privileged baselines, the route
 follower's checks and fast tests; the paper's agents use the camera
@@ -38,6 +44,11 @@ class StateSettings(Protocol):
         """Walkers per km of sidewalk (above 0: the neighbour fields are added)."""
         ...
 
+    @property
+    def state_units(self) -> str:
+        """``"scaled"`` (each entry over its :data:`STATE_SCALES` entry) or ``"raw"``."""
+        ...
+
 
 PREVIEW_DISTANCES: tuple[float, ...] = (5.0, 10.0, 20.0, 40.0)
 """Distances ahead along the reference path of the preview features, m."""
@@ -68,7 +79,30 @@ STATE_FIELDS: tuple[tuple[str, float, float, str], ...] = (
     ("last_brake", 0.0, 1.0, "brake of the last action"),
     ("slow_fraction", 0.0, 1.0, "consecutive low-speed steps / low_speed_steps(dt) (10 s), capped at 1"),
 )
-"""The ``state`` observation's fields: ``(name, low, high, meaning)``, in vector order."""
+"""The ``state`` observation's fields: ``(name, low, high, meaning)``, in vector order, in raw units."""
+
+STATE_UNITS: tuple[str, ...] = ("scaled", "raw")
+"""Values of ``EnvConfig.state_units``."""
+
+SPEED_SCALE = 10.0
+"""m/s: speeds are divided by this in scaled units (about 1 at 36 km/h)."""
+LATERAL_SCALE = 2.0
+"""m: the lateral offset's scale (about a half lane width plus margin)."""
+CURVATURE_SCALE = 0.1
+"""1/m: curvatures are divided by this (1 is a 10 m radius)."""
+EDGE_SCALE = 3.5
+"""m: the lane-edge distances' scale (a lane width)."""
+GOAL_SCALE = 100.0
+"""m: the distances to the goal are divided by this (a route is 90 to 180 m long)."""
+
+STATE_SCALES: tuple[float, ...] = (
+    SPEED_SCALE, LATERAL_SCALE, 1.0, 1.0, SPEED_SCALE, SPEED_SCALE,
+    *(CURVATURE_SCALE for _ in CURVATURE_DISTANCES),
+    *(d for d in PREVIEW_DISTANCES for _ in range(2)),
+    EDGE_SCALE, EDGE_SCALE, 1.0, 1.0, GOAL_SCALE, GOAL_SCALE, 1.0, 1.0, 1.0, 1.0,
+)
+"""Scaled units: entry ``i`` of the vector is its raw value divided by ``STATE_SCALES[i]`` (the
+bounds too). A preview point ``d`` m ahead is divided by ``d``: on a straight path it reads (1, 0)."""
 
 NEIGHBOURS = 6
 """Road users (vehicles and pedestrians) the state vector lists when traffic or pedestrians are on."""
@@ -88,6 +122,19 @@ NEIGHBOUR_FIELDS: tuple[tuple[str, float, float, str], ...] = tuple(
 """Fields appended to :data:`STATE_FIELDS` only when ``traffic_density`` or ``pedestrians`` is
 non-zero (the default observation space is unchanged): the :data:`NEIGHBOURS` nearest road users
 within :data:`NEIGHBOUR_RANGE`, nearest first, 8 entries each; empty slots are zeros."""
+
+
+NEIGHBOUR_SCALES: tuple[float, ...] = tuple(
+    v for _ in range(NEIGHBOURS) for v in (1.0, NEIGHBOUR_RANGE, NEIGHBOUR_RANGE, SPEED_SCALE, SPEED_SCALE,
+                                           1.0, 1.0, 1.0))
+"""Scaled units of :data:`NEIGHBOUR_FIELDS`: positions over :data:`NEIGHBOUR_RANGE`, velocities over
+:data:`SPEED_SCALE`."""
+
+
+def check_state_units(units: object) -> None:
+    """Raise ``ValueError`` unless ``units`` is one of :data:`STATE_UNITS`."""
+    if units not in STATE_UNITS:
+        raise ValueError(f"state_units must be one of {list(STATE_UNITS)}, got {units!r}")
 
 
 class StateObservation:
@@ -111,15 +158,27 @@ class StateObservation:
     slow_fraction     low-speed steps / ``low_speed_steps(dt)`` (10 s), capped   [0, 1]
     ================  =========================================================  ===========
 
-    Values are clipped to their range. Past the end of the path the previews hold the goal.
-    With traffic or pedestrians on, :data:`NEIGHBOUR_FIELDS` follow (28 + 6 x 8 = 76 entries).
+    The ranges are the raw units' (``state_units="raw"``). In the default scaled units every
+    entry and its range are divided by its :data:`STATE_SCALES` entry: speeds by 10 m/s, the
+    lateral offset by 2 m, curvatures by 0.1 1/m, each preview point by its distance ahead, the
+    lane edges by 3.5 m, ``remaining`` and ``goal_distance`` by 100 m; the others are unitless
+    already. Values are clipped to their range. Past the end of the path the previews hold the goal.
+    With traffic or pedestrians on, :data:`NEIGHBOUR_FIELDS` follow (28 + 6 x 8 = 76 entries;
+    scaled by :data:`NEIGHBOUR_SCALES`).
     """
 
     def __init__(self, config: StateSettings) -> None:
         self.neighbours = config.traffic_density > 0.0 or config.pedestrians > 0.0
         self.fields = STATE_FIELDS + (NEIGHBOUR_FIELDS if self.neighbours else ())
-        self._low = np.array([f[1] for f in self.fields], dtype=np.float32)
-        self._high = np.array([f[2] for f in self.fields], dtype=np.float32)
+        check_state_units(config.state_units)
+        scales = STATE_SCALES + (NEIGHBOUR_SCALES if self.neighbours else ())
+        #: per-entry divisor of the raw values (None: raw units)
+        self._scale = None if config.state_units == "raw" else np.array(scales, dtype=np.float32)
+        low = np.array([f[1] for f in self.fields], dtype=np.float32)
+        high = np.array([f[2] for f in self.fields], dtype=np.float32)
+        if self._scale is not None:
+            low, high = low / self._scale, high / self._scale
+        self._low, self._high = low, high
         self._space = gym.spaces.Box(self._low, self._high, dtype=np.float32)
         self._slow_steps = low_speed_steps(config.dt)
 
@@ -160,6 +219,8 @@ class StateObservation:
         if self.neighbours:
             values += neighbour_values(ego, view.vehicles)
         obs = np.array(values, dtype=np.float32)
+        if self._scale is not None:
+            obs /= self._scale
         np.clip(obs, self._low, self._high, out=obs)
         return obs
 
