@@ -12,6 +12,7 @@ from dataclasses import fields
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 from town_gym.towns import HELD_OUT_TOWNS, SOURCE_TOWNS, TOWN_NAMES, HeldOutTownError
 
@@ -188,5 +189,12 @@ class FollowerActor:
     def reset(self, seed: int | None = None) -> None:  # noqa: D102
         self._follower.reset()
 
-    def act(self, obs: Any, env: gym.Env) -> int:  # noqa: D102
-        return int(self._follower.act(env.unwrapped))
+    def act(self, obs: Any, env: gym.Env) -> int | np.ndarray:
+        """The follower's action: its table index, or ``[steer, longitudinal]`` under continuous actions."""
+        index = int(self._follower.act(env.unwrapped))
+        if isinstance(env.action_space, gym.spaces.Box):
+            from town_gym.actions import index_to_control
+
+            steer, throttle, brake = index_to_control(index)
+            return np.array([steer, throttle - brake], dtype=np.float32)
+        return index

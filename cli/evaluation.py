@@ -115,11 +115,15 @@ class ModelActor:
             if space is not None:
                 space.seed(seed)
 
-    def act(self, obs: Any, env: gym.Env) -> int:  # noqa: D102
+    def act(self, obs: Any, env: gym.Env) -> int | np.ndarray:
+        """The model's action for ``obs``: an index, or for a ``Box`` action space its array."""
         action, self._state = self.model.predict(
             obs, state=self._state, episode_start=self._start, deterministic=self.deterministic
         )
         self._start = np.zeros((1,), dtype=bool)
+        space = env.action_space
+        if isinstance(space, gym.spaces.Box):
+            return np.asarray(action, dtype=space.dtype).reshape(space.shape)
         return int(np.asarray(action).reshape(-1)[0])
 
 

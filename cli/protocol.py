@@ -102,7 +102,10 @@ class RunConfig:
             shared CPU, 1 avoids thread contention that makes small networks many times slower.
         reward_scale: factor on the reward the learner sees during training (SB3 baselines use
             0.01: the paper's reward reaches hundreds per step, which swamps their value
-            losses). Validation, selection and evaluation always use the environment's reward.
+            losses), passed to the training envs as ``EnvConfig.reward_scale``
+            (:func:`training_env_kwargs`); the training logs' returns are in those units.
+            Validation, selection and evaluation use envs built from ``env`` alone: the paper's
+            units unless ``env.reward_scale`` is set too.
         deterministic_validation: validate with the policy's mode instead of sampled actions
             (default False: sampled and seeded per episode, like ``town-gym eval``).
     """
@@ -558,6 +561,19 @@ def make_validation_env(cfg: RunConfig | Mapping[str, Any]) -> gym.Env:
     return SourceTownsOnly(environment.make_env(environment.SOURCE_ENV_ID, env_kwargs))
 
 
+def training_env_kwargs(cfg: RunConfig) -> dict[str, Any]:
+    """The training envs' keyword arguments: the run's env with the protocol's ``reward_scale`` on top.
+
+    The env scales its reward itself (``EnvConfig.reward_scale``); validation and evaluation envs
+    are built from ``cfg.env`` alone, so they return the paper's units.
+    """
+    env = dict(cfg.env)
+    scale = float(env.get("reward_scale", 1.0)) * cfg.reward_scale
+    if scale != 1.0:
+        env["reward_scale"] = scale
+    return env
+
+
 def make_training_env(cfg: RunConfig):
     """The vectorised source-town training environment (DummyVecEnv, each env checked by SourceTownsOnly)."""
     from stable_baselines3.common.monitor import Monitor
@@ -565,10 +581,8 @@ def make_training_env(cfg: RunConfig):
 
     def factory(i: int):
         def _make():
-            env = SourceTownsOnly(environment.make_env(cfg.env_id, cfg.env, training=True))
-            env = Monitor(env)  # episode returns in the logs are the environment's, unscaled
-            if cfg.reward_scale != 1.0:
-                env = gym.wrappers.TransformReward(env, lambda r: cfg.reward_scale * r)
+            env = SourceTownsOnly(environment.make_env(cfg.env_id, training_env_kwargs(cfg), training=True))
+            env = Monitor(env)  # the training logs' episode returns are the learner's (scaled) ones
             env = resume.EpisodeLog(env)  # outermost: it sees every reset and action
             env.reset(seed=cfg.seed * 1000 + i)
             return env

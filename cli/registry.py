@@ -1,6 +1,8 @@
 """Algorithm registry: names to classes with the Stable-Baselines3 shape, and their hyperparameters.
 
-Built in: SB3's ``ppo``, ``a2c``, ``dqn`` and sb3-contrib's ``qrdqn`` and ``recurrent_ppo``.
+Built in: SB3's ``ppo``, ``a2c``, ``dqn``, ``sac`` and ``td3`` (``cli.td3``: SB3's TD3 with its
+exploration noise as a number), and sb3-contrib's ``qrdqn`` and ``recurrent_ppo``. ``sac`` and
+``td3`` need continuous actions: their YAMLs set ``env.action: continuous``.
 Everything else is discovered through the entry-point group ``town_gym.algorithms``: a package
 declares, in its own ``pyproject.toml``::
 
@@ -57,6 +59,8 @@ DISPLAY_NAMES: dict[str, str] = {
     "ppo": "PPO (SB3)",
     "a2c": "A2C (SB3)",
     "dqn": "DQN (SB3)",
+    "sac": "SAC (SB3)",
+    "td3": "TD3 (SB3)",
     "qrdqn": "QR-DQN (sb3-contrib)",
     "recurrent_ppo": "RecurrentPPO (sb3-contrib)",
     "follower": "Route follower (privileged)",
@@ -66,6 +70,8 @@ _BUILTINS: dict[str, str] = {
     "ppo": "stable_baselines3:PPO",
     "a2c": "stable_baselines3:A2C",
     "dqn": "stable_baselines3:DQN",
+    "sac": "stable_baselines3:SAC",
+    "td3": "cli.td3:TD3",
     "qrdqn": "sb3_contrib:QRDQN",
     "recurrent_ppo": "sb3_contrib:RecurrentPPO",
 }

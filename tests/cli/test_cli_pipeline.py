@@ -260,7 +260,7 @@ def test_sampled_eval_is_reproducible_and_deterministic_is_an_option(runs, tmp_p
     assert "setting: policy mode (deterministic)" in output
 
 
-@pytest.mark.parametrize("algo", ["dqn", "qrdqn", "recurrent_ppo"])
+@pytest.mark.parametrize("algo", ["dqn", "qrdqn", "recurrent_ppo", "sac", "td3"])
 def test_other_baselines_train_and_evaluate(algo, tmp_path):
     out = tmp_path / algo
     _ok(

@@ -26,7 +26,7 @@ PAPER_VARIANTS = (
 
 def test_builtins_and_variants_registered():
     algos = registry.available_algorithms()
-    for name in ("ppo", "a2c", "dqn", "qrdqn", "recurrent_ppo", *PAPER_VARIANTS):
+    for name in ("ppo", "a2c", "dqn", "sac", "td3", "qrdqn", "recurrent_ppo", *PAPER_VARIANTS):
         assert name in algos, name
     assert algos["ppo"].load().__name__ == "PPO"
     assert algos["recurrent_ppo"].load().__name__ == "RecurrentPPO"
@@ -38,6 +38,35 @@ def test_builtins_and_variants_registered():
     assert algos["sem_adv_aux"].display == "Sem+Adv-Aux (Ours)"
     for name in PAPER_VARIANTS:
         assert algos[name].source != "builtin"  # discovered through the entry-point group
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_continuous_baselines_train_on_continuous_actions(algo):
+    cfg = protocol.make_run_config(algo, 2, "cpu")
+    assert cfg.env["action"] == "continuous" and cfg.env["observation"] == "state"
+    assert cfg.policy == "MlpPolicy" and cfg.display == f"{algo.upper()} (SB3)"
+    cls = registry.get_algorithm(algo).load()
+    with pytest.raises(protocol.ConfigError, match="does not fit"):
+        protocol.make_run_config(algo, 2, "debug", sets=["algo.batch_size=big"])
+    venv = protocol.make_training_env(cfg)
+    try:
+        assert venv.action_space == gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        model = cls(cfg.policy, venv, seed=0, **{**cfg.algo_kwargs, "learning_starts": 8})
+        model.learn(16)
+    finally:
+        venv.close()
+    if algo == "td3":  # the YAML's action_noise_std became SB3's Gaussian exploration noise
+        assert list(model.action_noise._sigma) == [0.1, 0.1]
+
+
+def test_td3_checks_its_noise():
+    from cli.td3 import TD3
+
+    env = gym.make("TownGym/Town05-v0", observation="state", action="continuous")
+    with pytest.raises(ValueError, match=r"action_noise_std must be a number in \[0, 1\], got -1"):
+        TD3("MlpPolicy", env, action_noise_std=-1)
+    assert TD3("MlpPolicy", env, action_noise_std=0.0).action_noise is None
+    assert "action_noise_std" in registry.constructor_keys(TD3) and "tau" in registry.constructor_keys(TD3)
 
 
 def test_third_party_entry_point_is_discovered(monkeypatch):
