@@ -31,7 +31,7 @@ presets:
   cpu:                 # the privileged state vector on one CPU core (about 7 ms per step)
     torch_threads: 1
     env: {observation: state}   # privileged state vector (see town_gym.observations)
-    steps: 100000
+    steps: 60000       # about 20 min at a third of a core (the shared machine's share)
     eval_every: 10000
     val_episodes: 20
     algo:
