@@ -52,11 +52,14 @@ def keyboard_drive(
     import gymnasium as gym
 
     import town_gym  # noqa: F401
+    from town_gym.render import init_pygame_display
 
     env = gym.make(f"TownGym/{town}-v0", render_mode="rgb_array")
     obs, info = env.reset(seed=seed, options={"town": town, "route": route})
     frame = np.asarray(env.render())
-    pygame.init()
+    if not init_pygame_display():  # display and fonts only: no audio
+        warnings.warn("`town-gym drive` found no display: the window is rendered offscreen and not shown",
+                      stacklevel=2)
     scale = max(1, 512 // max(frame.shape[:2]))
     screen = pygame.display.set_mode((frame.shape[1] * scale, frame.shape[0] * scale + 24))
     pygame.display.set_caption(f"town-gym drive: {town} {route}")
@@ -97,7 +100,7 @@ def keyboard_drive(
             running = False
         clock.tick(fps)
     env.close()
-    pygame.quit()
+    pygame.display.quit()
     return summary
 
 
@@ -128,8 +131,45 @@ def render_maps(towns: list[str], out: Path) -> list[Path]:
     return paths
 
 
-def record_video(rd: RunDir, town: str, route: str | None, episodes: int, out: Path) -> list[Path]:
-    """Record held-out episodes of the selected checkpoint with ``gymnasium.wrappers.RecordVideo``."""
+class _StepCallback:
+    """Calls ``on_step()`` after every step of the env it wraps (a video's progress)."""
+
+    def __init__(self, env, on_step: Callable[[], None]) -> None:
+        self.env, self._on_step = env, on_step
+
+    def __getattr__(self, name: str):
+        return getattr(self.env, name)
+
+    def step(self, action):  # noqa: D102
+        out = self.env.step(action)
+        self._on_step()
+        return out
+
+
+def video_prefix(cfg: dict, step: int, town: str) -> str:
+    """File-name prefix of a run's videos: ``ALGO_seedN_stepS_TOWN``, the follower's ``follower_TOWN``.
+
+    The follower is not trained and acts without a seed, so neither appears in its names.
+    """
+    from cli.registry import FOLLOWER
+
+    if cfg["algo"] == FOLLOWER:
+        return f"{FOLLOWER}_{town}"
+    return f"{cfg['algo']}_seed{cfg['seed']}_step{step}_{town}"
+
+
+def record_video(
+    rd: RunDir,
+    town: str,
+    route: str | None,
+    episodes: int,
+    out: Path,
+    progress: Callable[[int, int, int], None] | None = None,
+) -> list[Path]:
+    """Record held-out episodes of the selected checkpoint with ``gymnasium.wrappers.RecordVideo``.
+
+    ``progress(episode, episodes, frame)`` is called after every frame (``town-gym video``'s bar).
+    """
     from gymnasium.wrappers import RecordVideo
 
     from cli import protocol
@@ -150,15 +190,24 @@ def record_video(rd: RunDir, town: str, route: str | None, episodes: int, out: P
     held_out = town in environment.held_out_towns()
     env_id = environment.HELD_OUT_ENV_ID if held_out else environment.SOURCE_ENV_ID
     env = environment.make_env(env_id, cfg["env"], render_mode="rgb_array")
-    prefix = f"{cfg['algo']}_seed{cfg['seed']}_step{step}_{town}"
+    prefix = video_prefix(cfg, step, town)
     with warnings.catch_warnings():  # an existing video folder is expected on a second call
         warnings.filterwarnings("ignore", message=".*Overwriting existing videos.*")
         env = RecordVideo(
             env, str(out), episode_trigger=lambda i: True, name_prefix=prefix, disable_logger=True
         )
+    frames = [0, 0]  # episode, frame
+
+    def on_step() -> None:
+        frames[1] += 1
+        if progress is not None:
+            progress(frames[0], len(specs), frames[1])
+
+    stepped = _StepCallback(env, on_step)
     try:
-        for s in specs:
-            run_episode(env, actor, s)
+        for i, s in enumerate(specs):
+            frames[:] = [i, 0]
+            run_episode(stepped, actor, s)
     finally:
         env.close()
     return sorted(out.glob(f"{prefix}*.mp4"))

@@ -135,11 +135,7 @@ def held_out_episodes(
     Raises:
         click-free ValueError: for a town that is not held out.
     """
-    environment.check_town(town)
-    if town not in environment.held_out_towns():
-        raise ValueError(
-            f"{town} is a source town; held-out evaluation uses {', '.join(environment.held_out_towns())}"
-        )
+    _check_held_out(town, "held-out evaluation uses")
     rng = np.random.default_rng([eval_seed, int(town.removeprefix("Town"))])
     routes = environment.routes(town)
     idx = rng.integers(0, len(routes), size=episodes)
@@ -331,15 +327,29 @@ def recorded_setting(run_dir: Path, folder: Path | None = None) -> str | None:
         return None
     if not isinstance(meta, dict) or "start_noise" not in meta or "deterministic" not in meta:
         return None
-    line = settings_line(bool(meta["deterministic"]), meta["start_noise"], meta.get("episodes_per_town"))
+    line = settings_line(bool(meta["deterministic"]), meta["start_noise"], meta.get("episodes_per_town"),
+                         follower=meta.get("actions") == FOLLOWER_ACTIONS)
     shift = meta.get("shift") or {}
     moved = f"; shifted env {shift_label(shift)}" if isinstance(shift, dict) and shift else ""
     return f"{line}; evaluation seed {meta.get('eval_seed', '?')}{moved}"
 
 
-def settings_line(deterministic: bool, start_noise: dict[str, float], episodes: int | None = None) -> str:
-    """One sentence naming the evaluation setting (for logs and the report)."""
-    acts = "policy mode (deterministic)" if deterministic else "actions sampled from the policy (seeded)"
+FOLLOWER_ACTIONS = "privileged follower"
+"""``meta.json``'s ``actions`` for the route follower's evaluations (it has no policy to sample)."""
+
+
+def settings_line(
+    deterministic: bool, start_noise: dict[str, float], episodes: int | None = None, follower: bool = False
+) -> str:
+    """One sentence naming the evaluation setting (for logs and the report).
+
+    ``follower``: the run is the privileged route follower, whose actions are its controller's
+    (deterministic), not a policy's.
+    """
+    if follower:
+        acts = "the privileged route follower's actions (deterministic, no policy)"
+    else:
+        acts = "policy mode (deterministic)" if deterministic else "actions sampled from the policy (seeded)"
     lat, lon, head = (float(start_noise.get(k, math.nan)) for k in START_NOISE_KEYS)
     noise = (
         "fixed start poses (no start noise)"
@@ -402,13 +412,17 @@ def eval_towns(towns: Sequence[str] | None) -> list[str]:
     """
     towns = list(towns) if towns else list(environment.held_out_towns())
     for t in towns:
-        environment.check_town(t)
-        if t not in environment.held_out_towns():
-            raise ValueError(
-                f"{t} is a source town; `eval` reports held-out towns only "
-                f"({', '.join(environment.held_out_towns())})"
-            )
+        _check_held_out(t, "`eval` reports held-out towns only")
     return towns
+
+
+def _check_held_out(town: str, why: str) -> None:
+    """Raise ValueError unless ``town`` is held out; the message lists the held-out towns (the choices)."""
+    held_out = ", ".join(environment.held_out_towns())
+    if town not in environment.all_towns():
+        raise ValueError(f"unknown town {town!r}; {why}: {held_out}")
+    if town not in environment.held_out_towns():
+        raise ValueError(f"{town} is a source town; {why}: {held_out}")
 
 
 def make_eval_env(cfg: Mapping[str, Any], shift: Mapping[str, Any] | None = None) -> gym.Env:
@@ -498,6 +512,7 @@ def evaluate_run(
         env.close()
         raise
     start_noise = env_start_noise(env)
+    follower = cfg["algo"] == registry.FOLLOWER
     t0 = time.time()
     rows: list[dict[str, Any]] = []
     aggregates: dict[str, dict[str, Any]] = {}
@@ -525,10 +540,10 @@ def evaluate_run(
         "checkpoint_step": step,
         "deterministic": deterministic,
         "device": str(getattr(getattr(actor, "model", None), "device", "cpu")),
-        "actions": "deterministic" if deterministic else "sampled",
-        "policy_seed": "episode env_seed" if not deterministic else None,
+        "actions": FOLLOWER_ACTIONS if follower else "deterministic" if deterministic else "sampled",
+        "policy_seed": "episode env_seed" if not (deterministic or follower) else None,
         "start_noise": start_noise,
-        "setting": settings_line(deterministic, start_noise, episodes),
+        "setting": settings_line(deterministic, start_noise, episodes, follower=follower),
         "shift": shift,
         "trained_with": {k: _env_value(cfg["env"], k) for k in shift},
         "wall_s": time.time() - t0,

@@ -571,12 +571,12 @@ def list_cmd(route_details):
     for name, spec in known.items():
         try:
             spec.load()
-            pres = (
-                ", ".join(registry.presets(name)) if spec.hyperparams_file.is_file() else "(class defaults)"
-            )
-            click.echo(
-                f"  {name:22s} {spec.display:30s} input={spec.ac_input:6s} presets: {pres}  [{spec.source}]"
-            )
+            has_file = spec.hyperparams_file.is_file()
+            pres = ", ".join(registry.presets(name)) if has_file else "(class defaults)"
+            seen = f"input: {registry.describe_input(name)}" if has_file else "input: camera (env default)"
+            ac = f", actor-critic on {spec.ac_input}" if spec.ac_input != "other" else ""
+            click.echo(f"  {name:22s} {spec.display:30s} {seen}{ac}")
+            click.echo(f"  {'':22s} presets: {pres}  [{spec.source}]")
         except registry.RegistryError as e:
             click.echo(f"  {name:22s} unavailable: {str(e).splitlines()[0]}")
     click.echo(f"  {registry.FOLLOWER:22s} {registry.DISPLAY_NAMES[registry.FOLLOWER]:30s} (evaluation only)")
@@ -674,7 +674,8 @@ def render_map(towns, out):
 @click.option("--route", default=None, help="Route (default: the first evaluation episode's route).")
 @click.option("--episodes", type=int, default=1, show_default=True)
 @click.option("--out", type=click.Path(path_type=Path), default=None, help="Folder [RUN_DIR/videos].")
-def video(run_dir, town, route, episodes, out):
+@click.option("--progress/--no-progress", default=True, show_default=True, help="Progress bar (frames).")
+def video(run_dir, town, route, episodes, out, progress):
     """Record MP4s of the selected checkpoint driving held-out episodes (gymnasium RecordVideo).
 
     \b
@@ -687,14 +688,28 @@ def video(run_dir, town, route, episodes, out):
     rd = RunDir(Path(run_dir))
     if not rd.config.is_file():
         raise click.UsageError(f"{run_dir} is not a run directory (no config.yaml)")
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(desc="video", unit="frame", leave=False)
+
+    def on_frame(episode: int, total: int, frame: int) -> None:
+        bar.set_description_str(f"video: episode {episode + 1}/{total}", refresh=False)
+        bar.update(1)
+
     try:
-        paths = record_video(rd, town, route, episodes, Path(out) if out else rd.root / "videos")
+        folder = Path(out) if out else rd.root / "videos"
+        paths = record_video(rd, town, route, episodes, folder, None if bar is None else on_frame)
     except RunFileError:
         raise
     except (ValueError, FileNotFoundError) as e:
         raise click.UsageError(str(e).splitlines()[0]) from e
     except (RuntimeError, ImportError) as e:
         raise _fail(e) from e
+    finally:
+        if bar is not None:
+            bar.close()
     for p in paths:
         click.echo(f"wrote {p}")
 

@@ -322,6 +322,35 @@ def resolve_hyperparams(name: str, preset: str) -> dict[str, Any]:
     return merged
 
 
+def describe_input(name: str) -> str:
+    """What algorithm ``name`` observes and how it acts, from its hyperparameter file (``town-gym list``).
+
+    The observation of its defaults, then the presets that change it, and the action interface
+    when it is not the 147 discrete actions: ``"camera (state: cpu, debug)"``,
+    ``"camera (state: cpu, debug); continuous actions"``.
+
+    Raises:
+        RegistryError: when the algorithm has no hyperparameter file.
+    """
+    data = load_hyperparams(name)
+    base = (data.get("defaults") or {}).get("env") or {}
+    default_obs = base.get("observation", "camera")  # town_gym.config.EnvConfig's default
+    by_obs: dict[str, list[str]] = {}
+    actions = set()
+    for preset in data.get("presets") or {}:
+        env = resolve_hyperparams(name, preset)["env"]
+        obs = env.get("observation", "camera")
+        actions.add(env.get("action", "discrete"))
+        if obs != default_obs:
+            by_obs.setdefault(obs, []).append(preset)
+    text = default_obs + "".join(f" ({obs}: {', '.join(p)})" for obs, p in by_obs.items())
+    if actions == {"continuous"}:
+        text += "; continuous actions"
+    elif actions - {"discrete"}:
+        text += "; actions: " + "/".join(sorted(actions))
+    return text
+
+
 def constructor_keys(algo_cls: type) -> list[str]:
     """Keyword arguments the algorithm's constructor accepts (beyond policy/env/seed/device)."""
     params = inspect.signature(algo_cls.__init__).parameters

@@ -196,6 +196,22 @@ def _evaluations(rd) -> list[tuple[str, Path]]:
     return found
 
 
+def run_label(cfg: dict[str, Any]) -> str:
+    """A run's label in the report: its algorithm's display name and the observation it trained on.
+
+    ``"PPO (SB3) [state]"`` beside ``"Dreamer-Std [camera]"``: the privileged state vector must not
+    read as a camera agent. The follower (which reads the env, not an observation) keeps its name.
+    """
+    from cli.registry import FOLLOWER
+
+    display = str(cfg.get("display") or cfg["algo"])
+    if cfg["algo"] == FOLLOWER:
+        return display
+    env = cfg.get("env") or {}
+    obs = env.get("observation", "camera")  # town_gym.config.EnvConfig's default
+    return f"{display} [{obs}]"
+
+
 def load_runs(runs_dir: Path) -> tuple[list[EvaluatedRun], list[str], list[str]]:
     """Every evaluation of every run below ``runs_dir``, a note for each run that was skipped, and warnings.
 
@@ -221,7 +237,7 @@ def load_runs(runs_dir: Path) -> tuple[list[EvaluatedRun], list[str], list[str]]
                 EvaluatedRun(
                     run_dir=rd.root,
                     algo=str(cfg["algo"]),
-                    display=cfg.get("display", cfg["algo"]),
+                    display=run_label(cfg),
                     ac_input=cfg.get("ac_input", "other"),
                     seed=int(cfg["seed"]),
                     aggregates=rd.read_aggregates(None if not label else folder),
@@ -349,7 +365,7 @@ def _group(runs: list[EvaluatedRun], runs_dir: Path, baselines: Sequence[str]) -
         runs=runs,
         algos=algos,
         by_algo=by_algo,
-        display={a: by_algo[a][0].display for a in algos},
+        display={a: " / ".join(dict.fromkeys(r.display for r in by_algo[a])) for a in algos},
         ac_input={a: by_algo[a][0].ac_input for a in algos},
         towns=sorted({t for r in runs for t in r.aggregates}),
     )

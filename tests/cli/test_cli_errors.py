@@ -68,7 +68,8 @@ def test_eval_bad_input(tmp_path):
     _fails(["eval", str(tmp_path / "missing")], "not a run directory")
     out = tmp_path / "fol"
     assert CliRunner().invoke(cli, ["train", "--algo", "follower", "--out", str(out)]).exit_code == 0
-    _fails(["eval", str(out), "--towns", "Town09"], "Town09", "Town03")
+    res = _fails(["eval", str(out), "--towns", "Town09"], "Town09", "Town03, Town04")
+    assert "Town05" not in res and "Town06" not in res  # the choices are the held-out towns
     _fails(["eval", str(out), "--towns", "Town05"], "source town")
     _fails(["eval", str(out), "--episodes", "0"], "--episodes")
 
@@ -130,6 +131,11 @@ def test_list_shows_everything():
         "debug",
     ):
         assert needle in res.output
+    lines = {line.split()[0]: line for line in res.output.splitlines() if line.startswith("  ")}
+    assert "input=other" not in res.output
+    assert "input: camera (state: cpu, debug)" in lines["ppo"]
+    assert "input: camera (state: cpu, debug); continuous actions" in lines["sac"]
+    assert "input: camera (state: cpu_state), actor-critic on f_t" in lines["dreamer_std"]
 
 
 @pytest.mark.parametrize(

@@ -1,5 +1,6 @@
 """Keyboard mapping onto the 147 actions, and a headless drive/render-map run."""
 
+import pytest
 from click.testing import CliRunner
 
 from cli.drive import key_action
@@ -27,3 +28,34 @@ def test_drive_headless_and_render_map(tmp_path, monkeypatch):
     res = CliRunner().invoke(cli, ["render-map", "--towns", "Town05", "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
     assert (tmp_path / "Town05.png").stat().st_size > 10_000
+
+
+def test_follower_video_names_progress_and_eval_line(tmp_path):
+    pytest.importorskip("moviepy")
+    from cli.drive import record_video
+    from cli.rundir import RunDir
+
+    run = tmp_path / "follower" / "seed_0"  # trained with the default --seed 2, as the docs' example
+    assert CliRunner().invoke(cli, ["train", "--algo", "follower", "--out", str(run)]).exit_code == 0
+    frames = []
+    paths = record_video(RunDir(run), "Town03", "R0", 1, tmp_path / "videos",
+                         progress=lambda ep, n, frame: frames.append((ep, n, frame)))
+    assert [p.name for p in paths] == ["follower_Town03-episode-0.mp4"]  # no seed, no training step
+    assert frames[0] == (0, 1, 1) and [f[2] for f in frames] == list(range(1, len(frames) + 1))
+    assert len(frames) > 50  # one call per frame: the bar moves through the episode
+    res = CliRunner().invoke(cli, ["eval", str(run), "--towns", "Town03", "--episodes", "1", "--no-progress"])
+    assert res.exit_code == 0, res.output
+    assert "the privileged route follower's actions" in res.output
+    assert "sampled from the policy" not in res.output
+
+
+@pytest.mark.slow
+def test_video_command_shows_a_progress_bar(tmp_path):
+    pytest.importorskip("moviepy")
+    run = tmp_path / "follower" / "seed_0"
+    assert CliRunner().invoke(cli, ["train", "--algo", "follower", "--out", str(run)]).exit_code == 0
+    res = CliRunner().invoke(cli, ["video", str(run), "--town", "Town03", "--route", "R0", "--out",
+                                   str(tmp_path / "v")])
+    assert res.exit_code == 0, res.output
+    assert "video: episode 1/1" in res.output and "frame" in res.output  # tqdm's bar (stderr)
+    assert "wrote" in res.output

@@ -145,3 +145,27 @@ def test_report_warns_when_runs_were_evaluated_differently(runs, tmp_path):
     assert "- actions sampled from the policy (seeded); start noise +-0.3 m lateral" in md
     assert "- policy mode (deterministic); start noise +-0 m lateral, +-2 m longitudinal" in md
     assert "- not recorded (eval/meta.json missing" in md and md.count("base seed 4") == 1
+
+
+def test_report_labels_each_run_with_its_observation(tmp_path):
+    from cli.report import run_label
+
+    ppo = {"algo": "ppo", "display": "PPO (SB3)", "env": {"observation": "state"}}
+    assert run_label(ppo) == "PPO (SB3) [state]"
+    assert run_label({"algo": "dreamer_std", "display": "Dreamer-Std", "env": {}}) == "Dreamer-Std [camera]"
+    assert run_label({"algo": "follower", "display": "Route follower (privileged)", "env": {}}) == (
+        "Route follower (privileged)"
+    )
+    eps = [_episode("Town03", f"R{i}", i < 3, 100.0) for i in range(6)]
+    for algo, obs in (("ppo", "state"), ("dreamer_std", "camera")):
+        for seed in (2, 3):
+            _write_run(tmp_path / "runs", algo, seed, "other", {"Town03": eps})
+            rd = RunDir(tmp_path / "runs" / algo / f"seed_{seed}")
+            cfg = {"algo": algo, "seed": seed, "display": algo.upper(), "env": {"observation": obs}}
+            atomic_write_yaml(rd.config, cfg)
+    res = CliRunner().invoke(cli, ["report", str(tmp_path / "runs"), "--out", str(tmp_path / "rep")])
+    assert res.exit_code == 0, res.output
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert "PPO [state]" in md and "DREAMER_STD [camera]" in md
+    methods = {r["method"] for r in csv.DictReader(open(tmp_path / "rep" / "success_ci.csv"))}
+    assert methods == {"PPO [state]", "DREAMER_STD [camera]"}  # the CSVs behind the figures too

@@ -517,6 +517,24 @@ def test_tiny_learn_on_town_gym(observation):
     assert env.action_space.contains(action)
 
 
+def test_continuous_town_gym_actions_as_dreamerv3_takes_box_actions():
+    """``action="continuous"``: a bounded-normal actor (tanh mean, std in [0.1, 1]) whose samples are
+    clipped to [-1, 1]; the replay stores the action vector itself, not a one-hot."""
+    env = _town_env(observation="state", action="continuous")
+    m = DreamerV3("MlpPolicy", env, seed=0, size="debug", **{**TINY, "prefill": 30})
+    assert not m.policy.ac.actor.discrete and m.policy.ac.actor.act_dim == 2
+    m.learn(60)
+    assert m.num_timesteps == 60 and m._n_updates > 0
+    stored = m.replay_buffer.data["action"][0, :60]
+    assert stored.shape == (60, 2) and np.abs(stored).max() <= 1.0
+    assert not np.isin(stored, (0.0, 1.0)).all()  # vectors in [-1, 1], not one-hot codes
+    obs = env.reset(seed=0)[0]
+    for deterministic in (True, False):
+        action, _ = m.predict(obs, deterministic=deterministic)
+        assert action.shape == (2,) and action.dtype == np.float32 and env.action_space.contains(action)
+    env.step(action)  # the env drives it
+
+
 # ---------------------------------------------------------------- GPU-path options on the CPU
 # bf16 autocast, channels-last and compiled RSSM loops change no result beyond a tolerance; float32
 # on the CPU is the reference (bf16 autocast works on the CPU too).
