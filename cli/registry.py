@@ -1,6 +1,8 @@
 """Algorithm registry: names to classes with the Stable-Baselines3 shape, and their hyperparameters.
 
-Built in: SB3's ``ppo``, ``a2c``, ``dqn`` and sb3-contrib's ``qrdqn`` and ``recurrent_ppo``.
+Built in: SB3's ``ppo``, ``a2c``, ``dqn``, ``sac`` and ``td3`` (``cli.td3``: SB3's TD3 with its
+exploration noise as a number), and sb3-contrib's ``qrdqn`` and ``recurrent_ppo``. ``sac`` and
+``td3`` need continuous actions: their YAMLs set ``env.action: continuous``.
 Everything else is discovered through the entry-point group ``town_gym.algorithms``: a package
 declares, in its own ``pyproject.toml``::
 
@@ -69,6 +71,8 @@ DISPLAY_NAMES: dict[str, str] = {
     "ppo": "PPO (SB3)",
     "a2c": "A2C (SB3)",
     "dqn": "DQN (SB3)",
+    "sac": "SAC (SB3)",
+    "td3": "TD3 (SB3)",
     "qrdqn": "QR-DQN (sb3-contrib)",
     "recurrent_ppo": "RecurrentPPO (sb3-contrib)",
     "follower": "Route follower (privileged)",
@@ -78,6 +82,8 @@ _BUILTINS: dict[str, str] = {
     "ppo": "stable_baselines3:PPO",
     "a2c": "stable_baselines3:A2C",
     "dqn": "stable_baselines3:DQN",
+    "sac": "stable_baselines3:SAC",
+    "td3": "cli.td3:TD3",
     "qrdqn": "sb3_contrib:QRDQN",
     "recurrent_ppo": "sb3_contrib:RecurrentPPO",
 }
@@ -433,6 +439,37 @@ def resolve_hyperparams(name: str, budget: str | Sequence[str]) -> dict[str, Any
     merged.setdefault("env", {})
     merged.setdefault("algo", {})
     return merged
+
+
+def describe_input(name: str) -> str:
+    """What algorithm ``name`` observes and how it acts, from its hyperparameter files (``town-gym list``).
+
+    The observation of its defaults, then the budgets that change it, and the action interface
+    when it is not the 147 discrete actions: ``"camera (state: cpu, debug)"``,
+    ``"camera (state: cpu, debug); continuous actions"``.
+
+    Raises:
+        RegistryError: when the algorithm has no hyperparameter file.
+    """
+    data = load_hyperparams(name)
+    base: dict[str, Any] = {}
+    for layer in data["defaults"]:
+        base = _deep_merge(base, layer)
+    default_obs = (base.get("env") or {}).get("observation", "camera")  # EnvConfig's default
+    by_obs: dict[str, list[str]] = {}
+    actions = set()
+    for budget in data["budgets"]:
+        env = resolve_hyperparams(name, budget)["env"]
+        obs = env.get("observation", "camera")
+        actions.add(env.get("action", "discrete"))
+        if obs != default_obs:
+            by_obs.setdefault(obs, []).append(budget)
+    text = default_obs + "".join(f" ({obs}: {', '.join(p)})" for obs, p in by_obs.items())
+    if actions == {"continuous"}:
+        text += "; continuous actions"
+    elif actions - {"discrete"}:
+        text += "; actions: " + "/".join(sorted(actions))
+    return text
 
 
 def constructor_keys(algo_cls: type) -> list[str]:

@@ -229,6 +229,7 @@ def _json_default(o: Any) -> Any:
 ENV_DEFAULTS_BEFORE: Mapping[str, Any] = MappingProxyType(
     {
         "map": "builtin",  # the hand-built towns, before CARLA's real towns became the default map
+        "state_units": "raw",  # the paper's units, before the state vector was scaled to unit range
     }
 )
 

@@ -887,3 +887,119 @@ small_grl_sem_policy:
       batch_size: 2, batch_length: 8, prefill: 32, train_ratio: 4, sem_dim: 32, ctx_dim: 32, aux_hidden: 32, adv_hidden: 32,
       clip_pretrained: null}
     torch_threads: 1
+# sac and td3: recorded when they joined, from their files as first written (presets then)
+sac:
+  paper:
+    steps: 500000
+    eval_every: 10000
+    val_episodes: 20
+    n_envs: 1
+    env:
+      observation: camera
+      action: continuous
+      camera: {supersample: 4}
+    reward_scale: 0.01
+    algo: {learning_rate: 0.0003, buffer_size: 100000, learning_starts: 5000, batch_size: 256, tau: 0.005, gamma: 0.99,
+      train_freq: 1, gradient_steps: 1, ent_coef: auto}
+  cpu:
+    steps: 60000
+    eval_every: 10000
+    val_episodes: 20
+    n_envs: 1
+    env: {observation: state, action: continuous}
+    reward_scale: 0.01
+    algo:
+      learning_rate: 0.0003
+      buffer_size: 100000
+      learning_starts: 5000
+      batch_size: 128
+      tau: 0.005
+      gamma: 0.99
+      train_freq: 1
+      gradient_steps: 1
+      ent_coef: auto
+      policy_kwargs:
+        net_arch: [64, 64]
+    torch_threads: 1
+  cpu_camera:
+    steps: 300000
+    eval_every: 20000
+    val_episodes: 20
+    n_envs: 1
+    env:
+      observation: camera
+      action: continuous
+      camera: {width: 64, height: 64}
+    reward_scale: 0.01
+    algo: {learning_rate: 0.0003, buffer_size: 100000, learning_starts: 5000, batch_size: 256, tau: 0.005, gamma: 0.99,
+      train_freq: 1, gradient_steps: 1, ent_coef: auto}
+    torch_threads: 1
+  debug:
+    steps: 256
+    eval_every: 128
+    val_episodes: 2
+    n_envs: 1
+    env: {observation: state, action: continuous}
+    reward_scale: 0.01
+    algo: {learning_rate: 0.0003, buffer_size: 1000, learning_starts: 64, batch_size: 32, tau: 0.005, gamma: 0.99,
+      train_freq: 1, gradient_steps: 1, ent_coef: auto}
+    torch_threads: 1
+td3:
+  paper:
+    steps: 500000
+    eval_every: 10000
+    val_episodes: 20
+    n_envs: 1
+    env:
+      observation: camera
+      action: continuous
+      camera: {supersample: 4}
+    reward_scale: 0.01
+    algo: {learning_rate: 0.0003, buffer_size: 100000, learning_starts: 5000, batch_size: 256, tau: 0.005, gamma: 0.99,
+      train_freq: 1, gradient_steps: 1, policy_delay: 2, action_noise_std: 0.1, target_policy_noise: 0.2, target_noise_clip: 0.5}
+  cpu:
+    steps: 60000
+    eval_every: 10000
+    val_episodes: 20
+    n_envs: 1
+    env: {observation: state, action: continuous}
+    reward_scale: 0.01
+    algo:
+      learning_rate: 0.0003
+      buffer_size: 100000
+      learning_starts: 5000
+      batch_size: 128
+      tau: 0.005
+      gamma: 0.99
+      train_freq: 1
+      gradient_steps: 1
+      policy_delay: 2
+      action_noise_std: 0.1
+      target_policy_noise: 0.2
+      target_noise_clip: 0.5
+      policy_kwargs:
+        net_arch: [64, 64]
+    torch_threads: 1
+  cpu_camera:
+    steps: 300000
+    eval_every: 20000
+    val_episodes: 20
+    n_envs: 1
+    env:
+      observation: camera
+      action: continuous
+      camera: {width: 64, height: 64}
+    reward_scale: 0.01
+    algo: {learning_rate: 0.0003, buffer_size: 100000, learning_starts: 5000, batch_size: 256, tau: 0.005, gamma: 0.99,
+      train_freq: 1, gradient_steps: 1, policy_delay: 2, action_noise_std: 0.1, target_policy_noise: 0.2, target_noise_clip: 0.5}
+    torch_threads: 1
+  debug:
+    steps: 256
+    eval_every: 128
+    val_episodes: 2
+    n_envs: 1
+    env: {observation: state, action: continuous}
+    reward_scale: 0.01
+    algo: {learning_rate: 0.0003, buffer_size: 1000, learning_starts: 64, batch_size: 32, tau: 0.005, gamma: 0.99,
+      train_freq: 1, gradient_steps: 1, policy_delay: 2, action_noise_std: 0.1, target_policy_noise: 0.2, target_noise_clip: 0.5}
+    torch_threads: 1
