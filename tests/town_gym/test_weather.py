@@ -108,7 +108,7 @@ def weather_frames():
 
     Every town under every preset and under a randomised style, at two route poses with a walker,
     a truck and a coloured car in view (``(N, 7)`` boxes), and an env episode with traffic and
-    pedestrians under random weather (three resets).
+    pedestrians on the built-in Town03 under random weather (three resets).
     """
     out = {}
     boxes = np.array([[7.0, 2.0, 0.0, 0.5, 0.5, 1.8, 0xFF00FF], [20.0, -3.0, -0.1, 9.0, 2.5, 3.5, -1],
@@ -132,7 +132,7 @@ def weather_frames():
                 b[:, 2] += yaw
                 frames.append(cam.render(x, y, yaw, b))
             out[f"{name}_{key}"] = np.stack(frames)
-    env = gym.make("TownGym/Town03-v0", weather="random", traffic_density=20, pedestrians=60)
+    env = gym.make("TownGym/Town03-v0", map="builtin", weather="random", traffic_density=20, pedestrians=60)
     frames = []
     for seed in (1, 2, 3):
         frames.append(env.reset(seed=seed)[0])
