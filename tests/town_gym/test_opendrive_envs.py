@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import fnmatch
 import math
-import re
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
+import tomllib
 
 import town_gym
 from town_gym.routes import (
@@ -42,8 +42,10 @@ def test_the_opendrive_files_ship_in_the_package(monkeypatch):
     for name in CARLA_TOWNS:
         assert find_opendrive(name) == PACKAGE_DATA / f"{name}.xodr.gz"
     assert "MIT License" in (PACKAGE_DATA / "LICENSE").read_text()
-    line = re.search(r'^"town_gym\.opendrive" = \[(.*)\]$', (ROOT / "pyproject.toml").read_text(), re.M)
-    shipped = re.findall(r'"([^"]+)"', line.group(1))  # the package-data globs
+    package_data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    # the globs that apply to the importer's package: its own key or the catch-all "*"
+    shipped = [g for key in ("*", PACKAGE_DATA.parent.relative_to(ROOT).as_posix().replace("/", "."))
+               for g in package_data.get(key, [])]
     files = [p.relative_to(PACKAGE_DATA.parent).as_posix() for p in PACKAGE_DATA.iterdir()]
     assert len(files) == 8 and all(any(fnmatch.fnmatch(f, pat) for pat in shipped) for f in files)
     assert sum(p.stat().st_size for p in PACKAGE_DATA.iterdir()) < 700_000  # bytes
