@@ -37,7 +37,7 @@ def test_quickstart_blocks_run_in_order_with_one_rollout_budgets(tmp_path):
     blocks = python_blocks(QUICKSTART)
     code = "\n".join(blocks)
     learns = code.count(".learn(")
-    assert len(blocks) >= 8 and learns == 2, (len(blocks), learns)
+    assert len(blocks) >= 9 and learns == 3, (len(blocks), learns)
     # Each learn() runs one rollout (SB3 collects n_steps x n_envs before it checks the budget).
     short, cuts = BUDGET.subn("total_timesteps=1", code)
     assert cuts == learns, "every learn() of the quickstart names its budget as total_timesteps=N"
@@ -48,7 +48,7 @@ def test_quickstart_blocks_run_in_order_with_one_rollout_budgets(tmp_path):
     printed = res.stdout.splitlines()
     assert printed[0] == "(28,) Discrete(147)" and printed[2] == "78 (0.0, 0.5, 0.0)", printed
     assert "(4, 128, 128, 1)" in printed[3] and printed[4] == "(2, 28) (2,)", printed
-    for saved in ("ppo_state.zip", "ppo_camera.zip", "videos/rl-video-episode-0.mp4"):
+    for saved in ("ppo_state.zip", "sac_state.zip", "ppo_camera.zip", "videos/rl-video-episode-0.mp4"):
         assert (tmp_path / saved).stat().st_size > 0, saved
 
 
