@@ -192,6 +192,11 @@ def run_train(
     if not resume:
         if rd.config.is_file() and not overwrite:
             raise click.UsageError(f"{out} already holds a run; pass --resume to continue it or --overwrite")
+        if overwrite:
+            try:
+                rd.check_replaceable()
+            except ValueError as e:
+                raise click.UsageError(str(e)) from e
         try:
             if algo == registry.FOLLOWER:
                 cfg = protocol.follower_config(seed, sets)
@@ -203,6 +208,9 @@ def run_train(
             raise click.UsageError(str(e).splitlines()[0]) from e
     top = _missing_top(out)
     with _lock(out):  # held until training ends: one writer per run directory
+        note = rd.recover_replaced()  # an --overwrite killed before the new run's first checkpoint
+        if note:
+            echo(note)
         if resume:
             cfg_d = rd.read_config()
             if cfg_d["algo"] != algo or int(cfg_d["seed"]) != int(seed):
@@ -218,10 +226,14 @@ def run_train(
                 raise click.UsageError(
                     f"{out} already holds a run; pass --resume to continue it or --overwrite"
                 )
-            protocol.prepare_run_dir(out, cfg, overwrite=overwrite)
-            created = top is not None or overwrite
+            try:
+                protocol.prepare_run_dir(out, cfg, overwrite=overwrite)
+            except ValueError as e:  # another process changed the folder since the check above
+                raise click.UsageError(str(e).splitlines()[0]) from e
+            created = top is not None
             if algo == registry.FOLLOWER:
                 rd.set_status("trained", steps=0)
+                rd.discard_replaced()
                 echo(f"{out}: privileged route follower (no training); evaluate with `town-gym eval {out}`")
                 return rd
             echo(
@@ -232,9 +244,14 @@ def run_train(
         try:
             sel = protocol.train(rd, progress_bar=progress, echo=echo)
         except BaseException as e:
-            if created and not rd.checkpoint_steps():
-                shutil.rmtree(out, ignore_errors=True)  # the lock's file too: nothing of the run is left
-                _remove_empty_dirs(out, top)
+            if not resume and not rd.checkpoint_steps():
+                if rd.replaced.is_dir():
+                    rd.restore_replaced()  # --overwrite failed before its first checkpoint: old run back
+                elif created:
+                    shutil.rmtree(out, ignore_errors=True)  # the lock's file too: nothing of the run is left
+                    _remove_empty_dirs(out, top)
+                else:  # a folder that was there before: only the run's own files go
+                    rd.remove_own_entries()
             if isinstance(e, (RunFileError, click.ClickException)) or not isinstance(e, Exception):
                 raise
             raise _fail(e) from e
@@ -276,7 +293,12 @@ def _lock(root: Path) -> runlock.DirLock:
     "--val-episodes", type=int, default=None, help="Source-town validation episodes [budget's; paper 20]."
 )
 @click.option("--resume", is_flag=True, help="Continue a run directory from its latest checkpoint.")
-@click.option("--overwrite", is_flag=True, help="Replace an existing run directory.")
+@click.option(
+    "--overwrite",
+    is_flag=True,
+    help="Replace the run in --out (only its own files; the old run is kept until the new one's first "
+    "checkpoint). Refuses a folder that is not a run or holds other runs.",
+)
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Progress bar with ETA.")
 def train(**options):
     """Train on the source towns with periodic source-town validation and checkpoint selection.

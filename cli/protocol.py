@@ -532,6 +532,7 @@ class ValidationCallback(BaseCallback):
         """Save the checkpoint of ``step``, run the validation episodes, log and select."""
         assert self.val_env is not None
         resume.save_checkpoint(self.rd, step, self.model)
+        self.rd.discard_replaced()  # the run an --overwrite replaced: the new one has its first checkpoint
         actor = ModelActor(self.model, deterministic=self.cfg.deterministic_validation)
         recs = run_episodes(self.val_env, actor, self.specs)
         agg = aggregate(recs)
@@ -637,16 +638,21 @@ def make_training_env(cfg: RunConfig):
 def prepare_run_dir(root: Path, cfg: RunConfig, overwrite: bool = False) -> RunDir:
     """Create the run directory and write its resolved config.
 
+    With ``overwrite`` the run already there is moved aside (:meth:`RunDir.set_aside`): the first
+    checkpoint of the new run deletes it (:class:`ValidationCallback`), a failure before that puts
+    it back (:meth:`RunDir.restore_replaced`, called by ``town-gym train``).
+
     Raises:
         FileExistsError: when ``root`` already holds a run and ``overwrite`` is false.
+        ValueError: ``overwrite`` and ``root`` is not a run directory or holds other runs.
     """
     rd = RunDir(Path(root))
     if rd.config.exists() and not overwrite:
         raise FileExistsError(
             f"{root} already holds a run; use --resume to continue it or pick another --out"
         )
-    if rd.root.exists() and overwrite:
-        rd.clear()
+    if overwrite:
+        rd.set_aside()
     rd.root.mkdir(parents=True, exist_ok=True)
     atomic_write_yaml(rd.config, cfg.to_dict())
     rd.set_status("configured")

@@ -13,6 +13,7 @@ A run directory holds everything a report needs, so tables can be rebuilt from f
       eval/episodes.csv    one row per held-out evaluation episode
       eval/aggregates.json per-town aggregates of this seed
       run.lock             held by the one process writing the run (cli.runlock)
+      .replaced/           the run that `train --overwrite` replaces, until the new run's first checkpoint
 
 Every file is written to a temporary file in the same folder (``.<name>.<random>.tmp``, created
 with the process's umask like any other file) and then renamed over the target (``os.replace``),
@@ -233,6 +234,11 @@ ENV_DEFAULTS_BEFORE: Mapping[str, Any] = MappingProxyType(
     }
 )
 
+#: The entries of a run directory that belong to the run: what ``train --overwrite`` replaces.
+RUN_ENTRIES = frozenset(
+    {"config.yaml", "status.json", "logs", "checkpoints", "selection.csv", "selection.json", "eval", "videos"}
+)
+
 RESUME_LOGS = "resume_"  # logs/resume_<N>/: the logs of the process that resumed from step N
 
 
@@ -289,15 +295,126 @@ class RunDir:
     def aggregates_json(self) -> Path:  # noqa: D102
         return self.eval_dir / "aggregates.json"
 
-    def clear(self) -> None:
-        """Remove everything in the run directory except its lock file (whose holder keeps it)."""
-        for p in self.root.iterdir():
-            if p == self.lock_file:
-                continue
+    # ---------------------------------------------------------------- replacing a run (--overwrite)
+
+    @property
+    def replaced(self) -> Path:
+        """``.replaced/``: the run ``train --overwrite`` replaces, kept until the first new checkpoint."""
+        return self.root / ".replaced"
+
+    @property
+    def _replacing(self) -> Path:
+        """``.replacing/``: :attr:`replaced` while files move in or out (a kill then moves them back)."""
+        return self.root / ".replacing"
+
+    def own_entries(self) -> list[Path]:
+        """The entries of the folder that belong to the run (:data:`RUN_ENTRIES` and temporaries), sorted.
+
+        The lock file and the :attr:`replaced` folder are not among them; neither is any file the
+        user put beside the run (notes, other folders).
+        """
+        if not self.root.is_dir():
+            return []
+        return sorted(p for p in self.root.iterdir() if p.name in RUN_ENTRIES or is_temporary(p))
+
+    def check_replaceable(self) -> None:
+        """Raise when ``train --overwrite`` must not replace this folder's contents.
+
+        An absent or empty folder, or a run directory (``config.yaml``) with no other run inside it,
+        may be replaced; a folder that holds files but no run, or that holds other runs, may not.
+
+        Raises:
+            ValueError: one line naming the folder, what it holds and what to do.
+        """
+        if not self.root.exists():
+            return
+        if not self.root.is_dir():
+            raise ValueError(f"--out {self.root} is a file, not a run directory; pick another --out")
+        others = [rd.root for rd in find_run_dirs(self.root) if rd.root != self.root]
+        if others:
+            shown = ", ".join(str(p.relative_to(self.root)) for p in others[:3])
+            more = f" and {len(others) - 3} more" if len(others) > 3 else ""
+            raise ValueError(
+                f"--overwrite refuses {self.root}: it holds other runs ({shown}{more}); "
+                "point --out at one run directory"
+            )
+        if self.config.is_file() or self.replaced.is_dir() or self._replacing.is_dir():
+            return
+        foreign = [p.name for p in self.root.iterdir() if p not in self.own_entries() and p != self.lock_file]
+        if foreign:
+            raise ValueError(
+                f"--overwrite refuses {self.root}: it is not a run directory (no config.yaml) and holds "
+                f"{', '.join(sorted(foreign)[:3])}{' ...' if len(foreign) > 3 else ''}; "
+                "pick another --out or empty the folder yourself"
+            )
+
+    def remove_own_entries(self) -> None:
+        """Delete the run's own files (:meth:`own_entries`); the lock file and the user's files stay."""
+        for p in self.own_entries():
             if p.is_dir() and not p.is_symlink():
                 shutil.rmtree(p)
             else:
-                p.unlink()
+                p.unlink(missing_ok=True)
+
+    def set_aside(self) -> list[Path]:
+        """Move the run's own files into :attr:`replaced` (the files beside the run stay where they are).
+
+        The files move into ``.replacing/``, which is renamed to ``.replaced/`` once all are in, so
+        that :meth:`recover_replaced` knows whether the new run has begun writing.
+
+        Returns:
+            The entries moved aside.
+
+        Raises:
+            ValueError: :meth:`check_replaceable` refuses the folder, or an earlier replacement is
+                still pending (call :meth:`recover_replaced` first).
+        """
+        self.check_replaceable()
+        if self.replaced.exists() or self._replacing.exists():
+            raise ValueError(f"{self.root} still holds the run an earlier --overwrite replaced; resume it")
+        entries = self.own_entries()
+        if not entries:
+            return []
+        self._replacing.mkdir()
+        for p in entries:
+            os.replace(p, self._replacing / p.name)
+        os.replace(self._replacing, self.replaced)
+        return entries
+
+    def restore_replaced(self) -> None:
+        """Put the run kept in :attr:`replaced` back, removing the replacing run's own files first."""
+        if self.replaced.is_dir():
+            self.remove_own_entries()  # the new run's: it failed before its first checkpoint
+            os.replace(self.replaced, self._replacing)
+        if self._replacing.is_dir():
+            for p in sorted(self._replacing.iterdir()):
+                os.replace(p, self.root / p.name)
+            self._replacing.rmdir()
+
+    def discard_replaced(self) -> None:
+        """Delete the replaced run (the new run has written its first checkpoint)."""
+        if self.replaced.is_dir():
+            shutil.rmtree(self.replaced)
+
+    def recover_replaced(self) -> str | None:
+        """Finish an ``--overwrite`` that a kill interrupted (call it holding the run lock).
+
+        A new run with a checkpoint keeps its place and the old run is deleted; a new run without
+        one is removed and the old run put back.
+
+        Returns:
+            What was done (one line), or None when no replacement was pending.
+        """
+        if not (self.replaced.is_dir() or self._replacing.is_dir()):
+            return None
+        if not self._replacing.is_dir() and (self.checkpoint_steps() or self.reached("trained")):
+            self.discard_replaced()
+            return None
+        self.restore_replaced()
+        return (
+            f"{self.root}: an earlier `train --overwrite` stopped before its first checkpoint; "
+            "the run it replaced is back in place"
+        )
 
     def checkpoint(self, step: int) -> Path:
         """Path of the checkpoint saved after ``step`` environment steps."""
@@ -467,7 +584,15 @@ class RunDir:
 
 
 def find_run_dirs(root: Path) -> list[RunDir]:
-    """All run directories (folders holding ``config.yaml``) at or below ``root``, sorted."""
+    """All run directories (folders holding ``config.yaml``) at or below ``root``, sorted.
+
+    Hidden folders below ``root`` (a run that ``--overwrite`` keeps aside in ``.replaced/``) are
+    not searched.
+    """
     root = Path(root)
-    found = sorted({p.parent for p in root.rglob("config.yaml")})
-    return [RunDir(p) for p in found]
+    found = {
+        p.parent
+        for p in root.rglob("config.yaml")
+        if not any(part.startswith(".") for part in p.relative_to(root).parts[:-1])
+    }
+    return [RunDir(p) for p in sorted(found)]
