@@ -444,8 +444,7 @@ def load_selected_actor(
     """
     if cfg["algo"] == registry.FOLLOWER:
         return environment.FollowerActor(), 0
-    sel = rd.read_selection()
-    path = rd.root / sel["checkpoint"]
+    path, step = rd.selected_checkpoint()
     if not path.is_file():
         raise FileNotFoundError(
             f"selected checkpoint {path} is missing; retrain with `town-gym train --resume`"
@@ -458,7 +457,7 @@ def load_selected_actor(
         "selected checkpoint",
         "retrain with `town-gym train --overwrite` (or restore the file)",
     )
-    return ModelActor(model, deterministic=deterministic), int(sel["selected_step"])
+    return ModelActor(model, deterministic=deterministic), step
 
 
 def evaluate_run(

@@ -5,14 +5,17 @@ to N, see :class:`cli.protocol.ValidationCallback`) and holds, beside the algori
 
 - ``step_<N>.zip``: the model (``model.save``): weights, optimisers, counters; SB3 also pickles
   ``_last_obs`` and ``_last_episode_starts``, the observation the next action is computed from.
-- ``step_<N>.resume.pkl``: the random states the next steps draw from (python, numpy, torch, the
+- ``step_<N>.resume.npz``: the random states the next steps draw from (python, numpy, torch, the
   action space's), RecurrentPPO's LSTM state (its own checkpoint leaves it out) and, for every
   training environment, how its current episode began (the ``reset`` seed and options, or the
   env's generator state before a seedless reset) and the actions taken since. Resuming resets
   each env the same way and replays the actions: the environment is seeded only through
   ``reset`` and deterministic, so it reaches the exact state it had (and the observation SB3
   saved), without pickling the simulator. PPO, A2C and RecurrentPPO then continue bit for bit as
-  if never stopped (``tests/cli/test_resume.py``).
+  if never stopped (``tests/cli/test_resume.py``). The file is data only (:func:`write_state`):
+  a NumPy archive read with ``allow_pickle=False``, its structure as JSON, every array and tensor
+  an entry of the archive. Runs written before it have ``step_<N>.resume.pkl``, read by a
+  restricted unpickler that builds only the few data types those files hold (:func:`read_state`).
 - ``step_<N>.replay.json`` (DreamerV3 agents): the manifest of the replay buffer, whose steps sit in
   append-only compressed chunk files in ``checkpoints/replay/``; only the chunks added since the
   previous checkpoint are written (see :meth:`dreamer_plugin.replay.Replay.save_chunks`).
@@ -28,6 +31,8 @@ starts fresh episodes; its replay, weights, optimisers and random states are res
 from __future__ import annotations
 
 import copy
+import importlib
+import io
 import json
 import pickle
 import random
@@ -41,7 +46,9 @@ import numpy as np
 from cli.rundir import RunDir, RunFileError, atomic_save, is_temporary, read_run_file
 
 _FIX = "delete it to resume from the checkpoint before it, or retrain with `town-gym train --overwrite`"
-RESUME_SUFFIX = ".resume.pkl"
+RESUME_SUFFIX = ".resume.npz"
+#: The resume state of runs written before the data-only format (a pickle; read by _LegacyUnpickler).
+LEGACY_RESUME_SUFFIX = ".resume.pkl"
 REPLAY_SUFFIX = ".replay.json"
 _FORMAT = 1
 
@@ -162,8 +169,7 @@ def save_checkpoint(rd: RunDir, step: int, model: Any) -> Path:
         model.save_replay(side_file(rd, step, REPLAY_SUFFIX))
 
     def save(tmp: Path) -> None:
-        with open(tmp.with_name(tmp.stem + RESUME_SUFFIX), "wb") as f:
-            pickle.dump(state, f, protocol=pickle.HIGHEST_PROTOCOL)
+        write_state(tmp.with_name(tmp.stem + RESUME_SUFFIX), state)
         model.save(tmp)
 
     ckpt = rd.checkpoint(step)
@@ -171,12 +177,146 @@ def save_checkpoint(rd: RunDir, step: int, model: Any) -> Path:
     return ckpt
 
 
-def _read_pickle(path: Path) -> dict[str, Any]:
-    with open(path, "rb") as f:
-        state = pickle.load(f)
+# --------------------------------------------------------------------------------------------
+# the resume state as data: JSON structure and NumPy arrays, nothing that runs code when read
+
+_TREE = "__tree__"
+#: Named tuples a resume state may hold, by ``module.qualname`` (RecurrentPPO's LSTM state).
+_NAMED_TUPLES = ("sb3_contrib.common.recurrent.type_aliases.RNNStates",)
+
+
+def _encode(obj: Any, arrays: dict[str, np.ndarray]) -> Any:
+    """``obj`` as JSON data; arrays and tensors go into ``arrays`` and are referred to by key."""
+    import torch
+
+    if obj is None or isinstance(obj, (bool, str)):
+        return obj
+    if isinstance(obj, (int, float)) and not isinstance(obj, np.generic):
+        return obj
+    if isinstance(obj, (np.ndarray, np.generic, torch.Tensor)):
+        key = f"a{len(arrays)}"
+        if isinstance(obj, torch.Tensor):
+            arrays[key] = obj.detach().cpu().numpy()
+            return {"__tensor__": key}
+        arrays[key] = np.asarray(obj)
+        return {"__array__": key, "scalar": isinstance(obj, np.generic)}
+    if isinstance(obj, tuple) and hasattr(obj, "_fields"):
+        name = f"{type(obj).__module__}.{type(obj).__qualname__}"
+        if name not in _NAMED_TUPLES:
+            raise TypeError(f"resume state holds a {name}, which is not one of {_NAMED_TUPLES}")
+        return {"__namedtuple__": name, "items": [_encode(x, arrays) for x in obj]}
+    if isinstance(obj, tuple):
+        return {"__tuple__": [_encode(x, arrays) for x in obj]}
+    if isinstance(obj, list):
+        return [_encode(x, arrays) for x in obj]
+    if isinstance(obj, dict):
+        return {"__dict__": [[_encode(k, arrays), _encode(v, arrays)] for k, v in obj.items()]}
+    raise TypeError(f"resume state holds a {type(obj).__module__}.{type(obj).__qualname__}, not data")
+
+
+def _decode(obj: Any, arrays: Any) -> Any:
+    import torch
+
+    if isinstance(obj, list):
+        return [_decode(x, arrays) for x in obj]
+    if not isinstance(obj, dict):
+        return obj
+    if "__tensor__" in obj:
+        return torch.from_numpy(np.array(arrays[obj["__tensor__"]]))
+    if "__array__" in obj:
+        a = np.array(arrays[obj["__array__"]])
+        return a[()] if obj.get("scalar") else a
+    if "__tuple__" in obj:
+        return tuple(_decode(x, arrays) for x in obj["__tuple__"])
+    if "__namedtuple__" in obj:
+        name = obj["__namedtuple__"]
+        if name not in _NAMED_TUPLES:
+            raise ValueError(f"unknown named tuple {name!r}")
+        module, _, cls = name.rpartition(".")
+        return getattr(importlib.import_module(module), cls)(*(_decode(x, arrays) for x in obj["items"]))
+    if "__dict__" in obj:
+        return {_decode(k, arrays): _decode(v, arrays) for k, v in obj["__dict__"]}
+    raise ValueError(f"unknown entry {sorted(obj)} in the resume state")
+
+
+def write_state(path: Path, state: dict[str, Any]) -> None:
+    """Write ``state`` (plain data, arrays, tensors) as a data-only NumPy archive at ``path``."""
+    arrays: dict[str, np.ndarray] = {}
+    tree = json.dumps(_encode(state, arrays))
+    with open(path, "wb") as f:
+        np.savez(f, **{_TREE: np.array(tree)}, **arrays)
+
+
+_NUMPY_CORE = ("numpy.core.multiarray", "numpy._core.multiarray")  # NumPy 1 and 2 names
+
+
+class _LegacyUnpickler(pickle.Unpickler):
+    """Reads the ``.resume.pkl`` files of older runs, building only the data types they hold.
+
+    Those files hold dicts, lists, tuples, numbers and strings (the pickle's own opcodes), NumPy
+    arrays, scalars and dtypes, torch tensors (the random states) and RecurrentPPO's
+    ``RNNStates``. Every other global, a function that could run code above all, is refused. A
+    torch tensor's storage comes as bytes that torch reads with its own unpickler: it is read here
+    with ``torch.load(weights_only=True)``.
+    """
+
+    _ALLOWED = {
+        ("collections", "OrderedDict"),
+        ("builtins", "set"),
+        ("builtins", "frozenset"),
+        ("builtins", "complex"),
+        ("numpy", "dtype"),
+        ("numpy", "ndarray"),
+        *((m, n) for m in _NUMPY_CORE for n in ("scalar", "_reconstruct")),
+        *((m.replace("multiarray", "numeric"), "_frombuffer") for m in _NUMPY_CORE),
+        ("torch._utils", "_rebuild_tensor_v2"),
+        ("sb3_contrib.common.recurrent.type_aliases", "RNNStates"),
+    }
+
+    def find_class(self, module: str, name: str) -> Any:  # noqa: D102
+        if (module, name) == ("torch.storage", "_load_from_bytes"):
+            return _storage_from_bytes
+        if (module, name) in self._ALLOWED or (module == "numpy.dtypes" and name.endswith("DType")):
+            return super().find_class(module, name)
+        raise pickle.UnpicklingError(
+            f"refused {module}.{name}: a resume state holds only data (it may be a crafted file)"
+        )
+
+
+def _storage_from_bytes(b: bytes) -> Any:
+    import torch
+
+    return torch.load(io.BytesIO(b), weights_only=True)
+
+
+def read_state(path: Path) -> dict[str, Any]:
+    """A resume state written by :func:`write_state` (or, for older runs, a ``.resume.pkl``).
+
+    Neither reader runs code from the file: the archive is read with ``allow_pickle=False``, the
+    pickle by :class:`_LegacyUnpickler`.
+
+    Raises:
+        ValueError: the file is not a town-gym resume state (``pickle.UnpicklingError`` for a
+            pickle holding anything but data).
+    """
+    path = Path(path)
+    if path.name.endswith(LEGACY_RESUME_SUFFIX):
+        with open(path, "rb") as f:
+            state = _LegacyUnpickler(f).load()
+    else:
+        with np.load(path, allow_pickle=False) as arrays:
+            state = _decode(json.loads(str(arrays[_TREE][()])), arrays)
     if not isinstance(state, dict) or state.get("format") != _FORMAT:
         raise ValueError(f"not a town-gym resume state of format {_FORMAT}")
     return state
+
+
+def state_path(rd: RunDir, step: int) -> Path | None:
+    """The resume state of checkpoint ``step`` (the data-only file, else an older run's pickle; None)."""
+    for suffix in (RESUME_SUFFIX, LEGACY_RESUME_SUFFIX):
+        if side_file(rd, step, suffix).is_file():
+            return side_file(rd, step, suffix)
+    return None
 
 
 def load_checkpoint(
@@ -189,8 +329,8 @@ def load_checkpoint(
     """
     fix = _FIX
     ckpt = rd.checkpoint(step)
-    state_path = side_file(rd, step, RESUME_SUFFIX)
-    state = read_run_file(state_path, _read_pickle, "resume state", fix) if state_path.is_file() else None
+    spath = state_path(rd, step)
+    state = None if spath is None else read_run_file(spath, read_state, "resume state", fix)
     model = read_run_file(
         ckpt,
         lambda p: cls.load(str(p), env=venv, device=device, force_reset=state is None),
@@ -204,7 +344,7 @@ def load_checkpoint(
         if state["episodes"] is not None and getattr(model, "_last_obs", None) is not None:
             if len(state["episodes"]) != venv.num_envs:
                 raise RunFileError(
-                    f"{state_path}: holds {len(state['episodes'])} environments, the run has "
+                    f"{spath}: holds {len(state['episodes'])} environments, the run has "
                     f"{venv.num_envs}; restore n_envs in config.yaml"
                 )
             for i, snap in enumerate(state["episodes"]):

@@ -487,12 +487,39 @@ class RunDir:
                 f"{self.root} has no selection.json: training did not finish; "
                 "resume it with `town-gym train --resume` or `town-gym sweep`"
             )
+
+        def parse(p: Path) -> dict[str, Any]:
+            data = _read_json(p, ("selected_step", "checkpoint"))
+            step, ckpt = data["selected_step"], data["checkpoint"]
+            if isinstance(step, bool) or not isinstance(step, int) or step < 0:
+                raise ValueError(f"selected_step must be a step count, got {step!r}")
+            if not isinstance(ckpt, str):
+                raise ValueError(f"checkpoint must be a path inside the run, got {ckpt!r}")
+            self.inside(ckpt, "checkpoint")
+            return data
+
         return read_run_file(
             self.selection_json,
-            lambda p: _read_json(p, ("selected_step", "checkpoint")),
+            parse,
             "selection record",
             "delete it and rerun `town-gym train --resume` to select again",
         )
+
+    def inside(self, relative: str, key: str) -> Path:
+        """``root / relative``, which must lie inside the run (a path read from one of its files).
+
+        Raises:
+            ValueError: the path leaves the run directory (absolute, ``..``, or a link out of it).
+        """
+        path = self.root / relative
+        if not path.resolve().is_relative_to(self.root.resolve()):
+            raise ValueError(f"{key} {relative!r} lies outside the run directory")
+        return path
+
+    def selected_checkpoint(self) -> tuple[Path, int]:
+        """The selected checkpoint's path (inside the run, checked) and step, from ``selection.json``."""
+        sel = self.read_selection()
+        return self.root / sel["checkpoint"], int(sel["selected_step"])
 
     def read_aggregates(self, folder: Path | None = None) -> dict[str, Any]:
         """The per-town evaluation aggregates of this run (``folder``: another evaluation's than eval/)."""

@@ -64,10 +64,13 @@ from .replay import Replay
 from .rssm import State
 from .world_model import FieldSpec, LossTerm, ObsLayout, WorldModel, action_dim
 
-__all__ = ["DreamerV3", "DreamerPolicy", "tune_malloc"]
+__all__ = ["DreamerV3", "DreamerPolicy", "load_weights", "tune_malloc"]
 
-#: Checkpoint format. Format 1 (``reward_scale``, ``torch_threads``: _config_from_format_1) loads too.
-_FORMAT = 2
+#: Checkpoint format. Format 3 holds tensors and plain data only (the spaces as data); formats 1
+#: and 2 (pickled gymnasium spaces; format 1 spelled ``reward_scale`` and kept ``torch_threads``: _config_from_format_1) load too, through an
+#: allowlist of the data types they hold (:func:`load_weights`).
+_FORMAT = 3
+_BIT_GENERATORS = ("PCG64", "PCG64DXSM", "MT19937", "Philox", "SFC64")
 _POLICIES = ("CnnPolicy", "MlpPolicy", "MultiInputPolicy")
 
 
@@ -109,6 +112,120 @@ def tune_malloc(trim_threshold: int = -1) -> bool:
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
     _MALLOC_TUNED = bool(mallopt(_M_MMAP_MAX, 0)) and bool(mallopt(_M_TRIM_THRESHOLD, int(trim_threshold)))
     return _MALLOC_TUNED
+
+
+def space_to_data(space: spaces.Space) -> dict[str, Any]:
+    """A Box, Discrete or Dict space as tensors and plain data (its generator's state included)."""
+    rng = space._np_random.bit_generator.state if space._np_random is not None else None
+    if isinstance(space, spaces.Box):
+        return {
+            "type": "Box",
+            "low": torch.from_numpy(np.array(space.low)),
+            "high": torch.from_numpy(np.array(space.high)),
+            "dtype": np.dtype(space.dtype).str,
+            "rng": rng,
+        }
+    if isinstance(space, spaces.Discrete):
+        return {"type": "Discrete", "n": int(space.n), "start": int(space.start), "rng": rng}
+    if isinstance(space, spaces.Dict):
+        return {"type": "Dict", "spaces": {k: space_to_data(v) for k, v in space.spaces.items()}, "rng": rng}
+    raise TypeError(f"cannot save a {type(space).__name__} space: DreamerV3 takes Box, Discrete and Dict")
+
+
+def space_from_data(data: dict[str, Any]) -> spaces.Space:
+    """The space :func:`space_to_data` describes."""
+    kind = data["type"]
+    if kind == "Box":
+        dtype = np.dtype(data["dtype"])
+        space = spaces.Box(data["low"].numpy().astype(dtype), data["high"].numpy().astype(dtype), dtype=dtype)
+    elif kind == "Discrete":
+        space = spaces.Discrete(int(data["n"]), start=int(data["start"]))
+    elif kind == "Dict":
+        space = spaces.Dict({k: space_from_data(v) for k, v in data["spaces"].items()})
+    else:
+        raise ValueError(f"unknown space type {kind!r}")
+    rng = data.get("rng")
+    if rng is not None:
+        if rng.get("bit_generator") not in _BIT_GENERATORS:
+            raise ValueError(f"unknown bit generator {rng.get('bit_generator')!r}")
+        bitgen = getattr(np.random, rng["bit_generator"])()
+        bitgen.state = rng
+        space._np_random = np.random.Generator(bitgen)
+    return space
+
+
+def _bit_generator_ctor(bit_generator: Any = "MT19937") -> Any:
+    """NumPy's pickle helper, for NumPy's bit generators only (the original calls any class it is given)."""
+    known = {n: getattr(np.random, n) for n in _BIT_GENERATORS}
+    if isinstance(bit_generator, type) and bit_generator in known.values():
+        return bit_generator()
+    if not isinstance(bit_generator, str) or bit_generator not in known:
+        raise ValueError(f"unknown bit generator {bit_generator!r}")
+    return known[bit_generator]()
+
+
+def _generator_ctor(bit_generator_name: Any = "MT19937", bit_generator_ctor: Any = None) -> Any:
+    """NumPy's pickle helper for a Generator, without calling a constructor the file names."""
+    if isinstance(bit_generator_name, np.random.BitGenerator):
+        return np.random.Generator(bit_generator_name)
+    return np.random.Generator(_bit_generator_ctor(bit_generator_name))
+
+
+def _legacy_globals() -> list[Any]:
+    """What a format 1 or 2 checkpoint holds beyond tensors: gymnasium spaces and NumPy data.
+
+    Passed to ``torch.load(weights_only=True)`` as its allowlist; NumPy's generator helpers are
+    replaced by :func:`_generator_ctor` and :func:`_bit_generator_ctor`, which take names only.
+    """
+    from numpy.random.bit_generator import SeedSequence
+
+    core = [f"numpy.{m}.multiarray" for m in ("core", "_core")]
+    pcls = np.random.bit_generator.__pyx_unpickle_SeedSequence  # type: ignore[attr-defined]
+    return [
+        spaces.Box,
+        spaces.Discrete,
+        spaces.Dict,
+        np.ndarray,
+        np.dtype,
+        *(type(np.dtype(c)) for c in "?bBhHiIlLqQefdgFD"),
+        *((np._core.multiarray._reconstruct, f"{m}._reconstruct") for m in core),
+        *((np._core.multiarray.scalar, f"{m}.scalar") for m in core),
+        *(getattr(np.random, n) for n in _BIT_GENERATORS),
+        SeedSequence,
+        (pcls, "numpy.random.bit_generator.__pyx_unpickle_SeedSequence"),
+        (_bit_generator_ctor, "numpy.random._pickle.__bit_generator_ctor"),
+        (_generator_ctor, "numpy.random._pickle.__generator_ctor"),
+    ]
+
+
+def load_weights(path: str | os.PathLike) -> dict[str, Any]:
+    """Read a DreamerV3 checkpoint as data, running no code from the file.
+
+    Every format loads with ``torch.load(weights_only=True)``: format 3 holds only tensors and
+    plain data; formats 1 and 2 also pickled the gymnasium spaces and NumPy arrays, dtypes and
+    generators, which are allowed for them by name (:func:`_legacy_globals`); any other global is
+    refused (``pickle.UnpicklingError``).
+
+    Returns:
+        The checkpoint's contents (``format``, ``config``, ``policy`` state dict, optimiser states,
+        ``counters``, ``rng``, and the spaces, as data in format 3).
+
+    Raises:
+        pickle.UnpicklingError: the file holds something other than data.
+        ValueError: it is not a DreamerV3 checkpoint.
+    """
+    import pickle
+
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError:
+        with torch.serialization.safe_globals(_legacy_globals()):
+            data = torch.load(path, map_location="cpu", weights_only=True)
+        if isinstance(data, dict) and data.get("format") not in (1, 2):
+            raise ValueError(f"{path}: format {data.get('format')} holds pickled objects") from None
+    if not isinstance(data, dict) or data.get("format") not in (1, 2, _FORMAT):
+        raise ValueError(f"{path} is not a DreamerV3 checkpoint of format 1, 2 or {_FORMAT}")
+    return data
 
 
 def _config_from_format_1(config: dict[str, Any]) -> dict[str, Any]:
@@ -753,8 +870,8 @@ class DreamerV3(BaseAlgorithm):
             "algo": type(self).__name__,
             "policy_name": self.policy_name,
             "config": config_to_dict(self.cfg),
-            "observation_space": self.observation_space,
-            "action_space": self.action_space,
+            "observation_space": space_to_data(self.observation_space),
+            "action_space": space_to_data(self.action_space),
             "policy": self.policy.state_dict(),
             "model_opt": self.model_opt.state_dict(),
             "actor_opt": self.actor_opt.state_dict(),
@@ -788,6 +905,8 @@ class DreamerV3(BaseAlgorithm):
     ) -> DreamerV3:
         """Rebuild a saved agent.
 
+        The file is read as data (:func:`load_weights`): a crafted checkpoint cannot run code.
+
         Args:
             path: Checkpoint written by :meth:`save` (``.pt`` is added when the suffix is missing).
             env: Env to continue training or evaluating on (must match the saved spaces).
@@ -803,13 +922,14 @@ class DreamerV3(BaseAlgorithm):
         if bad:
             raise TypeError(f"Unknown load argument(s) {sorted(bad)}; DreamerV3.load takes path, env, device")
         p = cls._resolve(path, must_exist=True)
-        data = torch.load(p, map_location="cpu", weights_only=False)
-        if not isinstance(data, dict) or data.get("format") not in (1, _FORMAT):
-            raise ValueError(f"{p} is not a DreamerV3 checkpoint of format 1 or {_FORMAT}")
-        saved = data["config"] if data["format"] == _FORMAT else _config_from_format_1(data["config"])
+        data = load_weights(p)
+        saved = data["config"] if data["format"] != 1 else _config_from_format_1(data["config"])
         cfg = config_from_dict(saved, cls.config_class)
         model = cls(data["policy_name"], env=None, device=device, config=cfg, _init_setup_model=False)
-        model.observation_space, model.action_space = data["observation_space"], data["action_space"]
+        obs_space, act_space = data["observation_space"], data["action_space"]
+        if data["format"] == _FORMAT:
+            obs_space, act_space = space_from_data(obs_space), space_from_data(act_space)
+        model.observation_space, model.action_space = obs_space, act_space
         model.n_envs = 1
         if env is not None:
             model.set_env(env)

@@ -107,7 +107,7 @@ def test_resume_with_corrupt_files(runs, tmp_path):
     chunk = rd.checkpoints / "replay" / json.loads(good)["envs"][0]["chunks"][-1]["file"]
     _truncate(chunk, 50)
     resume_fails(str(manifest), "unreadable replay")
-    state = rd.checkpoints / f"step_{last}.resume.pkl"
+    state = rd.checkpoints / f"step_{last}.resume.npz"
     _truncate(state, 10)
     resume_fails(str(state), "unreadable resume state")
     _truncate(rd.checkpoint(last))

@@ -1,6 +1,5 @@
 """`train --resume` goes on as if never stopped: on-policy SB3 bit for bit, DreamerV3 with its replay."""
 
-import pickle
 
 import numpy as np
 import pytest
@@ -49,7 +48,7 @@ def test_on_policy_resume_equals_an_uninterrupted_run(tmp_path, monkeypatch, alg
     protocol.train(whole, progress_bar=False)
     cut = _run(tmp_path / "cut", algo, sets, kill_after=128, monkeypatch=monkeypatch)
     assert 128 in cut.checkpoint_steps() and cut.status() == "training"
-    state = pickle.loads(resume.side_file(cut, 128, resume.RESUME_SUFFIX).read_bytes())
+    state = resume.read_state(resume.side_file(cut, 128, resume.RESUME_SUFFIX))
     assert any(ep["actions"] for ep in state["episodes"]), "the kill should fall inside an episode"
     log = []
     protocol.train(cut, progress_bar=False, echo=log.append)

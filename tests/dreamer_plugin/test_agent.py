@@ -219,12 +219,13 @@ def test_format_1_checkpoint_loads_with_todays_keys(tmp_path):
     m = tiny(seed=1, reward_loss_scale=0.5)
     m.learn(50)
     m.save(tmp_path / "new.pt")
-    payload = torch.load(tmp_path / "new.pt", weights_only=False)
+    payload = torch.load(tmp_path / "new.pt", weights_only=True)
     # format 1 spelled the reward head's weight reward_scale and kept torch_threads in the config
     config = payload["config"]
     payload["config"] = {("reward_scale" if k == "reward_loss_scale" else k): v for k, v in config.items()}
     payload["config"]["torch_threads"] = 1
-    payload["format"] = 1
+    payload["format"] = 1  # which pickled the spaces themselves
+    payload["observation_space"], payload["action_space"] = m.observation_space, m.action_space
     torch.save(payload, tmp_path / "old.pt")
     old = DreamerV3.load(tmp_path / "old.pt")
     assert old.cfg == m.cfg and old.cfg.reward_loss_scale == 0.5
@@ -232,9 +233,9 @@ def test_format_1_checkpoint_loads_with_todays_keys(tmp_path):
     (act_old, state_old), (act_new, state_new) = (x.predict(obs, deterministic=True) for x in (old, m))
     np.testing.assert_array_equal(act_old, act_new)
     np.testing.assert_array_equal(state_old[0], state_new[0])
-    payload["format"] = 3
+    payload["format"] = 4
     torch.save(payload, tmp_path / "future.pt")
-    with pytest.raises(ValueError, match="not a DreamerV3 checkpoint of format 1 or 2"):
+    with pytest.raises(ValueError, match="format 4 holds pickled objects"):
         DreamerV3.load(tmp_path / "future.pt")
 
 

@@ -175,7 +175,7 @@ def test_old_checkpoints_without_the_fields_load_with_all_keys(state_model, tmp_
     # a checkpoint of a model on all keys, written before the fields existed
     full = DreamerV3("MultiInputPolicy", CameraStateEnv(), seed=0, **TINY)
     full.save(path)
-    data = torch.load(path, weights_only=False)
+    data = torch.load(path, weights_only=True)  # format 3: tensors and plain data only
     for key in ("encoder_keys", "decoder_keys"):
         del data["config"][key]
     torch.save(data, path)

@@ -1,0 +1,39 @@
+algo: dreamer_std
+seed: 2
+preset: debug
+steps: 128
+eval_every: 64
+val_episodes: 1
+n_envs: 1
+device: auto
+env_id: TownGym/SourceTowns-v0
+env:
+  start_lateral_noise: 0.3
+  start_longitudinal_noise: 2.0
+  start_heading_noise: 0.1
+  observation: state
+  camera:
+    width: 32
+    height: 32
+algo_kwargs:
+  size: debug
+  deter: 16
+  hidden: 16
+  units: 16
+  stoch: 4
+  classes: 4
+  mlp_layers: 1
+  head_layers: 1
+  cnn_depth: 4
+  batch_size: 2
+  batch_length: 8
+  prefill: 32
+  train_ratio: 4
+policy: MlpPolicy
+display: Dreamer-Std
+ac_input: f_t
+keep_all_checkpoints: false
+validation_seed: 10101
+torch_threads: 1
+reward_scale: 1.0
+deterministic_validation: false
