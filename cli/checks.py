@@ -28,8 +28,12 @@ def check_seed(seed: Any) -> None:
         raise ConfigError(f"--seed must be an integer from 0 to {MAX_SEED}, got {seed!r}")
 
 
-def check_device(device: str) -> None:
+def check_device(device: str, name: str = "--device") -> None:
     """Reject a torch device this machine does not have ("auto" always works: CUDA when present).
+
+    Args:
+        device: the device name.
+        name: where it was given, for the message (``--device``, or ``device`` of a config.yaml).
 
     Raises:
         ConfigError: not a device name, or a CUDA/MPS device that is not available here.
@@ -41,17 +45,17 @@ def check_device(device: str) -> None:
     try:
         dev = torch.device(device)
     except (RuntimeError, TypeError, ValueError) as e:
-        raise ConfigError(f"--device {device!r} is not a torch device; use auto, cpu, cuda or cuda:N") from e
+        raise ConfigError(f"{name} {device!r} is not a torch device; use auto, cpu, cuda or cuda:N") from e
     if dev.type == "cuda":
         n = torch.cuda.device_count() if torch.cuda.is_available() else 0
         if n == 0:
-            raise ConfigError(f"--device {device}: no CUDA GPU is visible here; use --device cpu or auto")
+            raise ConfigError(f"{name} {device}: no CUDA GPU is visible here; use cpu or auto")
         if dev.index is not None and dev.index >= n:
-            raise ConfigError(f"--device {device}: only {n} CUDA GPU(s) here (cuda:0 .. cuda:{n - 1})")
+            raise ConfigError(f"{name} {device}: only {n} CUDA GPU(s) here (cuda:0 .. cuda:{n - 1})")
     elif dev.type == "mps" and not torch.backends.mps.is_available():
-        raise ConfigError(f"--device {device}: MPS is not available here; use --device cpu or auto")
+        raise ConfigError(f"{name} {device}: MPS is not available here; use cpu or auto")
     elif dev.type not in ("cpu", "cuda", "mps"):
-        raise ConfigError(f"--device {device}: unsupported device type; use auto, cpu, cuda or cuda:N")
+        raise ConfigError(f"{name} {device}: unsupported device type; use auto, cpu, cuda or cuda:N")
 
 
 def _kwarg_hints(cls: type) -> dict[str, tuple[Any, Any]]:

@@ -11,7 +11,7 @@ import contextlib
 import shutil
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
 
 import click
@@ -175,11 +175,14 @@ def run_train(
     progress: bool = True,
     overwrite: bool = False,
     echo: Callable[[str], None] = click.echo,
+    given: Collection[str] | None = None,
 ) -> RunDir:
     """Resolve, create and train one run (the body of ``town-gym train``).
 
     The keyword arguments are the options of ``town-gym train`` with its defaults (``None``: the
     budget's value; ``out=None``: ``runs/ALGO/seed_N``; ``budget``: one or several, comma-separated).
+    ``given`` names the options the user gave (``None``: those that differ from these defaults);
+    with ``resume`` only ``steps`` may differ from the run's ``config.yaml`` (:func:`_resume_options`).
     """
     from cli import protocol
 
@@ -217,9 +220,27 @@ def run_train(
                 raise click.UsageError(
                     f"{out} holds {cfg_d['algo']} seed {cfg_d['seed']}, not {algo} seed {seed}"
                 )
-            if rd.reached("trained"):
-                echo(f"{out}: already trained (selection.json final); nothing to do")
+            if cfg_d["algo"] != registry.FOLLOWER:
+                protocol.read_config(rd)  # every key checked before anything changes
+            _resume_options(
+                rd,
+                cfg_d,
+                given,
+                budget=budget if isinstance(budget, str) else ",".join(budget),
+                sets=sets,
+                device=device,
+                eval_every=eval_every,
+                val_episodes=val_episodes,
+            )
+            budget_same = steps is None or int(steps) == int(cfg_d["steps"])
+            if cfg_d["algo"] == registry.FOLLOWER or (budget_same and rd.reached("trained")):
+                if cfg_d["algo"] != registry.FOLLOWER and not rd.selected_checkpoint()[0].is_file():
+                    protocol.reselect(rd, echo)  # the selected checkpoint was deleted
+                else:
+                    echo(f"{out}: already trained (selection.json final); nothing to do")
                 return rd
+            if not budget_same:
+                _change_budget(rd, cfg_d, int(steps), echo)
             created = False
         else:
             if rd.config.is_file() and not overwrite:  # written by another process since the check above
@@ -262,6 +283,48 @@ def run_train(
     return rd
 
 
+def _resume_options(rd: RunDir, cfg: dict, given: Collection[str] | None, **options) -> None:
+    """Refuse options of ``train --resume`` that differ from the run's ``config.yaml``, naming them.
+
+    A resumed run goes on as its ``config.yaml`` says; only ``--steps`` may change it (to train
+    longer, :func:`_change_budget`). Options not ``given`` are left out (``given`` None: every
+    option that differs from :func:`run_train`'s default counts as given).
+    """
+    defaults = {"budget": "paper", "sets": (), "device": "auto", "eval_every": None, "val_episodes": None}
+    differ = []
+    for name, value in options.items():
+        if (given is None and value == defaults[name]) or (given is not None and name not in given):
+            continue
+        flag = "--" + name.replace("_", "-")
+        recorded = (
+            cfg.get(name, cfg.get("preset")) if name == "budget" else cfg.get(name)
+        )  # preset: older runs
+        if name == "sets":
+            differ += [f"--set {s}" for s in value]
+        elif value != recorded:
+            differ.append(f"{flag} {value} (config.yaml: {recorded})")
+    if differ:
+        raise click.UsageError(
+            f"--resume continues {rd.root} as its config.yaml says, and these options differ from it: "
+            f"{', '.join(differ)}; drop them (--steps alone may change the budget) or start a new run"
+        )
+
+
+def _change_budget(rd: RunDir, cfg: dict, steps: int, echo: Callable[[str], None]) -> None:
+    """``train --resume --steps N``: set the run's budget to N (at least its latest checkpoint's step)."""
+    from cli.rundir import atomic_write_yaml
+
+    done = max(rd.checkpoint_steps(), default=0)
+    if steps < max(done, 1):
+        raise click.UsageError(
+            f"--steps {steps} is below what {rd.root} has trained (step {done}); give more to train longer"
+        )
+    atomic_write_yaml(rd.config, {**cfg, "steps": steps})
+    if rd.reached("trained"):
+        rd.set_status("training", from_step=done)  # the final selection is no longer final
+    echo(f"{rd.root}: budget {cfg['steps']} -> {steps} steps (config.yaml updated)")
+
+
 def _lock(root: Path) -> runlock.DirLock:
     """Take the writer lock of run directory ``root``, or fail with a one-line error naming the holder."""
     try:
@@ -292,7 +355,12 @@ def _lock(root: Path) -> runlock.DirLock:
 @click.option(
     "--val-episodes", type=int, default=None, help="Source-town validation episodes [budget's; paper 20]."
 )
-@click.option("--resume", is_flag=True, help="Continue a run directory from its latest checkpoint.")
+@click.option(
+    "--resume",
+    is_flag=True,
+    help="Continue a run directory from its latest checkpoint, as its config.yaml says; with --steps, "
+    "to that budget (train longer).",
+)
 @click.option(
     "--overwrite",
     is_flag=True,
@@ -315,8 +383,12 @@ def train(**options):
       town-gym train --algo ppo --set algo.learning_rate=1e-4 --set env.observation=state
       town-gym train --algo ppo --seed 2 --resume
     """
+    ctx = click.get_current_context()
+    given = {k for k in options if ctx.get_parameter_source(k) is not click.core.ParameterSource.DEFAULT}
+    if "preset_alias" in given:
+        given.add("budget")
     options["budget"] = chosen_budgets(options["budget"], options.pop("preset_alias"), "paper")
-    run_train(**options)  # the options are run_train's arguments, name for name
+    run_train(**options, given=given)  # the options are run_train's arguments, name for name
 
 
 # --------------------------------------------------------------------------------------------

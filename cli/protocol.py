@@ -39,6 +39,7 @@ from cli.evaluation import EpisodeSpec, ModelActor, aggregate, run_episodes
 from cli.rundir import (
     ENV_DEFAULTS_BEFORE,
     RunDir,
+    RunFileError,
     atomic_write_csv,
     atomic_write_json,
     atomic_write_yaml,
@@ -511,9 +512,11 @@ class ValidationCallback(BaseCallback):
             self.val_env.close()
 
     def best_row(self) -> dict[str, Any] | None:
-        """The currently selected validation row."""
+        """The currently selected validation row (among the rows whose checkpoint still exists)."""
         best = None
         for r in self.rows:
+            if not self.rd.checkpoint(int(r["step"])).is_file():
+                continue
             cand = {
                 "success_pct": float(r["success_pct"]),
                 "collisions_per_km": float(r["collisions_per_km"]),
@@ -659,6 +662,62 @@ def prepare_run_dir(root: Path, cfg: RunConfig, overwrite: bool = False) -> RunD
     return rd
 
 
+def read_config(rd: RunDir) -> RunConfig:
+    """The run's ``config.yaml`` as a :class:`RunConfig`, its protocol keys and device checked.
+
+    Raises:
+        RunFileError: the file is unreadable, or a key is unknown or of the wrong type (the
+            message names the file and the key, ``steps must be an integer >= 1, got 'lots'``).
+    """
+
+    def parse(_: Path) -> RunConfig:
+        cfg = RunConfig.from_dict(rd.read_config())
+        _check_protocol_keys(asdict(cfg))
+        _flag("deterministic_validation", cfg.deterministic_validation)
+        _positive_float("reward_scale", cfg.reward_scale)
+        check_device(cfg.device, "device")
+        return cfg
+
+    return read_run_file(
+        rd.config, parse, "run config", "restore it or start afresh with `town-gym train --overwrite`"
+    )
+
+
+def reselect(rd: RunDir, echo: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Select again among the validated checkpoints that still exist (the selected one was deleted).
+
+    Writes ``selection.json`` (final) and sets the run back to ``trained``: an evaluation of the
+    lost checkpoint no longer stands for the run.
+
+    Returns:
+        The new ``selection.json`` content.
+
+    Raises:
+        RunFileError: no validated checkpoint is left.
+    """
+    lost = rd.selected_checkpoint()[0]
+    have = set(rd.checkpoint_steps())
+    best = None
+    for r in rd.read_selection_rows():
+        if int(r["step"]) in have:
+            cand = {k: float(r[k]) for k in ("success_pct", "collisions_per_km")}
+            if best is None or is_better(cand, {k: float(best[k]) for k in cand}):
+                best = r
+    if best is None:
+        raise RunFileError(
+            f"{rd.selection_json}: the selected checkpoint {lost} is missing and no validated checkpoint "
+            "is left; retrain with `town-gym train --overwrite`"
+        )
+    write_selection(rd, best, final=True)
+    rd.set_status("trained", steps=int(rd.read_config()["steps"]), reselected=True)
+    if echo:
+        echo(
+            f"{lost} is missing: selected step {best['step']} among the remaining checkpoints "
+            f"({', '.join(f'step_{s}' for s in sorted(have))}); evaluate it with `town-gym eval {rd.root}`"
+        )
+    return json.loads(rd.selection_json.read_text())
+
+
 def train(rd: RunDir, progress_bar: bool = True, echo: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Train (or resume) the run in ``rd`` to its budget and finalise the selection.
 
@@ -671,15 +730,9 @@ def train(rd: RunDir, progress_bar: bool = True, echo: Callable[[str], None] | N
     """
     from stable_baselines3.common.logger import configure
 
-    cfg = read_run_file(
-        rd.config,
-        lambda _: RunConfig.from_dict(rd.read_config()),
-        "run config",
-        "restore it or start afresh with `town-gym train --overwrite`",
-    )
+    cfg = read_config(rd)
     if cfg.algo == registry.FOLLOWER:
         raise ConfigError("the route follower needs no training; use `town-gym eval --follower`")
-    check_device(cfg.device)
     cls = registry.get_algorithm(cfg.algo).load()
     set_torch_threads(cfg.torch_threads)
     resume.remove_leftovers(rd)  # a killed run's temporaries and half-written checkpoints

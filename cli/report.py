@@ -249,7 +249,7 @@ def load_runs(runs_dir: Path) -> tuple[list[EvaluatedRun], list[str], list[str]]
             ]
         except (RunFileError, ValueError, TypeError) as e:
             skipped.append(f"{rd.root}: unreadable, not reported ({e})")
-            warnings_.append(f"skipped {e}")
+            warnings_.append(f"skipped run {rd.root}: {e}")
             continue
         if rd.selection_csv.is_file():
             try:

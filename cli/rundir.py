@@ -148,7 +148,12 @@ def atomic_save(path: Path, save: Callable[[Path], None]) -> list[Path]:
     tmpdir = temporary_path(path)
     tmpdir.mkdir()
     try:
-        save(tmpdir / path.name)
+        try:
+            save(tmpdir / path.name)
+        except OSError as e:  # a full disk says [Errno 28] and no more: name the file
+            if e.filename is None and e.errno is not None:
+                raise type(e)(e.errno, e.strerror, str(path)) from e
+            raise
         produced = sorted(p for p in tmpdir.iterdir() if p.is_file())
         if tmpdir / path.name not in produced:
             raise FileNotFoundError(f"saving {path} wrote no file at the path it was given")
@@ -443,6 +448,10 @@ class RunDir:
             with open(p) as f:
                 data = yaml.safe_load(f)
             _check_mapping(data, ("algo", "seed"))
+            if not isinstance(data["algo"], str):
+                raise ValueError(f"algo must be an algorithm name, got {data['algo']!r}")
+            if isinstance(data["seed"], bool) or not isinstance(data["seed"], int):
+                raise ValueError(f"seed must be an integer, got {data['seed']!r}")
             if isinstance(data.get("env"), dict):
                 data["env"] = {**ENV_DEFAULTS_BEFORE, **data["env"]}
             return data
@@ -530,8 +539,11 @@ class RunDir:
 
         def parse(p: Path) -> dict[str, Any]:
             data = _read_json(p)
-            for agg in data.values():
+            for town, agg in data.items():
                 _check_mapping(agg, ("episodes", "success_pct"))
+                for k, v in agg.items():
+                    if isinstance(v, bool) or not isinstance(v, (int, float)):
+                        raise ValueError(f"{town}.{k} must be a number, got {v!r}")
             return data
 
         return read_run_file(path, parse, "evaluation aggregates", f"rerun `town-gym eval {self.root}`")

@@ -67,8 +67,8 @@ from .world_model import FieldSpec, LossTerm, ObsLayout, WorldModel, action_dim
 __all__ = ["DreamerV3", "DreamerPolicy", "load_weights", "tune_malloc"]
 
 #: Checkpoint format. Format 3 holds tensors and plain data only (the spaces as data); formats 1
-#: and 2 (pickled gymnasium spaces; format 1 spelled ``reward_scale`` and kept ``torch_threads``: _config_from_format_1) load too, through an
-#: allowlist of the data types they hold (:func:`load_weights`).
+#: and 2 (pickled gymnasium spaces; format 1 spelled ``reward_scale`` and kept ``torch_threads``,
+#: see _config_from_format_1) load too, through an allowlist of their types (:func:`load_weights`).
 _FORMAT = 3
 _BIT_GENERATORS = ("PCG64", "PCG64DXSM", "MT19937", "Philox", "SFC64")
 _POLICIES = ("CnnPolicy", "MlpPolicy", "MultiInputPolicy")

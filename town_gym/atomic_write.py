@@ -34,7 +34,8 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], Any]) -> 
 
     The temporary is created with ``open`` (not ``mkstemp``, which makes it 0600 whatever the
     umask says), so the final file's mode follows the process's umask like any other file. On any
-    error, a ``KeyboardInterrupt`` included, the temporary is removed and the error re-raised.
+    error, a ``KeyboardInterrupt`` included, the temporary is removed and the error re-raised; an
+    ``OSError`` that names no file (a full disk: ``[Errno 28]``) is raised again naming ``path``.
 
     Returns:
         ``path`` as a :class:`~pathlib.Path`.
@@ -48,7 +49,9 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], Any]) -> 
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         tmp.unlink(missing_ok=True)
+        if isinstance(e, OSError) and e.filename is None and e.errno is not None:
+            raise type(e)(e.errno, e.strerror, str(path)) from e
         raise
     return path

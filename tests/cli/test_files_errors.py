@@ -12,6 +12,7 @@ import stat
 
 import pytest
 import torch
+import yaml
 from click.testing import CliRunner
 
 from cli import protocol
@@ -129,6 +130,32 @@ def test_report_skips_unreadable_runs_and_reports_the_rest(runs, tmp_path):
     assert "1 evaluated runs" in md and "unreadable" in md
     (tmp_path / "runs" / "ppo" / "seed_2" / "eval" / "aggregates.json").write_text("{")
     _fails(["report", str(tmp_path / "runs")], "no evaluated run", "2 unreadable run(s)")
+
+
+@pytest.mark.parametrize(
+    "algo, file, edit, key",
+    [
+        ("ppo", "eval/aggregates.json", ("Town03", "success_pct", "high"), "Town03.success_pct"),
+        ("dreamer_std", "config.yaml", ("seed", "two"), "seed"),
+    ],
+)
+def test_report_skips_a_run_with_a_bad_value_naming_run_file_and_key(runs, tmp_path, algo, file, edit, key):
+    shutil.copytree(runs, tmp_path / "runs")
+    run = tmp_path / "runs" / algo / "seed_2"
+    path = run / file
+    if path.suffix == ".json":
+        data = json.loads(path.read_text())
+        data[edit[0]][edit[1]] = edit[2]
+        path.write_text(json.dumps(data))
+    else:
+        data = yaml.safe_load(path.read_text())
+        data[edit[0]] = edit[1]
+        path.write_text(yaml.safe_dump(data))
+    res = _ok(["report", str(tmp_path / "runs"), "--out", str(tmp_path / "rep")])
+    warns = [line for line in res.output.splitlines() if line.startswith("warning:")]
+    assert len(warns) == 1, res.output
+    assert f"skipped run {run}: {path}" in warns[0] and f"{key} must be" in warns[0], warns[0]
+    assert "1 evaluated runs" in (tmp_path / "rep" / "report.md").read_text()
 
 
 def test_report_warns_when_episode_counts_differ(runs, tmp_path):

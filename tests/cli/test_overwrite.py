@@ -6,7 +6,7 @@ from cli import protocol
 from cli.main import cli
 from cli.rundir import RunDir
 
-PPO = ["train", "--algo", "ppo", "--preset", "debug", "--no-progress", "--set", "env.observation=state"]
+PPO = ["train", "--algo", "ppo", "--budget", "debug", "--no-progress", "--set", "env.observation=state"]
 
 
 def _invoke(args):
