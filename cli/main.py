@@ -8,8 +8,11 @@ do, exit status 1.
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
@@ -50,10 +53,27 @@ def _install_hint(extra: str) -> str:
     return f"pip install 'town-gym[{extra}]'"
 
 
+class Terminated(BaseException):
+    """SIGTERM arrived: raised in the main thread so that locks are released and temporaries removed."""
+
+
+def _on_sigterm(signum, frame) -> None:
+    raise Terminated
+
+
 class _Group(click.Group):
-    """The command group: an unreadable run file or a missing extra becomes one error line."""
+    """The command group: one line for an unreadable run file or a missing extra; Ctrl-C and SIGTERM.
+
+    Ctrl-C ends a command with one line and exit status 130 (not click's "Aborted!" and 1).
+    SIGTERM unwinds the command like Ctrl-C (the run lock is released, so ``run.lock`` names no
+    dead holder), then ends the process by SIGTERM, so a parent still sees a process killed by
+    that signal (the sweep's retry of a preempted run relies on it).
+    """
 
     def invoke(self, ctx: click.Context):  # noqa: D102
+        old = None
+        if threading.current_thread() is threading.main_thread():
+            old = signal.signal(signal.SIGTERM, _on_sigterm)
         try:
             return super().invoke(ctx)
         except RunFileError as e:
@@ -65,6 +85,27 @@ class _Group(click.Group):
             raise click.ClickException(
                 f"town-gym {ctx.invoked_subcommand} needs the {extra} extra: {_install_hint(extra)}"
             ) from e
+        except KeyboardInterrupt:
+            click.echo(
+                f"\n{ctx.invoked_subcommand or 'town-gym'}: interrupted by Ctrl-C{_resume_hint(ctx)}",
+                err=True,
+            )
+            raise click.exceptions.Exit(130) from None
+        except Terminated:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            raise click.exceptions.Exit(128 + signal.SIGTERM) from None  # where the signal waits
+        finally:
+            if old is not None and signal.getsignal(signal.SIGTERM) is _on_sigterm:
+                signal.signal(signal.SIGTERM, old)
+
+
+def _resume_hint(ctx: click.Context) -> str:
+    if ctx.invoked_subcommand == "train":
+        return "; `town-gym train --resume` continues from the last checkpoint"
+    if ctx.invoked_subcommand == "eval":
+        return "; nothing of this evaluation was written"
+    return ""
 
 
 def _missing_top(path: Path) -> Path | None:
@@ -656,6 +697,9 @@ def sweep(
         try:  # connect before the first file is written: a sweep that cannot start leaves nothing
             ray = stack.enter_context(sweepmod.ray_connection(address)) if backend == "ray" else None
             stack.enter_context(runlock.sweep_lock(spec.out))
+        except sweepmod.SweepInterrupted as e:  # Ctrl-C while connecting
+            click.echo(str(e), err=True)
+            raise click.exceptions.Exit(128 + e.signum) from e
         except (sweepmod.SweepError, runlock.LockedError, OSError) as e:
             raise _fail(e) from e
         board = sweepmod.StatusBoard(spec, backend, refresh, click.echo, live=sys.stdout.isatty())
@@ -895,7 +939,8 @@ def video(run_dir, town, route, episodes, out, progress):
 
     try:
         folder = Path(out) if out else rd.root / "videos"
-        paths = record_video(rd, town, route, episodes, folder, None if bar is None else on_frame)
+        with _lock(rd.root):  # not while train or eval writes the run
+            paths = record_video(rd, town, route, episodes, folder, None if bar is None else on_frame)
     except RunFileError:
         raise
     except (ValueError, FileNotFoundError) as e:

@@ -583,7 +583,7 @@ _CSV_FILES: tuple[tuple[str, tuple[str, ...], Callable[[_Tables], list[dict[str,
     (
         "per_route.csv",
         ("town", "algo", "route", "episodes", "successes", "success_pct"),
-        lambda t: t.per_route,
+        lambda t: [row for row in t.per_route if row["episodes"]],  # a route no episode drew has no rate
     ),
     ("failure_modes.csv", ("town", "algo", "failed_episodes", "mode", "count", "share_pct"), _failure_rows),
 )

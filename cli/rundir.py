@@ -184,7 +184,12 @@ def read_csv(
 
     def parse(p: Path) -> list[dict[str, str]]:
         with open(p, newline="") as f:
-            rows = list(csv.DictReader(f))
+            reader = csv.DictReader(f)
+            rows = list(reader)
+            header = reader.fieldnames or []
+        lacking = [k for k in required if k not in header]
+        if lacking:  # an empty file, or one cut inside its header
+            raise ValueError(f"the header has no {', '.join(lacking)} column")
         for i, row in enumerate(rows, start=2):
             if None in row or None in row.values():  # more or fewer fields than the header: truncated
                 raise ValueError(f"line {i} does not have the header's {len(row) - (None in row)} fields")

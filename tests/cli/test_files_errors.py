@@ -17,7 +17,7 @@ from click.testing import CliRunner
 
 from cli import protocol
 from cli.main import cli
-from cli.rundir import RunDir, RunFileError, read_run_file
+from cli.rundir import RunDir, RunFileError, atomic_write_csv, read_csv, read_run_file
 
 UMASK = 0o022
 
@@ -156,6 +156,26 @@ def test_report_skips_a_run_with_a_bad_value_naming_run_file_and_key(runs, tmp_p
     assert len(warns) == 1, res.output
     assert f"skipped run {run}: {path}" in warns[0] and f"{key} must be" in warns[0], warns[0]
     assert "1 evaluated runs" in (tmp_path / "rep" / "report.md").read_text()
+
+
+def test_per_route_lists_only_routes_with_episodes(runs, tmp_path):
+    shutil.copytree(runs, tmp_path / "runs")
+    eps = tmp_path / "runs" / "dreamer_std" / "seed_2" / "eval" / "episodes.csv"
+    rows = read_csv(eps)
+    assert len({r["route"] for r in rows}) == 1
+    rows = [{**r, "route": "R_other"} for r in rows]  # a route the other run never drove
+    atomic_write_csv(eps, rows, list(rows[0]))
+    _ok(["report", str(tmp_path / "runs"), "--out", str(tmp_path / "rep")])
+    per_route = read_csv(tmp_path / "rep" / "per_route.csv")
+    assert len(per_route) == 2 and all(int(r["episodes"]) > 0 for r in per_route), per_route
+    assert "nan" not in (tmp_path / "rep" / "per_route.csv").read_text()
+
+
+def test_a_csv_cut_inside_its_header_is_unreadable(tmp_path):
+    path = tmp_path / "episodes.csv"
+    path.write_text("town,route,succ")
+    with pytest.raises(RunFileError, match=r"episodes.csv: unreadable .*header has no success, termination"):
+        read_csv(path, required=("town", "route", "success", "termination"))
 
 
 def test_report_warns_when_episode_counts_differ(runs, tmp_path):

@@ -96,3 +96,45 @@ def test_second_writer_fails_and_a_killed_run_resumes(tmp_path):
     assert f"resuming {out} from step {start}" in res.output
     assert [int(r["step"]) for r in read_csv(rd.selection_csv)] == list(range(128, start + 129, 128))
     assert rd.status() == "trained" and read_holder(rd.lock_file) is None
+
+
+def test_video_does_not_write_into_a_run_another_process_holds(tmp_path):
+    out = tmp_path / "fol"
+    assert CliRunner().invoke(cli, ["train", "--algo", "follower", "--out", str(out)]).exit_code == 0
+    with run_lock(out):
+        res = CliRunner().invoke(cli, ["video", str(out), "--episodes", "1"])
+    assert res.exit_code == 1 and f"run directory {out} is in use by pid {os.getpid()}" in res.output
+    assert not (out / "videos").exists()
+
+
+def test_ctrl_c_ends_train_with_one_line_and_130(tmp_path, monkeypatch):
+    from cli import protocol
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(protocol, "train", interrupted)
+    out = tmp_path / "ppo"
+    args = ["train", "--algo", "ppo", "--preset", "debug", "--out", str(out), "--no-progress"]
+    res = CliRunner().invoke(cli, args)
+    assert res.exit_code == 130, res.output
+    assert "train: interrupted by Ctrl-C" in res.output and "Aborted!" not in res.output
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the command's handler is gone again
+
+
+def test_sigterm_releases_the_lock_and_still_ends_by_the_signal(tmp_path):
+    out = tmp_path / "ppo"
+    rd = RunDir(out)
+    cmd = [sys.executable, "-m", "cli.main", "train", "--algo", "ppo", "--preset", "debug"]
+    cmd += ["--steps", "100000", "--out", str(out), "--no-progress"]
+    train = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        _wait_for(rd.selection_csv.is_file, 300, train)
+        assert read_holder(rd.lock_file).pid == train.pid
+        train.send_signal(signal.SIGTERM)
+        assert train.wait(timeout=60) == -signal.SIGTERM  # a parent (the sweep) sees the signal
+    finally:
+        if train.poll() is None:
+            train.kill()
+            train.wait()
+    assert read_holder(rd.lock_file) is None, rd.lock_file.read_text()  # no dead holder named
