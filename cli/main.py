@@ -675,6 +675,11 @@ def sweep(
             raise click.UsageError("--gpus-per-run and --max-retries must be >= 0 and --cpus-per-run > 0")
         if device.startswith("cuda") and gpus_per_run == 0:
             raise click.UsageError(f"--device {device} needs --gpus-per-run > 0 on the ray backend")
+        if address != "local":
+            try:  # before the configs are built: a wrong address is told in a second, not a minute
+                sweepmod.check_reachable(address)
+            except sweepmod.SweepError as e:
+                raise _fail(e) from e
     for a in algo_list:
         if a == registry.FOLLOWER:
             continue

@@ -564,8 +564,9 @@ class StatusBoard:
                 parts.append(f"ETA {_fmt_eta(r['eta_s'])}")
             if r["where"]:
                 parts.append(f"on {r['where']}")
-            if r["state"] in ("failed", "stopped") and r["message"]:
-                parts.append(r["message"])
+            detail = r["message"].removeprefix(f"{r['algo']} seed {r['seed']}: ")
+            if r["state"] in ("failed", "stopped") and detail and detail != r["state"]:
+                parts.append(detail)
             self.echo(", ".join(parts))
 
     def close(self) -> None:
@@ -624,6 +625,12 @@ class _StopSignals:
         return self
 
     def _handle(self, signum, frame) -> None:
+        if not self.signum:  # answered at once: stopping the runs may take a while
+            print(
+                f"sweep: {_signal_name(signum)} received, stopping the running runs ...",
+                file=sys.stderr,
+                flush=True,
+            )
         self.signum = signum
 
     def __exit__(self, *exc) -> None:
@@ -718,18 +725,64 @@ def ray_connection(address: str):
     if ray.is_initialized():
         yield ray
         return
+    if address != "local":
+        check_reachable(address)
     try:
-        ray.init(address=None if address == "local" else address, log_to_driver=False)
-    except (ConnectionError, RuntimeError, ValueError) as e:
+        ray.init(address=address, log_to_driver=False)
+    except KeyboardInterrupt:
+        raise SweepInterrupted(signal.SIGINT, 0) from None
+    except Exception as e:  # noqa: BLE001 - Ray raises many kinds (auth, version, timeout): one line each
+        why = str(e).strip().splitlines()[0] if str(e).strip() else repr(e)
         raise SweepError(
-            f"cannot connect to a Ray cluster at {address!r} ({str(e).splitlines()[0] if str(e) else e!r}); "
-            "start one with `ray start --head` or pass --address HOST:PORT "
-            "(docs/cli.md, 'Running on a cluster')"
+            f"cannot connect to a Ray cluster at {address!r} ({why}); start one with `ray start --head` "
+            "or pass --address HOST:PORT (docs/cli.md, 'Running on a cluster')"
         ) from e
     try:
         yield ray
     finally:
         ray.shutdown()
+
+
+#: Seconds the sweep waits for a TCP connection to the cluster's address before it gives up.
+CONNECT_TIMEOUT_S = 10.0
+
+
+def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
+    """Fail at once when nothing listens at the cluster address (Ray itself retries for minutes).
+
+    ``auto`` is looked up as Ray does (``RAY_ADDRESS``, else the cluster started on this node);
+    ``ray://HOST:PORT`` and ``HOST:PORT`` are tried with one TCP connection.
+
+    Raises:
+        SweepError: no cluster at ``address``.
+    """
+    target = address
+    if address == "auto":
+        target = os.environ.get("RAY_ADDRESS", "")
+        if not target:
+            try:
+                from ray._private.services import find_bootstrap_address
+
+                target = find_bootstrap_address(None) or ""
+            except (ImportError, ConnectionError, RuntimeError, ValueError):
+                target = ""
+        if not target:
+            raise SweepError(
+                "no Ray cluster runs on this node (--address auto); start one with `ray start --head` "
+                "or pass --address HOST:PORT (docs/cli.md, 'Running on a cluster')"
+            )
+    hostport = target.removeprefix("ray://")
+    host, _, port = hostport.rpartition(":")
+    if not host or not port.isdigit():
+        raise SweepError(f"--address {address!r} is not auto, local, HOST:PORT or ray://HOST:PORT")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as e:
+        raise SweepError(
+            f"no Ray cluster answers at {target} ({e.strerror or type(e).__name__}); check the address "
+            "(`ray status` on the head node) or start one with `ray start --head` "
+            "(docs/cli.md, 'Running on a cluster')"
+        ) from e
 
 
 def run_ray(
@@ -761,6 +814,7 @@ def run_ray(
     Raises:
         SweepInterrupted: SIGINT or SIGTERM arrived; every task was cancelled first.
     """
+    check_shared_out(ray, spec.out)
     gpus = ray.cluster_resources().get("GPU", 0)
     if gpus and not gpus_per_run:
         echo(f"note: the cluster has {gpus:g} GPUs but --gpus-per-run is 0: runs train on CPUs")
@@ -805,6 +859,62 @@ def run_ray(
     if stop.signum:
         raise SweepInterrupted(stop.signum, len(pending))
     return results
+
+
+#: Seconds the marker tasks of :func:`check_shared_out` may take (a busy cluster queues them).
+SHARED_CHECK_TIMEOUT_S = 60.0
+
+
+def _write_marker(folder: str, name: str) -> str:
+    """The body of a marker task: write ``folder/name`` on the node it runs on; returns the host."""
+    path = Path(folder) / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(socket.gethostname())
+    return socket.gethostname()
+
+
+def check_shared_out(ray: Any, out: Path, timeout: float = SHARED_CHECK_TIMEOUT_S) -> None:
+    """Check that ``out`` is the same folder on every node: a task on each node writes a marker there.
+
+    Each alive node runs one zero-CPU task pinned to it (``NodeAffinitySchedulingStrategy``) that
+    writes ``out/.sweep_shared/<node id>``; the driver then reads every marker.
+
+    Raises:
+        SweepError: a node's marker is not visible to the driver (``out`` is local to that node),
+            or the marker tasks did not finish in ``timeout`` seconds.
+    """
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    folder = Path(out) / ".sweep_shared"
+    token = f"{os.getpid()}_{time.time_ns()}"
+    nodes = [n for n in ray.nodes() if n.get("Alive")]
+    task = ray.remote(_write_marker)
+    refs = {
+        task.options(
+            num_cpus=0, scheduling_strategy=NodeAffinitySchedulingStrategy(n["NodeID"], soft=False)
+        ).remote(str(folder), f"{token}_{n['NodeID']}"): n
+        for n in nodes
+    }
+    try:
+        ready, _ = ray.wait(list(refs), num_returns=len(refs), timeout=timeout)
+        if len(ready) < len(refs):
+            raise SweepError(
+                f"the check that --out {out} is shared did not finish in {timeout:.0f} s "
+                "(a node is busy or unreachable); rerun when the cluster has room"
+            )
+        for ref, n in refs.items():
+            host = ray.get(ref)
+            if not (folder / f"{token}_{n['NodeID']}").is_file():
+                raise SweepError(
+                    f"--out {out} is not shared: a task on node {host} ({n.get('NodeManagerAddress')}) wrote "
+                    f"a marker into it that this driver does not see; put --out on storage every node "
+                    "mounts at the same path (docs/cli.md, 'Running on a cluster')"
+                )
+    finally:
+        for p in folder.glob(f"{token}_*"):
+            p.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            folder.rmdir()
 
 
 def _cancel(ray, pending: dict, board: StatusBoard) -> None:

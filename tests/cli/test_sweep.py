@@ -1,7 +1,8 @@
 """`town-gym sweep`: a killed local sweep leaves no child behind; the Ray backend runs, retries, resumes.
 
-The Ray tests share one local cluster (``ray.init(num_cpus=2)``) and one sweep of two ``debug``
-runs, during which the Ray worker training one of them is SIGKILLed.
+The Ray tests share one local cluster of their own (``ray.init(address="local", num_cpus=2)``,
+also when another cluster runs on the machine) and one sweep of two ``debug`` runs, during which
+the Ray worker training one of them is SIGKILLed.
 """
 
 import json
@@ -11,15 +12,17 @@ import subprocess
 import sys
 import threading
 import time
+import types
 from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
 
+from cli import sweep as sweepmod
 from cli.main import cli
 from cli.rundir import RunDir, read_csv
 from cli.runlock import read_holder, run_lock
-from cli.sweep import SweepError, import_ray
+from cli.sweep import StatusBoard, SweepError, SweepSpec, import_ray
 
 pytestmark = pytest.mark.skipif(
     not sys.platform.startswith("linux"),
@@ -148,7 +151,7 @@ STEPS = 1024  # 8 validations of 128 steps: time to kill a worker between two of
 def ray_cluster():
     import ray
 
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield ray
     ray.shutdown()
 
@@ -239,3 +242,174 @@ def test_ray_retries_a_killed_worker_and_resumes(ray_sweep):
     ]
     # the two attempts wrote one validation per step
     assert [int(r["step"]) for r in read_csv(rd.selection_csv)] == list(range(128, STEPS + 1, 128))
+
+
+# --------------------------------------------------------------------------------------------
+# Ray: connecting, the shared-folder check, stopping
+
+
+def _free_port():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_bad_ray_address_fails_at_once_with_one_line(tmp_path):
+    port = _free_port()
+    cmd = [sys.executable, "-m", "cli.main", "sweep", "--backend", "ray", "--address", f"127.0.0.1:{port}"]
+    t0 = time.monotonic()
+    res = subprocess.run(
+        [*cmd, "--algos", "ppo", "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120
+    )
+    assert time.monotonic() - t0 < 60
+    assert res.returncode == 1, res.stderr
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and f"no Ray cluster answers at 127.0.0.1:{port}" in lines[0], res.stderr
+    assert not (tmp_path / "out").exists()
+
+
+class _FakeRay:
+    """Two alive nodes; the marker task of the second writes where the driver does not look."""
+
+    def __init__(self, elsewhere):
+        self.elsewhere = elsewhere
+
+    def nodes(self):
+        return [
+            {"Alive": True, "NodeID": n * 56, "NodeManagerAddress": f"10.0.0.{i}"} for i, n in enumerate("ab")
+        ]
+
+    def remote(self, fn):
+        fake = self
+
+        class Task:
+            def options(self, **kwargs):
+                node = kwargs["scheduling_strategy"].node_id
+                return types.SimpleNamespace(
+                    remote=lambda folder, name: (
+                        fn(folder if node[0] == "a" else str(fake.elsewhere), name),
+                        node,
+                    )
+                )
+
+        return Task()
+
+    def wait(self, refs, num_returns, timeout):
+        return refs, []
+
+    def get(self, ref):
+        return ref[0]
+
+
+def test_the_driver_refuses_an_out_folder_the_workers_do_not_share(tmp_path):
+    with pytest.raises(SweepError, match=r"--out .* is not shared: a task on node .* \(10.0.0.1\)"):
+        sweepmod.check_shared_out(_FakeRay(tmp_path / "node_b_disk"), tmp_path / "out")
+    assert list((tmp_path / "node_b_disk").iterdir())  # node b wrote its marker, on its own disk
+    assert not (tmp_path / "out" / ".sweep_shared").exists()  # the driver's markers are cleaned up
+
+
+def test_a_stopped_run_is_named_once(tmp_path):
+    lines = []
+    board = StatusBoard(SweepSpec(("ppo",), (2,), tmp_path), "local", 0.0, lines.append)
+    board.set("ppo", 2, "stopped", "ppo seed 2: stopped")
+    board.tick(force=True)
+    assert len(lines) == 1 and lines[0].count("ppo seed 2") == 1 and lines[0].count("stopped") == 1, lines
+
+
+def test_ctrl_c_is_answered_within_two_seconds(tmp_path):
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "cli.main", "sweep", "--algos", "ppo", "--seeds", "2", "--preset", "debug"]
+    cmd += ["--steps", "100000", "--out", str(out)]
+    sweep = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for(lambda: read_holder(RunDir(out / "ppo" / "seed_2").lock_file) is not None, 300, "train")
+        t0 = time.monotonic()
+        sweep.send_signal(signal.SIGINT)
+        first = sweep.stderr.readline()
+        answered = time.monotonic() - t0
+        rest = sweep.communicate(timeout=60)[1]
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+            sweep.wait()
+    assert answered < 2.0 and "sweep: SIGINT received, stopping the running runs" in first, first
+    assert sweep.returncode == 130 and "sweep stopped by SIGINT" in rest and "Aborted!" not in rest, rest
+
+
+@pytest.mark.slow
+def test_a_token_auth_cluster_works_as_the_docs_say(tmp_path):
+    """docs/cli.md's cluster steps with the installed Ray: token made, cluster started, sweep connects."""
+    import tempfile
+
+    ray_bin = Path(sys.executable).with_name("ray")
+    home = tmp_path / "home"
+    home.mkdir()
+    env = {**os.environ, "HOME": str(home), "RAY_AUTH_MODE": "token"}
+    env.pop("RAY_ADDRESS", None)
+    subprocess.run([ray_bin, "get-auth-token", "--generate"], env=env, check=True, capture_output=True)
+    assert (home / ".ray" / "auth_token").is_file()
+    port = _free_port()
+    temp_dir = tempfile.mkdtemp(prefix="/tmp/rt")  # short: Ray's socket paths must fit 107 bytes
+    head = subprocess.Popen(
+        [
+            ray_bin,
+            "start",
+            "--head",
+            f"--port={port}",
+            "--num-cpus=1",
+            "--include-dashboard=false",
+            "--block",
+            f"--temp-dir={temp_dir}",
+        ],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        sweep = [
+            sys.executable,
+            "-m",
+            "cli.main",
+            "sweep",
+            "--backend",
+            "ray",
+            "--address",
+            f"127.0.0.1:{port}",
+        ]
+        sweep += ["--algos", "follower", "--seeds", "0", "--towns", "Town03", "--episodes", "1"]
+        deadline = time.monotonic() + 120
+        while True:  # the head takes a few seconds to listen
+            res = subprocess.run(
+                [*sweep, "--out", str(tmp_path / "out")], env=env, capture_output=True, text=True
+            )
+            if (
+                res.returncode == 0
+                or time.monotonic() > deadline
+                or "no Ray cluster answers" not in res.stderr
+            ):
+                break
+            time.sleep(2)
+        assert res.returncode == 0, res.stdout + res.stderr
+        assert "all 1 runs evaluated" in res.stdout
+        other = tmp_path / "no_token"  # a driver without the token: one line, at once
+        other.mkdir()
+        t0 = time.monotonic()
+        res = subprocess.run(
+            [*sweep, "--out", str(tmp_path / "out2")],
+            env={**env, "HOME": str(other)},
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert res.returncode == 1 and time.monotonic() - t0 < 60, res.stderr
+        assert "cannot connect to a Ray cluster" in res.stderr.strip().splitlines()[-1], res.stderr
+    finally:
+        os.killpg(head.pid, signal.SIGTERM)
+        try:
+            head.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+            head.wait()
