@@ -346,7 +346,8 @@ def test_a_token_auth_cluster_works_as_the_docs_say(tmp_path):
     ray_bin = Path(sys.executable).with_name("ray")
     home = tmp_path / "home"
     home.mkdir()
-    env = {**os.environ, "HOME": str(home), "RAY_AUTH_MODE": "token"}
+    cache = os.environ.get("TOWN_GYM_CACHE", str(Path.home() / ".cache" / "town_gym"))  # not a new HOME's
+    env = {**os.environ, "HOME": str(home), "RAY_AUTH_MODE": "token", "TOWN_GYM_CACHE": cache}
     env.pop("RAY_ADDRESS", None)
     subprocess.run([ray_bin, "get-auth-token", "--generate"], env=env, check=True, capture_output=True)
     assert (home / ".ray" / "auth_token").is_file()
