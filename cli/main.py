@@ -8,10 +8,13 @@ do, exit status 1.
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
+import signal
 import sys
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
 
 import click
@@ -50,10 +53,27 @@ def _install_hint(extra: str) -> str:
     return f"pip install 'town-gym[{extra}]'"
 
 
+class Terminated(BaseException):
+    """SIGTERM arrived: raised in the main thread so that locks are released and temporaries removed."""
+
+
+def _on_sigterm(signum, frame) -> None:
+    raise Terminated
+
+
 class _Group(click.Group):
-    """The command group: an unreadable run file or a missing extra becomes one error line."""
+    """The command group: one line for an unreadable run file or a missing extra; Ctrl-C and SIGTERM.
+
+    Ctrl-C ends a command with one line and exit status 130 (not click's "Aborted!" and 1).
+    SIGTERM unwinds the command like Ctrl-C (the run lock is released, so ``run.lock`` names no
+    dead holder), then ends the process by SIGTERM, so a parent still sees a process killed by
+    that signal (the sweep's retry of a preempted run relies on it).
+    """
 
     def invoke(self, ctx: click.Context):  # noqa: D102
+        old = None
+        if threading.current_thread() is threading.main_thread():
+            old = signal.signal(signal.SIGTERM, _on_sigterm)
         try:
             return super().invoke(ctx)
         except RunFileError as e:
@@ -65,6 +85,27 @@ class _Group(click.Group):
             raise click.ClickException(
                 f"town-gym {ctx.invoked_subcommand} needs the {extra} extra: {_install_hint(extra)}"
             ) from e
+        except KeyboardInterrupt:
+            click.echo(
+                f"\n{ctx.invoked_subcommand or 'town-gym'}: interrupted by Ctrl-C{_resume_hint(ctx)}",
+                err=True,
+            )
+            raise click.exceptions.Exit(130) from None
+        except Terminated:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            raise click.exceptions.Exit(128 + signal.SIGTERM) from None  # where the signal waits
+        finally:
+            if old is not None and signal.getsignal(signal.SIGTERM) is _on_sigterm:
+                signal.signal(signal.SIGTERM, old)
+
+
+def _resume_hint(ctx: click.Context) -> str:
+    if ctx.invoked_subcommand == "train":
+        return "; `town-gym train --resume` continues from the last checkpoint"
+    if ctx.invoked_subcommand == "eval":
+        return "; nothing of this evaluation was written"
+    return ""
 
 
 def _missing_top(path: Path) -> Path | None:
@@ -175,11 +216,14 @@ def run_train(
     progress: bool = True,
     overwrite: bool = False,
     echo: Callable[[str], None] = click.echo,
+    given: Collection[str] | None = None,
 ) -> RunDir:
     """Resolve, create and train one run (the body of ``town-gym train``).
 
     The keyword arguments are the options of ``town-gym train`` with its defaults (``None``: the
     budget's value; ``out=None``: ``runs/ALGO/seed_N``; ``budget``: one or several, comma-separated).
+    ``given`` names the options the user gave (``None``: those that differ from these defaults);
+    with ``resume`` only ``steps`` may differ from the run's ``config.yaml`` (:func:`_resume_options`).
     """
     from cli import protocol
 
@@ -192,6 +236,11 @@ def run_train(
     if not resume:
         if rd.config.is_file() and not overwrite:
             raise click.UsageError(f"{out} already holds a run; pass --resume to continue it or --overwrite")
+        if overwrite:
+            try:
+                rd.check_replaceable()
+            except ValueError as e:
+                raise click.UsageError(str(e)) from e
         try:
             if algo == registry.FOLLOWER:
                 cfg = protocol.follower_config(seed, sets)
@@ -203,25 +252,50 @@ def run_train(
             raise click.UsageError(str(e).splitlines()[0]) from e
     top = _missing_top(out)
     with _lock(out):  # held until training ends: one writer per run directory
+        note = rd.recover_replaced()  # an --overwrite killed before the new run's first checkpoint
+        if note:
+            echo(note)
         if resume:
             cfg_d = rd.read_config()
             if cfg_d["algo"] != algo or int(cfg_d["seed"]) != int(seed):
                 raise click.UsageError(
                     f"{out} holds {cfg_d['algo']} seed {cfg_d['seed']}, not {algo} seed {seed}"
                 )
-            if rd.reached("trained"):
-                echo(f"{out}: already trained (selection.json final); nothing to do")
+            if cfg_d["algo"] != registry.FOLLOWER:
+                protocol.read_config(rd)  # every key checked before anything changes
+            _resume_options(
+                rd,
+                cfg_d,
+                given,
+                budget=budget if isinstance(budget, str) else ",".join(budget),
+                sets=sets,
+                device=device,
+                eval_every=eval_every,
+                val_episodes=val_episodes,
+            )
+            budget_same = steps is None or int(steps) == int(cfg_d["steps"])
+            if cfg_d["algo"] == registry.FOLLOWER or (budget_same and rd.reached("trained")):
+                if cfg_d["algo"] != registry.FOLLOWER and not rd.selected_checkpoint()[0].is_file():
+                    protocol.reselect(rd, echo)  # the selected checkpoint was deleted
+                else:
+                    echo(f"{out}: already trained (selection.json final); nothing to do")
                 return rd
+            if not budget_same:
+                _change_budget(rd, cfg_d, int(steps), echo)
             created = False
         else:
             if rd.config.is_file() and not overwrite:  # written by another process since the check above
                 raise click.UsageError(
                     f"{out} already holds a run; pass --resume to continue it or --overwrite"
                 )
-            protocol.prepare_run_dir(out, cfg, overwrite=overwrite)
-            created = top is not None or overwrite
+            try:
+                protocol.prepare_run_dir(out, cfg, overwrite=overwrite)
+            except ValueError as e:  # another process changed the folder since the check above
+                raise click.UsageError(str(e).splitlines()[0]) from e
+            created = top is not None
             if algo == registry.FOLLOWER:
                 rd.set_status("trained", steps=0)
+                rd.discard_replaced()
                 echo(f"{out}: privileged route follower (no training); evaluate with `town-gym eval {out}`")
                 return rd
             echo(
@@ -232,9 +306,14 @@ def run_train(
         try:
             sel = protocol.train(rd, progress_bar=progress, echo=echo)
         except BaseException as e:
-            if created and not rd.checkpoint_steps():
-                shutil.rmtree(out, ignore_errors=True)  # the lock's file too: nothing of the run is left
-                _remove_empty_dirs(out, top)
+            if not resume and not rd.checkpoint_steps():
+                if rd.replaced.is_dir():
+                    rd.restore_replaced()  # --overwrite failed before its first checkpoint: old run back
+                elif created:
+                    shutil.rmtree(out, ignore_errors=True)  # the lock's file too: nothing of the run is left
+                    _remove_empty_dirs(out, top)
+                else:  # a folder that was there before: only the run's own files go
+                    rd.remove_own_entries()
             if isinstance(e, (RunFileError, click.ClickException)) or not isinstance(e, Exception):
                 raise
             raise _fail(e) from e
@@ -243,6 +322,48 @@ def run_train(
         f"(source success {sel['success_pct']:.1f}%), checkpoint {out / sel['checkpoint']}"
     )
     return rd
+
+
+def _resume_options(rd: RunDir, cfg: dict, given: Collection[str] | None, **options) -> None:
+    """Refuse options of ``train --resume`` that differ from the run's ``config.yaml``, naming them.
+
+    A resumed run goes on as its ``config.yaml`` says; only ``--steps`` may change it (to train
+    longer, :func:`_change_budget`). Options not ``given`` are left out (``given`` None: every
+    option that differs from :func:`run_train`'s default counts as given).
+    """
+    defaults = {"budget": "paper", "sets": (), "device": "auto", "eval_every": None, "val_episodes": None}
+    differ = []
+    for name, value in options.items():
+        if (given is None and value == defaults[name]) or (given is not None and name not in given):
+            continue
+        flag = "--" + name.replace("_", "-")
+        recorded = (
+            cfg.get(name, cfg.get("preset")) if name == "budget" else cfg.get(name)
+        )  # preset: older runs
+        if name == "sets":
+            differ += [f"--set {s}" for s in value]
+        elif value != recorded:
+            differ.append(f"{flag} {value} (config.yaml: {recorded})")
+    if differ:
+        raise click.UsageError(
+            f"--resume continues {rd.root} as its config.yaml says, and these options differ from it: "
+            f"{', '.join(differ)}; drop them (--steps alone may change the budget) or start a new run"
+        )
+
+
+def _change_budget(rd: RunDir, cfg: dict, steps: int, echo: Callable[[str], None]) -> None:
+    """``train --resume --steps N``: set the run's budget to N (at least its latest checkpoint's step)."""
+    from cli.rundir import atomic_write_yaml
+
+    done = max(rd.checkpoint_steps(), default=0)
+    if steps < max(done, 1):
+        raise click.UsageError(
+            f"--steps {steps} is below what {rd.root} has trained (step {done}); give more to train longer"
+        )
+    atomic_write_yaml(rd.config, {**cfg, "steps": steps})
+    if rd.reached("trained"):
+        rd.set_status("training", from_step=done)  # the final selection is no longer final
+    echo(f"{rd.root}: budget {cfg['steps']} -> {steps} steps (config.yaml updated)")
 
 
 def _lock(root: Path) -> runlock.DirLock:
@@ -275,8 +396,18 @@ def _lock(root: Path) -> runlock.DirLock:
 @click.option(
     "--val-episodes", type=int, default=None, help="Source-town validation episodes [budget's; paper 20]."
 )
-@click.option("--resume", is_flag=True, help="Continue a run directory from its latest checkpoint.")
-@click.option("--overwrite", is_flag=True, help="Replace an existing run directory.")
+@click.option(
+    "--resume",
+    is_flag=True,
+    help="Continue a run directory from its latest checkpoint, as its config.yaml says; with --steps, "
+    "to that budget (train longer).",
+)
+@click.option(
+    "--overwrite",
+    is_flag=True,
+    help="Replace the run in --out (only its own files; the old run is kept until the new one's first "
+    "checkpoint). Refuses a folder that is not a run or holds other runs.",
+)
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Progress bar with ETA.")
 def train(**options):
     """Train on the source towns with periodic source-town validation and checkpoint selection.
@@ -293,8 +424,12 @@ def train(**options):
       town-gym train --algo ppo --set algo.learning_rate=1e-4 --set env.observation=state
       town-gym train --algo ppo --seed 2 --resume
     """
+    ctx = click.get_current_context()
+    given = {k for k in options if ctx.get_parameter_source(k) is not click.core.ParameterSource.DEFAULT}
+    if "preset_alias" in given:
+        given.add("budget")
     options["budget"] = chosen_budgets(options["budget"], options.pop("preset_alias"), "paper")
-    run_train(**options)  # the options are run_train's arguments, name for name
+    run_train(**options, given=given)  # the options are run_train's arguments, name for name
 
 
 # --------------------------------------------------------------------------------------------
@@ -540,6 +675,11 @@ def sweep(
             raise click.UsageError("--gpus-per-run and --max-retries must be >= 0 and --cpus-per-run > 0")
         if device.startswith("cuda") and gpus_per_run == 0:
             raise click.UsageError(f"--device {device} needs --gpus-per-run > 0 on the ray backend")
+        if address != "local":
+            try:  # before the configs are built: a wrong address is told in a second, not a minute
+                sweepmod.check_reachable(address)
+            except sweepmod.SweepError as e:
+                raise _fail(e) from e
     for a in algo_list:
         if a == registry.FOLLOWER:
             continue
@@ -562,6 +702,9 @@ def sweep(
         try:  # connect before the first file is written: a sweep that cannot start leaves nothing
             ray = stack.enter_context(sweepmod.ray_connection(address)) if backend == "ray" else None
             stack.enter_context(runlock.sweep_lock(spec.out))
+        except sweepmod.SweepInterrupted as e:  # Ctrl-C while connecting
+            click.echo(str(e), err=True)
+            raise click.exceptions.Exit(128 + e.signum) from e
         except (sweepmod.SweepError, runlock.LockedError, OSError) as e:
             raise _fail(e) from e
         board = sweepmod.StatusBoard(spec, backend, refresh, click.echo, live=sys.stdout.isatty())
@@ -801,7 +944,8 @@ def video(run_dir, town, route, episodes, out, progress):
 
     try:
         folder = Path(out) if out else rd.root / "videos"
-        paths = record_video(rd, town, route, episodes, folder, None if bar is None else on_frame)
+        with _lock(rd.root):  # not while train or eval writes the run
+            paths = record_video(rd, town, route, episodes, folder, None if bar is None else on_frame)
     except RunFileError:
         raise
     except (ValueError, FileNotFoundError) as e:

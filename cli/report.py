@@ -249,7 +249,7 @@ def load_runs(runs_dir: Path) -> tuple[list[EvaluatedRun], list[str], list[str]]
             ]
         except (RunFileError, ValueError, TypeError) as e:
             skipped.append(f"{rd.root}: unreadable, not reported ({e})")
-            warnings_.append(f"skipped {e}")
+            warnings_.append(f"skipped run {rd.root}: {e}")
             continue
         if rd.selection_csv.is_file():
             try:
@@ -583,7 +583,7 @@ _CSV_FILES: tuple[tuple[str, tuple[str, ...], Callable[[_Tables], list[dict[str,
     (
         "per_route.csv",
         ("town", "algo", "route", "episodes", "successes", "success_pct"),
-        lambda t: t.per_route,
+        lambda t: [row for row in t.per_route if row["episodes"]],  # a route no episode drew has no rate
     ),
     ("failure_modes.csv", ("town", "algo", "failed_episodes", "mode", "count", "share_pct"), _failure_rows),
 )

@@ -12,11 +12,12 @@ import stat
 
 import pytest
 import torch
+import yaml
 from click.testing import CliRunner
 
 from cli import protocol
 from cli.main import cli
-from cli.rundir import RunDir, RunFileError, read_run_file
+from cli.rundir import RunDir, RunFileError, atomic_write_csv, read_csv, read_run_file
 
 UMASK = 0o022
 
@@ -107,7 +108,7 @@ def test_resume_with_corrupt_files(runs, tmp_path):
     chunk = rd.checkpoints / "replay" / json.loads(good)["envs"][0]["chunks"][-1]["file"]
     _truncate(chunk, 50)
     resume_fails(str(manifest), "unreadable replay")
-    state = rd.checkpoints / f"step_{last}.resume.pkl"
+    state = rd.checkpoints / f"step_{last}.resume.npz"
     _truncate(state, 10)
     resume_fails(str(state), "unreadable resume state")
     _truncate(rd.checkpoint(last))
@@ -129,6 +130,52 @@ def test_report_skips_unreadable_runs_and_reports_the_rest(runs, tmp_path):
     assert "1 evaluated runs" in md and "unreadable" in md
     (tmp_path / "runs" / "ppo" / "seed_2" / "eval" / "aggregates.json").write_text("{")
     _fails(["report", str(tmp_path / "runs")], "no evaluated run", "2 unreadable run(s)")
+
+
+@pytest.mark.parametrize(
+    "algo, file, edit, key",
+    [
+        ("ppo", "eval/aggregates.json", ("Town03", "success_pct", "high"), "Town03.success_pct"),
+        ("dreamer_std", "config.yaml", ("seed", "two"), "seed"),
+    ],
+)
+def test_report_skips_a_run_with_a_bad_value_naming_run_file_and_key(runs, tmp_path, algo, file, edit, key):
+    shutil.copytree(runs, tmp_path / "runs")
+    run = tmp_path / "runs" / algo / "seed_2"
+    path = run / file
+    if path.suffix == ".json":
+        data = json.loads(path.read_text())
+        data[edit[0]][edit[1]] = edit[2]
+        path.write_text(json.dumps(data))
+    else:
+        data = yaml.safe_load(path.read_text())
+        data[edit[0]] = edit[1]
+        path.write_text(yaml.safe_dump(data))
+    res = _ok(["report", str(tmp_path / "runs"), "--out", str(tmp_path / "rep")])
+    warns = [line for line in res.output.splitlines() if line.startswith("warning:")]
+    assert len(warns) == 1, res.output
+    assert f"skipped run {run}: {path}" in warns[0] and f"{key} must be" in warns[0], warns[0]
+    assert "1 evaluated runs" in (tmp_path / "rep" / "report.md").read_text()
+
+
+def test_per_route_lists_only_routes_with_episodes(runs, tmp_path):
+    shutil.copytree(runs, tmp_path / "runs")
+    eps = tmp_path / "runs" / "dreamer_std" / "seed_2" / "eval" / "episodes.csv"
+    rows = read_csv(eps)
+    assert len({r["route"] for r in rows}) == 1
+    rows = [{**r, "route": "R_other"} for r in rows]  # a route the other run never drove
+    atomic_write_csv(eps, rows, list(rows[0]))
+    _ok(["report", str(tmp_path / "runs"), "--out", str(tmp_path / "rep")])
+    per_route = read_csv(tmp_path / "rep" / "per_route.csv")
+    assert len(per_route) == 2 and all(int(r["episodes"]) > 0 for r in per_route), per_route
+    assert "nan" not in (tmp_path / "rep" / "per_route.csv").read_text()
+
+
+def test_a_csv_cut_inside_its_header_is_unreadable(tmp_path):
+    path = tmp_path / "episodes.csv"
+    path.write_text("town,route,succ")
+    with pytest.raises(RunFileError, match=r"episodes.csv: unreadable .*header has no success, termination"):
+        read_csv(path, required=("town", "route", "success", "termination"))
 
 
 def test_report_warns_when_episode_counts_differ(runs, tmp_path):
