@@ -1,0 +1,173 @@
+"""What a world model sees and predicts: the pictures that diagnose learning from pixels.
+
+DreamerV3 on pixels is diagnosed by looking (Hafner et al. show the same three views): the
+decoder's reconstruction of replayed frames next to the frames, open-loop imagination (the
+posterior filters the first ``context`` frames, then the prior rolls forward under the logged
+actions and is decoded) next to what really happened, and the reward head's prediction next to
+the reward the env paid. Every function takes an agent and a replay batch and returns arrays;
+:func:`image_strip` lays frames out for a PNG. ``examples/dreamer_diagnostics.py`` draws them for
+a run directory's checkpoint.
+
+All functions run without gradients and leave the agent's training mode as they found it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+__all__ = ["Predictions", "predict_batch", "open_loop", "image_strip", "summary"]
+
+
+@dataclass(frozen=True)
+class Predictions:
+    """The world model's view of one replay batch (B sequences of T steps).
+
+    Attributes:
+        frames: The replayed camera frames, uint8 (B, T, H, W, C); None without an image key.
+        recon: The decoder's reconstruction of each frame from its posterior state, same shape.
+        reward: The reward the env paid on arriving at each step (B, T).
+        reward_pred: The reward head's mean from each posterior state (B, T).
+        cont: Whether the episode continues after each step (B, T), 1 - is_terminal.
+        cont_pred: The continue head's probability (B, T).
+    """
+
+    frames: np.ndarray | None
+    recon: np.ndarray | None
+    reward: np.ndarray
+    reward_pred: np.ndarray
+    cont: np.ndarray
+    cont_pred: np.ndarray
+
+
+def _to_uint8(centred: torch.Tensor) -> np.ndarray:
+    """Decoder output in [-0.5, 0.5], (..., C, H, W) -> uint8 (..., H, W, C)."""
+    x = ((centred.float() + 0.5).clamp(0.0, 1.0) * 255.0).round().to(torch.uint8)
+    return x.movedim(-3, -1).cpu().numpy()
+
+
+def _frames(wm, batch: dict[str, torch.Tensor]) -> np.ndarray | None:
+    images = wm.images(batch, wm.dec_layout)
+    return None if images is None else _to_uint8(images - 0.5)
+
+
+def _decode(wm, feat: torch.Tensor) -> np.ndarray | None:
+    """Decode (B, T, F) features to uint8 frames (B, T, H, W, C), or None without an image decoder."""
+    if wm.cnn_dec is None:
+        return None
+    B, T = feat.shape[:2]
+    pred = wm.cnn_dec(feat.reshape(B * T, -1)).float()
+    return _to_uint8(pred.reshape(B, T, *pred.shape[1:]))
+
+
+def _prev_action(batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    action, is_first = batch["action"], batch["is_first"]
+    prev = torch.cat([torch.zeros_like(action[:, :1]), action[:, :-1]], 1)
+    return prev * (~is_first)[..., None].to(action.dtype)
+
+
+class _Eval:
+    """Evaluation mode for the duration of a block, restoring the mode it found."""
+
+    def __init__(self, module: torch.nn.Module) -> None:
+        self.module, self.mode = module, module.training
+
+    def __enter__(self) -> None:
+        self.module.train(False)
+
+    def __exit__(self, *exc) -> None:
+        self.module.train(self.mode)
+
+
+def sample_batch(agent, batch_size: int, batch_length: int) -> dict[str, torch.Tensor]:
+    """A replay batch of the agent's own buffer, on its device."""
+    return agent._batch_to_device(agent.replay_buffer.sample(batch_size, batch_length))
+
+
+@torch.no_grad()
+def predict_batch(agent, batch: dict[str, torch.Tensor]) -> Predictions:
+    """Reconstructions, reward and continue predictions from the posterior of every step."""
+    wm = agent.policy.wm
+    with _Eval(agent.policy):
+        embed = wm.encode(wm.images(batch), wm.vectors(batch))
+        post, _ = wm.rssm.observe(embed, _prev_action(batch), batch["is_first"])
+        feat = post.feat()
+        return Predictions(
+            frames=_frames(wm, batch),
+            recon=_decode(wm, feat),
+            reward=batch["reward"].float().cpu().numpy(),
+            reward_pred=wm.reward(feat).float().cpu().numpy(),
+            cont=(1.0 - batch["is_terminal"].float()).cpu().numpy(),
+            cont_pred=wm.cont(feat).float().cpu().numpy(),
+        )
+
+
+@torch.no_grad()
+def open_loop(
+    agent, batch: dict[str, torch.Tensor], context: int = 5
+) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray, np.ndarray]:
+    """Open-loop prediction: filter ``context`` steps, then imagine the rest under the logged actions.
+
+    Returns:
+        The real frames (B, T, H, W, C) and the model's frames (the reconstruction for the first
+        ``context`` steps, the decoded prior after), then the real and the imagined rewards (B, T)
+        (the posterior's reward prediction for the context steps). Sequences that start a new
+        episode after the context are still imagined straight through: the model is not told.
+    """
+    wm = agent.policy.wm
+    T = batch["is_first"].shape[1]
+    if not 0 < context < T:
+        raise ValueError(f"context must be in 1..{T - 1} (the batch has {T} steps), got {context}")
+    with _Eval(agent.policy):
+        embed = wm.encode(wm.images(batch), wm.vectors(batch))
+        prev = _prev_action(batch)
+        post, _ = wm.rssm.observe(embed[:, :context], prev[:, :context], batch["is_first"][:, :context])
+        state = post.map(lambda x: x[:, -1])
+        feats = [post.feat()]
+        imagined = []
+        for t in range(context, T):
+            state = wm.rssm.img_step(state, batch["action"][:, t - 1], sample=False)
+            imagined.append(state.feat())
+        feat = torch.cat([feats[0], torch.stack(imagined, 1)], 1)
+        return (
+            _frames(wm, batch),
+            _decode(wm, feat),
+            batch["reward"].float().cpu().numpy(),
+            wm.reward(feat).float().cpu().numpy(),
+        )
+
+
+def image_strip(rows: list[np.ndarray], every: int = 1, gap: int = 2) -> np.ndarray:
+    """Lay out rows of frames ((T, H, W, C) each) as one uint8 image, every ``every``-th frame."""
+    rows = [r[::every] for r in rows]
+    n = max(len(r) for r in rows)
+    h, w, c = rows[0].shape[1:]
+    out = np.full((len(rows) * (h + gap) - gap, n * (w + gap) - gap, c), 255, np.uint8)
+    for i, row in enumerate(rows):
+        for j, frame in enumerate(row):
+            out[i * (h + gap) : i * (h + gap) + h, j * (w + gap) : j * (w + gap) + w] = frame
+    return out
+
+
+def summary(pred: Predictions) -> dict[str, float]:
+    """Scalar read-outs of :func:`predict_batch`: reconstruction error, reward fit, continue fit.
+
+    ``recon_mse`` is per pixel and channel on [0, 1]; ``mean_frame_mse`` is the error of always
+    predicting the batch's mean frame, the level a decoder that ignores its input reaches.
+    ``reward_corr`` is the Pearson correlation of predicted and real rewards (nan if constant).
+    """
+    out: dict[str, float] = {}
+    if pred.frames is not None:
+        real = pred.frames.astype(np.float64) / 255.0
+        rec = pred.recon.astype(np.float64) / 255.0
+        out["recon_mse"] = float(((rec - real) ** 2).mean())
+        out["mean_frame_mse"] = float(((real - real.mean((0, 1), keepdims=True)) ** 2).mean())
+    r, rp = pred.reward.ravel(), pred.reward_pred.ravel()
+    out["reward_mae"] = float(np.abs(rp - r).mean())
+    out["reward_corr"] = float(np.corrcoef(r, rp)[0, 1]) if r.std() > 0 and rp.std() > 0 else float("nan")
+    out["reward_mean"] = float(r.mean())
+    out["reward_pred_mean"] = float(rp.mean())
+    out["cont_brier"] = float(((pred.cont_pred - pred.cont) ** 2).mean())
+    return out

@@ -1,0 +1,156 @@
+"""Look at what a Dreamer run's world model sees and predicts (docs/dreamer.md, "Camera driving check").
+
+For one checkpoint of a run directory that ``town-gym train`` wrote (default: the latest), with
+the replay saved beside it, this writes into ``--out``:
+
+- ``recon.png``: replayed camera frames (odd rows) above the decoder's reconstructions (even rows);
+- ``openloop.png``: real frames above open-loop imagination: the posterior filters the first
+  ``--context`` frames, then the prior rolls forward under the logged actions, decoded;
+- ``reward.png``: predicted against real rewards (posterior, and open-loop);
+- ``curves.png``: the training log's actor entropy, value and return scale, and the model losses;
+- ``summary.json``: reconstruction error against the mean-frame baseline, reward fit, and the
+  checkpoint's step.
+
+    .venv/bin/python examples/dreamer_diagnostics.py /work/runs/cam_std_s2 --out docs/images/cam_diag
+
+It loads a copy of the checkpoint's state: nothing in the run directory is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from cli import registry
+from cli.rundir import RunDir
+from dreamer_plugin import diagnostics
+from dreamer_plugin.auxiliary.diagnostics import read_progress
+
+CURVE_KEYS = (
+    "time/total_timesteps",
+    "train/actor_entropy",
+    "train/value",
+    "train/imag_return",
+    "train/retnorm_scale",
+    "train/loss_dec",
+    "train/loss_reward",
+    "train/loss_dyn",
+)
+
+
+def load(run: Path, step: int | None):
+    rd = RunDir(run)
+    cfg = yaml.safe_load((run / "config.yaml").read_text()) or {}
+    steps = rd.checkpoint_steps()
+    if not steps:
+        raise SystemExit(f"{rd.checkpoints}: no step_<N>.zip checkpoint yet; wait for the first validation")
+    step = steps[-1] if step is None else step
+    if step not in steps:
+        raise SystemExit(f"{run}: no checkpoint of step {step}; saved steps: {steps}")
+    cls = registry.get_algorithm(cfg["algo"]).load()
+    model = cls.load(str(rd.checkpoint(step)), device="cpu")
+    manifest = rd.checkpoints / f"step_{step}.replay.json"
+    if not manifest.is_file():
+        raise SystemExit(f"{manifest}: no replay saved with this checkpoint; diagnostics need one")
+    model.load_replay(manifest)
+    return model, step
+
+
+def plot_rewards(png: Path, pred, ol_real, ol_pred, context: int) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
+    r, rp = pred.reward.ravel(), pred.reward_pred.ravel()
+    ax[0].scatter(r, rp, s=4, alpha=0.4)
+    lim = [min(r.min(), rp.min()), max(r.max(), rp.max())]
+    ax[0].plot(lim, lim, "k--", lw=0.8)
+    ax[0].set(xlabel="real reward", ylabel="predicted (posterior)", title="reward head, every step")
+    ax[1].scatter(ol_real[:, context:].ravel(), ol_pred[:, context:].ravel(), s=4, alpha=0.4, c="C1")
+    ax[1].plot(lim, lim, "k--", lw=0.8)
+    ax[1].set(xlabel="real reward", ylabel="predicted (open loop)", title="imagined steps")
+    ax[2].plot(ol_real[0], label="real")
+    ax[2].plot(ol_pred[0], label="predicted")
+    ax[2].axvline(context - 0.5, color="k", lw=0.8, ls=":")
+    ax[2].set(xlabel="step of sequence 0", ylabel="reward", title="open loop from the dotted line")
+    ax[2].legend()
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+def plot_curves(png: Path, rd: RunDir) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    logs = rd.progress_logs()
+    if not logs:
+        return
+    cols = read_progress(logs, CURVE_KEYS)
+    x = cols["time/total_timesteps"]
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
+    ax[0].plot(x, cols["train/actor_entropy"])
+    ax[0].axhline(np.log(147), color="k", lw=0.8, ls=":", label="uniform over 147")
+    ax[0].set(title="actor entropy (nats)", xlabel="env steps")
+    ax[0].legend()
+    for k in ("train/value", "train/imag_return", "train/retnorm_scale"):
+        ax[1].plot(x, cols[k], label=k.split("/")[1])
+    ax[1].set(title="value scale", xlabel="env steps")
+    ax[1].legend()
+    for k in ("train/loss_dec", "train/loss_reward", "train/loss_dyn"):
+        ax[2].plot(x, cols[k], label=k.split("/")[1])
+    ax[2].set(title="world model losses", xlabel="env steps", yscale="log")
+    ax[2].legend()
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("run", type=Path)
+    p.add_argument("--step", type=int, default=None, help="checkpoint step (default: the latest)")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--batch", type=int, default=6, help="replayed sequences drawn")
+    p.add_argument("--length", type=int, default=32, help="steps per sequence")
+    p.add_argument("--context", type=int, default=8, help="open loop: filtered steps before imagining")
+    p.add_argument("--every", type=int, default=2, help="draw every n-th frame of a sequence")
+    p.add_argument("--seed", type=int, default=0)
+    a = p.parse_args()
+    torch.set_num_threads(1)
+    torch.manual_seed(a.seed)
+    model, step = load(a.run, a.step)
+    model.replay_buffer.rng = np.random.default_rng(a.seed)
+    batch = diagnostics.sample_batch(model, a.batch, a.length)
+    pred = diagnostics.predict_batch(model, batch)
+    real, imag, ol_real, ol_pred = diagnostics.open_loop(model, batch, a.context)
+    a.out.mkdir(parents=True, exist_ok=True)
+    from PIL import Image
+
+    if pred.frames is not None:
+        rows = [r for i in range(a.batch) for r in (pred.frames[i], pred.recon[i])]
+        Image.fromarray(diagnostics.image_strip(rows, a.every)).save(a.out / "recon.png")
+        rows = [r for i in range(a.batch) for r in (real[i], imag[i])]
+        Image.fromarray(diagnostics.image_strip(rows, a.every)).save(a.out / "openloop.png")
+    plot_rewards(a.out / "reward.png", pred, ol_real, ol_pred, a.context)
+    plot_curves(a.out / "curves.png", RunDir(a.run))
+    summ = {"run": str(a.run), "step": step, **diagnostics.summary(pred)}
+    ol = ol_pred[:, a.context :] - ol_real[:, a.context :]
+    summ["openloop_reward_mae"] = float(np.abs(ol).mean())
+    (a.out / "summary.json").write_text(json.dumps(summ, indent=2) + "\n")
+    json.dump(summ, sys.stdout, indent=2)
+    print()
+
+
+if __name__ == "__main__":
+    main()
