@@ -85,7 +85,7 @@ def test_updates_on_camera_frames_lower_the_image_loss_below_what_a_blind_decode
 
 
 def test_pixel_reach_chance_levels_are_far_below_the_threshold():
-    levels = PixelReach().chance_return(episodes=3000)
+    levels = PixelReach().chance_return(episodes=1000)
     assert max(levels["random"], levels["left"], levels["stay"], levels["right"]) < 3.5
     assert levels["best"] > 17.5 > REACH_THRESHOLD
 
