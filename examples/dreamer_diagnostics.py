@@ -7,7 +7,8 @@ the replay saved beside it, this writes into ``--out``:
 - ``openloop.png``: real frames above open-loop imagination: the posterior filters the first
   ``--context`` frames, then the prior rolls forward under the logged actions, decoded;
 - ``reward.png``: predicted against real rewards (posterior, and open-loop);
-- ``curves.png``: the training log's actor entropy, value and return scale, and the model losses;
+- ``curves.png``: the training log's actor entropy, value and return scale, and the model losses,
+  against gradient updates;
 - ``summary.json``: reconstruction error against the mean-frame baseline, reward fit, and the
   checkpoint's step.
 
@@ -34,6 +35,7 @@ from dreamer_plugin.auxiliary.diagnostics import read_progress
 
 CURVE_KEYS = (
     "time/total_timesteps",
+    "train/n_updates",
     "train/actor_entropy",
     "train/value",
     "train/imag_return",
@@ -97,19 +99,22 @@ def plot_curves(png: Path, rd: RunDir) -> None:
     if not logs:
         return
     cols = read_progress(logs, CURVE_KEYS)
-    x = cols["time/total_timesteps"]
+    # SB3's logger writes the training metrics in rows of their own, without the env step count
+    keep = np.isfinite(cols["train/n_updates"]) & np.isfinite(cols["train/actor_entropy"])
+    cols = {k: v[keep] for k, v in cols.items()}
+    x = cols["train/n_updates"]
     fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
     ax[0].plot(x, cols["train/actor_entropy"])
     ax[0].axhline(np.log(147), color="k", lw=0.8, ls=":", label="uniform over 147")
-    ax[0].set(title="actor entropy (nats)", xlabel="env steps")
+    ax[0].set(title="actor entropy (nats)", xlabel="gradient updates")
     ax[0].legend()
     for k in ("train/value", "train/imag_return", "train/retnorm_scale"):
         ax[1].plot(x, cols[k], label=k.split("/")[1])
-    ax[1].set(title="value scale", xlabel="env steps")
+    ax[1].set(title="value scale", xlabel="gradient updates")
     ax[1].legend()
     for k in ("train/loss_dec", "train/loss_reward", "train/loss_dyn"):
         ax[2].plot(x, cols[k], label=k.split("/")[1])
-    ax[2].set(title="world model losses", xlabel="env steps", yscale="log")
+    ax[2].set(title="world model losses", xlabel="gradient updates", yscale="log")
     ax[2].legend()
     fig.tight_layout()
     fig.savefig(png, dpi=110)

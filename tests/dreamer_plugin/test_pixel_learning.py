@@ -80,8 +80,8 @@ def test_updates_on_camera_frames_lower_the_image_loss_below_what_a_blind_decode
 
     seeing, blind = train(blind=False), train(blind=True)
     assert blind > 0.97 * mean_frame, (blind, mean_frame)
-    assert seeing < 0.9 * mean_frame, (seeing, mean_frame)  # measured 32.8 against 41.4 (0.79)
-    assert seeing < 0.8 * blind, (seeing, blind)  # measured 32.8 against 48.3
+    assert seeing < 0.9 * mean_frame, (seeing, mean_frame)  # measured 26.3 against 38.2 (0.69)
+    assert seeing < 0.8 * blind, (seeing, blind)  # measured 26.3 against 41.4
 
 
 def test_pixel_reach_chance_levels_are_far_below_the_threshold():
