@@ -68,8 +68,9 @@ def keyboard_drive(
     obs, info = env.reset(seed=seed, options={"town": town, "route": route})
     frame = np.asarray(env.render())
     if not init_pygame_display():  # display and fonts only: no audio
-        warnings.warn("`town-gym drive` found no display: the window is rendered offscreen and not shown",
-                      stacklevel=2)
+        warnings.warn(
+            "`town-gym drive` found no display: the window is rendered offscreen and not shown", stacklevel=2
+        )
     scale = max(1, 512 // max(frame.shape[:2]))
     screen = pygame.display.set_mode((frame.shape[1] * scale, frame.shape[0] * scale + 24))
     pygame.display.set_caption(f"town-gym drive: {town} {route}")
@@ -178,17 +179,17 @@ def record_video(
     episodes: int,
     out: Path,
     progress: Callable[[int, int, int], None] | None = None,
+    gif_seconds: float = 0.0,
 ) -> list[Path]:
     """Record held-out episodes of the selected checkpoint with ``gymnasium.wrappers.RecordVideo``.
 
-    ``progress(episode, episodes, frame)`` is called after every frame (``town-gym video``'s bar).
+    ``progress(episode, episodes, frame)`` is called after every frame (``town-gym video``'s bar);
+    ``gif_seconds`` > 0 also writes each episode's first seconds as a GIF (:func:`video_recorder`).
+    Returns the MP4s (and GIFs) written.
     """
-    from gymnasium.wrappers import RecordVideo
-
     from cli import protocol
-    from cli.evaluation import EpisodeSpec, held_out_episodes, load_selected_actor, run_episode
+    from cli.evaluation import EpisodeSpec, held_out_episodes
 
-    cfg = rd.read_config()
     environment.check_town(town)
     if route is not None:
         environment.check_route(town, route)
@@ -199,16 +200,27 @@ def record_video(
         specs = held_out_episodes(town, episodes)
     if route is not None:
         specs = [EpisodeSpec(town, route, s.env_seed) for s in specs]
+    return record_episodes(rd, specs, out, progress, gif_seconds)
+
+
+def record_episodes(
+    rd: RunDir,
+    specs: list,
+    out: Path,
+    progress: Callable[[int, int, int], None] | None = None,
+    gif_seconds: float = 0.0,
+) -> list[Path]:
+    """Record the selected checkpoint driving ``specs`` (``EpisodeSpec``s of one town) as MP4s (and GIFs)."""
+    from cli.evaluation import load_selected_actor, run_episode
+
+    cfg = rd.read_config()
+    town = specs[0].town
     actor, step = load_selected_actor(rd, cfg)
     held_out = town in environment.held_out_towns()
     env_id = environment.HELD_OUT_ENV_ID if held_out else environment.SOURCE_ENV_ID
     env = environment.make_env(env_id, cfg["env"], render_mode="rgb_array")
     prefix = video_prefix(cfg, step, town)
-    with warnings.catch_warnings():  # an existing video folder is expected on a second call
-        warnings.filterwarnings("ignore", message=".*Overwriting existing videos.*")
-        env = RecordVideo(
-            env, str(out), episode_trigger=lambda i: True, name_prefix=prefix, disable_logger=True
-        )
+    env = video_recorder(env, out, prefix, gif_seconds)
     frames = [0, 0]  # episode, frame
 
     def on_step() -> None:
@@ -223,4 +235,133 @@ def record_video(
             run_episode(stepped, actor, s)
     finally:
         env.close()
-    return sorted(out.glob(f"{prefix}*.mp4"))
+    return sorted([*out.glob(f"{prefix}*.mp4"), *out.glob(f"{prefix}*.gif")])
+
+
+def video_recorder(
+    env, out: Path, prefix: str, gif_seconds: float = 0.0, gif_every: int = 2, gif_width: int = 480
+):
+    """``gymnasium.wrappers.RecordVideo`` of every episode, also writing its first seconds as a GIF.
+
+    With ``gif_seconds`` > 0 each episode's MP4 gets a GIF of the same name beside it: every
+    ``gif_every``-th frame of the first ``gif_seconds`` seconds, ``gif_width`` pixels wide.
+    """
+    from gymnasium.wrappers import RecordVideo
+
+    class _Recorder(RecordVideo):
+        def stop_recording(self):  # noqa: D102
+            if self.recorded_frames and gif_seconds > 0:
+                n = int(gif_seconds * self.frames_per_sec)
+                write_gif(
+                    self.recorded_frames[:n:gif_every],
+                    Path(self.video_folder) / f"{self._video_name}.gif",
+                    self.frames_per_sec / gif_every,
+                    gif_width,
+                )
+            super().stop_recording()
+
+    with warnings.catch_warnings():  # an existing video folder is expected on a second call
+        warnings.filterwarnings("ignore", message=".*Overwriting existing videos.*")
+        return _Recorder(
+            env, str(out), episode_trigger=lambda i: True, name_prefix=prefix, disable_logger=True
+        )
+
+
+def write_gif(frames: list[np.ndarray], path: Path, fps: float, width: int) -> Path:
+    """Write RGB ``frames`` as a looping GIF ``width`` pixels wide (one shared palette), atomically."""
+    from PIL import Image
+
+    from town_gym.atomic_write import atomic_write
+
+    h, w = frames[0].shape[:2]
+    size = (width, max(1, round(h * width / w)))
+    images = [Image.fromarray(np.asarray(f)).resize(size, Image.Resampling.BILINEAR) for f in frames]
+    palette = images[len(images) // 2].quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+    quantized = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
+    duration = int(round(1000 / fps))
+    atomic_write(
+        path,
+        lambda f: quantized[0].save(
+            f,
+            format="GIF",
+            save_all=True,
+            append_images=quantized[1:],
+            duration=duration,
+            loop=0,
+            optimize=True,
+        ),
+    )
+    return path
+
+
+def agent_drive(
+    rd: RunDir, town: str, route: str, seed: int, max_steps: int | None, fps: int, echo: Callable[[str], None]
+) -> dict:
+    """Show a run's selected checkpoint (a zoo agent's copy too) drive ``town``/``route`` in a pygame window.
+
+    The env has the run's settings (its map and observation); Esc quits, R restarts the episode.
+    Returns the last episode's summary.
+    """
+    try:
+        import pygame
+    except ImportError as e:  # pragma: no cover - pygame-ce ships with highway-env
+        raise RuntimeError("`town-gym drive` needs pygame: pip install pygame-ce") from e
+    from cli.evaluation import load_selected_actor
+
+    cfg = rd.read_config()
+    actor, step = load_selected_actor(rd, cfg)
+    env_id = (
+        environment.HELD_OUT_ENV_ID if town in environment.held_out_towns() else environment.SOURCE_ENV_ID
+    )
+    env = environment.make_env(env_id, cfg["env"], render_mode="rgb_array")
+    try:
+        obs, info = env.reset(seed=seed, options={"town": town, "route": route})
+        actor.reset(seed)
+        frame = np.asarray(env.render())
+        pygame.init()
+        scale = max(1, 512 // max(frame.shape[:2]))
+        screen = pygame.display.set_mode((frame.shape[1] * scale, frame.shape[0] * scale + 24))
+        pygame.display.set_caption(f"town-gym drive: {cfg['algo']} step {step} on {town} {route}")
+        font = pygame.font.Font(None, 22)
+        clock = pygame.time.Clock()
+        steps, ret, summary, running = 0, 0.0, {}, True
+        while running:
+            restart = False
+            for ev in pygame.event.get():
+                if ev.type == pygame.QUIT or (ev.type == pygame.KEYDOWN and ev.key == pygame.K_ESCAPE):
+                    running = False
+                elif ev.type == pygame.KEYDOWN and ev.key == pygame.K_r:
+                    restart = True
+            if restart:
+                obs, info = env.reset(seed=seed, options={"town": town, "route": route})
+                actor.reset(seed)
+                ret = 0.0
+            obs, r, term, trunc, info = env.step(actor.act(obs, env))
+            ret += float(r)
+            steps += 1
+            frame = np.asarray(env.render())
+            surf = pygame.surfarray.make_surface(np.ascontiguousarray(frame.swapaxes(0, 1)))
+            screen.fill((0, 0, 0))
+            screen.blit(
+                pygame.transform.scale(surf, (frame.shape[1] * scale, frame.shape[0] * scale)), (0, 0)
+            )
+            screen.blit(
+                font.render(_metrics_line(info, ret), True, (255, 255, 255)), (4, frame.shape[0] * scale + 4)
+            )
+            pygame.display.flip()
+            if term or trunc:
+                summary = environment.episode_metrics(info)
+                echo(
+                    f"episode end: {summary['termination']}, success {summary['success']}, "
+                    f"distance {summary['distance_m']:.1f} m, return {ret:.1f}"
+                )
+                obs, info = env.reset(seed=seed, options={"town": town, "route": route})
+                actor.reset(seed)
+                ret = 0.0
+            if max_steps is not None and steps >= max_steps:
+                running = False
+            clock.tick(fps)
+    finally:
+        env.close()
+        pygame.quit()
+    return summary

@@ -441,6 +441,7 @@ def load_selected_actor(
     """The actor of a run's selected checkpoint (or the privileged follower) and its step.
 
     ``deterministic`` takes the policy's mode; by default the actor samples (seeded per episode).
+    A ``.safetensors`` checkpoint is a weights-only file (a zoo agent's, ``cli.zoo.load_weights``).
     """
     if cfg["algo"] == registry.FOLLOWER:
         return environment.FollowerActor(), 0
@@ -449,8 +450,13 @@ def load_selected_actor(
         raise FileNotFoundError(
             f"selected checkpoint {path} is missing; retrain with `town-gym train --resume`"
         )
-    cls = registry.get_algorithm(cfg["algo"]).load()
     set_torch_threads(int(cfg.get("torch_threads", 0)))
+    if path.suffix == ".safetensors":  # weights only: a zoo agent's copy (cli/zoo), sha256-checked
+        from cli import zoo
+
+        model = zoo.load_weights(path, zoo.recorded_sha256(rd), device)
+        return ModelActor(model, deterministic=deterministic), int(sel["selected_step"])
+    cls = registry.get_algorithm(cfg["algo"]).load()
     model = read_run_file(
         path,
         lambda p: cls.load(str(p), device=device),

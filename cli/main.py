@@ -178,6 +178,18 @@ def chosen_budgets(budget: Sequence[str], preset_alias: Sequence[str], default: 
     return ",".join(names) or default
 
 
+def _run_path(run_dir: Path | str, root: Path | None = None) -> Path:
+    """A run directory argument: a path, or ``zoo:NAME``, copied to its workspace (``root/NAME``)."""
+    from cli import zoo
+
+    if not zoo.is_zoo(run_dir):
+        return Path(run_dir)
+    try:
+        return zoo.workspace(str(run_dir), root).root
+    except zoo.ZooError as e:
+        raise click.UsageError(str(e).splitlines()[0]) from e
+
+
 @click.group(cls=_Group, context_settings=CONTEXT)
 @click.version_option(package_name="town-gym")
 def cli() -> None:
@@ -506,7 +518,7 @@ def _eval_locked(rd, towns, episodes, device, progress, echo, deterministic, set
 
 
 @cli.command("eval", context_settings=CONTEXT)
-@click.argument("run_dir", type=click.Path(path_type=Path))
+@click.argument("run_dir", metavar="RUN_DIR|zoo:NAME", type=click.Path(path_type=Path))
 @click.option("--towns", default=None, help="Comma-separated held-out towns [Town03,Town04].")
 @click.option("--episodes", type=int, default=60, show_default=True, help="Episodes per town (paper: 60).")
 @click.option("--device", default="auto", show_default=True)
@@ -536,9 +548,13 @@ def eval_cmd(run_dir, towns, episodes, device, progress, deterministic, sets):
     with that env setting changed, into eval/shift_KEY=VALUE/ beside the clean evaluation;
     `town-gym report` groups the results by shift.
 
+    zoo:NAME evaluates a shipped agent (`town-gym zoo`) in its copy runs/zoo/NAME; its card's
+    numbers come back with the card's --episodes.
+
     \b
     Examples:
       town-gym eval runs/ppo/seed_2
+      town-gym eval zoo:ppo_state_carla --episodes 10
       town-gym eval runs/ppo/seed_2 --towns Town03 --episodes 10
       town-gym eval runs/ppo/seed_2 --deterministic
       town-gym eval runs/ppo/seed_2 --set env.start_lateral_noise=0.7
@@ -546,6 +562,7 @@ def eval_cmd(run_dir, towns, episodes, device, progress, deterministic, sets):
     """
     if episodes < 1:
         raise click.UsageError("--episodes must be at least 1")
+    run_dir = _run_path(run_dir)
     run_eval(run_dir, _csv_list(towns), episodes, device, progress, deterministic=deterministic, sets=sets)
 
 
@@ -732,7 +749,7 @@ def sweep(
 
 
 @cli.command(context_settings=CONTEXT)
-@click.argument("runs_dir", type=click.Path(path_type=Path))
+@click.argument("runs_dir", metavar="RUNS_DIR|zoo:NAME", type=click.Path(path_type=Path))
 @click.option(
     "--baseline", "baselines", multiple=True, help="Baseline algorithm for seed-paired tests. Repeatable."
 )
@@ -740,13 +757,17 @@ def sweep(
 def report(runs_dir, baselines, out):
     """Build the paper's held-out tables from evaluated run directories (Markdown, CSV, PNG).
 
+    zoo:NAME reports a shipped agent's evaluation (its card's, or the last `town-gym eval zoo:NAME`).
+
     \b
     Examples:
       town-gym report runs
       town-gym report runs --baseline dreamer_aug --baseline dreamer_dann --out paper_tables
+      town-gym report zoo:ppo_state_carla
     """
     from cli.report import build_report
 
+    runs_dir = _run_path(runs_dir)
     try:
         files = build_report(runs_dir, out, baselines)
     except (FileNotFoundError, KeyError, ValueError) as e:
@@ -837,6 +858,78 @@ def _echo_routes(town) -> None:
 
 
 # --------------------------------------------------------------------------------------------
+# zoo
+
+
+@cli.group("zoo", cls=_Group, invoke_without_command=True, context_settings=CONTEXT)
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON list, one object per agent.")
+@click.pass_context
+def zoo_cmd(ctx, as_json):
+    """The trained agents that ship with town-gym (zoo:NAME works wherever a run directory does).
+
+    Each agent has a card (cli/zoo/agents/NAME/card.md): its config, training command, commit,
+    learning curve and held-out table. Its weights are data only (safetensors), sha256-checked
+    at every load.
+
+    \b
+    Examples:
+      town-gym zoo
+      town-gym zoo --json
+      town-gym eval zoo:ppo_state_carla --episodes 60
+      town-gym drive --agent zoo:dreamer_std_state_carla --town Town04 --route R1
+      town-gym zoo export runs/cam_std_s2 --name dreamer_std_camera_carla --commit SHA --command "..."
+    """
+    if ctx.invoked_subcommand is not None:
+        return
+    import json
+
+    from cli import zoo
+    from cli.zoo.export import describe
+
+    found = zoo.entries()
+    if as_json:
+        click.echo(json.dumps([e.listing() for e in found], indent=2))
+    else:
+        for line in describe(found):
+            click.echo(line)
+
+
+@zoo_cmd.command("export", context_settings=CONTEXT)
+@click.argument("run_dir", type=click.Path(path_type=Path))
+@click.option("--name", required=True, help="The agent's zoo name (zoo:NAME).")
+@click.option("--commit", required=True, help="The code commit the run was trained from.")
+@click.option("--command", "train_command", required=True, help="The exact `town-gym train` command.")
+@click.option("--overwrite", is_flag=True, help="Replace a zoo agent of that name.")
+@click.option(
+    "--dest", type=click.Path(path_type=Path), default=None, help="Zoo folder [the package's cli/zoo/agents]."
+)
+def zoo_export(run_dir, name, commit, train_command, overwrite, dest):
+    """Add an evaluated run's selected checkpoint to the zoo, with its card.
+
+    Writes the weights (safetensors, weights only), checks them by reading them back, and
+    writes the card (config, command, commit, curve, held-out table from RUN_DIR/eval). Run
+    `town-gym eval RUN_DIR` first (60 episodes per town is the protocol's).
+
+    \b
+    Example:
+      town-gym zoo export runs/cam_std_s2 --name dreamer_std_camera_carla --commit 8b7431f \\
+          --command "town-gym train --algo dreamer_std --preset cpu_camera --seed 2 --set env.map=carla"
+    """
+    from cli import zoo
+    from cli.zoo.export import export_run
+
+    try:
+        entry = export_run(run_dir, name, commit, train_command, dest, overwrite, click.echo)
+    except (zoo.ZooError, FileNotFoundError) as e:
+        raise click.UsageError(str(e).splitlines()[0]) from e
+    held = ", ".join(f"{t} {v:.1f}%" for t, v in entry.card["heldout_success_pct"].items())
+    size = entry.card["size_bytes"]
+    click.echo(f"zoo:{entry.name}: {entry.weights} ({size:,} bytes, sha256 {entry.sha256})")
+    click.echo(f"  source {entry.card['source_success_pct']:.1f}%, held-out {held}")
+    click.echo(f"  card {entry.folder / zoo.CARD_MD}")
+
+
+# --------------------------------------------------------------------------------------------
 # drive, render-map, video
 
 
@@ -849,30 +942,56 @@ def _echo_routes(town) -> None:
 )
 @click.option("--fps", type=int, default=20, show_default=True, help="Frames per second (20 = real time).")
 @MAP_OPTION
-def drive(town, route, seed, max_steps, fps, map_name):
-    """Drive a route with the keyboard in a pygame window.
+@click.option(
+    "--agent",
+    metavar="zoo:NAME|RUN_DIR",
+    default=None,
+    help="Let a trained agent drive instead of the keyboard (`town-gym zoo` lists the shipped ones).",
+)
+@click.pass_context
+def drive(ctx, town, route, seed, max_steps, fps, map_name, agent):
+    """Drive a route with the keyboard in a pygame window, or watch a trained agent drive it.
 
     \b
     Keys: Up throttle, Down brake, Left/Right steer (hold for more), R reset, Esc quit.
     The 147-action table maps each key state to the nearest (steer, throttle, brake) action.
     TOWN is Town03-06 (on --map) or one of CARLA's CarlaTown01-07.
+    With --agent the agent drives instead, in its own env settings (its map and observation;
+    --map does not apply); TOWN is then Town03-06. R restarts, Esc quits.
 
     \b
     Examples:
       town-gym drive --town Town03 --route R2
       town-gym drive --town Town05 --route R0 --fps 10 --map builtin
       town-gym drive --town CarlaTown01 --route R3
+      town-gym drive --agent zoo:ppo_state_carla --town Town04 --route R2
     """
     from cli import environment
-    from cli.drive import keyboard_drive
+    from cli.drive import agent_drive, keyboard_drive
 
     try:
         environment.map_town(town, map_name)
         environment.check_route(town, route)
     except ValueError as e:
         raise click.UsageError(str(e)) from e
+    rd = None
+    if agent is not None:
+        if ctx.get_parameter_source("map_name") == click.core.ParameterSource.COMMANDLINE:
+            raise click.UsageError("--map does not apply with --agent: the agent drives in its own env's map")
+        if town not in environment.all_towns():
+            raise click.UsageError(f"--agent drives in the towns {', '.join(environment.all_towns())}")
+        rd = RunDir(_run_path(agent))
+        if not rd.config.is_file():
+            raise click.UsageError(f"--agent {agent} is not a run directory (no config.yaml) nor zoo:NAME")
     try:
-        keyboard_drive(town, route, seed, max_steps, fps, click.echo, map_name)
+        if rd is None:
+            keyboard_drive(town, route, seed, max_steps, fps, click.echo, map_name)
+        else:
+            agent_drive(rd, town, route, seed, max_steps, fps, click.echo)
+    except RunFileError:
+        raise
+    except (ValueError, FileNotFoundError) as e:
+        raise click.UsageError(str(e).splitlines()[0]) from e
     except (RuntimeError, ImportError) as e:
         raise _fail(e) from e
 
@@ -913,7 +1032,7 @@ def render_map(towns, out, map_name):
 
 
 @cli.command(context_settings=CONTEXT)
-@click.argument("run_dir", type=click.Path(path_type=Path))
+@click.argument("run_dir", metavar="RUN_DIR|zoo:NAME", type=click.Path(path_type=Path))
 @click.option("--town", default="Town03", show_default=True)
 @click.option("--route", default=None, help="Route (default: the first evaluation episode's route).")
 @click.option("--episodes", type=int, default=1, show_default=True)
@@ -926,10 +1045,11 @@ def video(run_dir, town, route, episodes, out, progress):
     Examples:
       town-gym video runs/ppo/seed_2
       town-gym video runs/ppo/seed_2 --town Town04 --route R1 --episodes 2
+      town-gym video zoo:ppo_state_carla --town Town04
     """
     from cli.drive import record_video
 
-    rd = RunDir(Path(run_dir))
+    rd = RunDir(_run_path(run_dir))
     if not rd.config.is_file():
         raise click.UsageError(f"{run_dir} is not a run directory (no config.yaml)")
     bar = None
@@ -964,41 +1084,84 @@ def video(run_dir, town, route, episodes, out, progress):
 
 
 @cli.command(context_settings=CONTEXT)
-@click.option("--out", type=click.Path(path_type=Path), default=Path("runs/demo"), show_default=True)
-@click.option("--algo", default="sem_adv_aux", show_default=True)
-@budget_options("demo")
-@click.option("--seeds", default="2", show_default=True)
+@click.option("--out", type=click.Path(path_type=Path), default=None, help="Output folder [runs/demo].")
+@click.option(
+    "--agent",
+    metavar="zoo:NAME",
+    default=None,
+    help="The shipped agent to show [the best in `town-gym zoo`: camera agents first].",
+)
+@click.option(
+    "--train", is_flag=True, help="Instead: train ALGO on BUDGET for minutes first [out: runs/demo_train]."
+)
+@click.option("--algo", default=None, help="--train: the algorithm [sem_adv_aux].")
+@budget_options("demo (with --train)")
+@click.option("--seeds", default=None, help="--train: comma-separated training seeds [2].")
 @click.option("--episodes", type=int, default=10, show_default=True, help="Held-out episodes per town.")
+@click.option(
+    "--video-seconds", type=float, default=12.0, show_default=True, help="Seconds of each town's GIF."
+)
 @click.option("--progress/--no-progress", default=True, show_default=True)
-def demo(out, algo, budget, preset_alias, seeds, episodes, progress):
-    """The main job: train ALGO on a CPU budget, evaluate it on Town03/Town04, write the report.
+def demo(out, agent, train, algo, budget, preset_alias, seeds, episodes, video_seconds, progress):
+    """The main job: a shipped agent drives the held-out Town03 and Town04 beside the route follower.
 
-    Also evaluates the privileged route follower as an upper bound beside it.
+    Evaluates the agent (`town-gym zoo`; the best one by default) for --episodes per held-out
+    town, and the privileged route follower in the same env settings as an upper bound; writes
+    the report and one video per town (MP4, and a GIF of its first --video-seconds) of the
+    agent's first successful evaluation episode there (the first episode when none succeeded).
+
+    --train keeps the short end-to-end run instead: train ALGO at PRESET on the source towns,
+    then evaluate it the same way (the demo preset shows the protocol; it does not learn to drive).
 
     \b
     Examples:
       town-gym demo
-      town-gym demo --algo ppo --budget debug --out runs/demo_ppo
+      town-gym demo --agent zoo:ppo_state_carla --episodes 20
+      town-gym demo --train
+      town-gym demo --train --algo ppo --budget debug --out runs/demo_ppo
     """
     from cli import protocol
 
-    budget = chosen_budgets(budget, preset_alias, "demo")
-    out = Path(out)
-    try:  # every check before anything is written
-        seed_ints = [int(s) for s in _csv_list(seeds)]
-    except ValueError as e:
-        raise click.UsageError(f"--seeds must be comma-separated integers, got {seeds!r}") from e
-    if not seed_ints or episodes < 1:
-        raise click.UsageError("--seeds needs at least one seed and --episodes at least 1")
-    try:
-        for s in seed_ints if algo != registry.FOLLOWER else ():
-            protocol.make_run_config(algo, s, budget)
-    except (registry.RegistryError, ValueError, TypeError) as e:
-        raise click.UsageError(str(e).splitlines()[0]) from e
+    if episodes < 1:
+        raise click.UsageError("--episodes must be at least 1")
+    if train:
+        if agent is not None:
+            raise click.UsageError("--agent shows a shipped agent; --train trains one: pass one of them")
+        budget = chosen_budgets(budget, preset_alias, "demo")
+        algo, seeds = algo or "sem_adv_aux", seeds or "2"
+        out = Path(out) if out else Path("runs/demo_train")
+        try:  # every check before anything is written
+            seed_ints = [int(s) for s in _csv_list(seeds)]
+        except ValueError as e:
+            raise click.UsageError(f"--seeds must be comma-separated integers, got {seeds!r}") from e
+        if not seed_ints:
+            raise click.UsageError("--seeds needs at least one seed")
+        try:
+            for s in seed_ints if algo != registry.FOLLOWER else ():
+                protocol.make_run_config(algo, s, budget)
+        except (registry.RegistryError, ValueError, TypeError) as e:
+            raise click.UsageError(str(e).splitlines()[0]) from e
+    else:
+        from cli import zoo
+
+        given = [
+            k for k, v in (("--algo", algo), ("--budget", budget or preset_alias), ("--seeds", seeds)) if v
+        ]
+        if given:
+            raise click.UsageError(f"{given[0]} is an option of --train (the demo shows a shipped agent)")
+        out = Path(out) if out else Path("runs/demo")
+        try:
+            entry = zoo.get(agent) if agent is not None else zoo.best()
+        except zoo.ZooError as e:
+            raise click.UsageError(str(e).splitlines()[0]) from e
     top = _missing_top(out)
     t0 = time.time()
+    videos: list[Path] = []
     try:
-        files = _demo_runs(out, algo, budget, seed_ints, episodes, progress)
+        if train:
+            files = _demo_runs(out, algo, budget, seed_ints, episodes, progress)
+        else:
+            files, videos = _demo_zoo(out, entry, episodes, video_seconds, progress)
     except BaseException:
         _remove_empty_dirs(out, top)  # trained runs stay (a rerun resumes them), empty folders go
         raise
@@ -1013,12 +1176,57 @@ def demo(out, algo, budget, preset_alias, seeds, episodes, progress):
             ci = "" if lo != lo else f" [{lo:.1f}, {hi:.1f}]"  # nan: a single seed has no interval
             click.echo(f"  {row['town']}  {row['method']:30s} {float(row['mean']):5.1f}{ci}")
     click.echo(f"demo finished in {time.time() - t0:.0f} s")
-    if budget == "demo":
+    if train and budget == "demo":
         click.echo("(the demo budget trains for minutes: it shows the protocol end to end, it does not")
         click.echo(" learn to drive; learning budgets and figures: docs/cli.md, section 'Learning sanity')")
+    if not train:
+        card = entry.card
+        click.echo(
+            f"agent: zoo:{entry.name} ({card['display']}, {card['observation']} observation, "
+            f"map {card['map']}; card: {entry.folder / zoo.CARD_MD})"
+        )
+        if card["observation"] != "camera":
+            click.echo(" it reads the privileged state vector: no camera agent ships yet")
     click.echo(f"report (Markdown): {files.markdown}")
     click.echo("tables (CSV): " + ", ".join(str(p) for p in files.csv))
     click.echo("figures (PNG): " + ", ".join(str(p) for p in files.png))
+    if videos:
+        click.echo("videos: " + ", ".join(str(p) for p in videos))
+
+
+def _demo_zoo(out: Path, entry, episodes: int, gif_seconds: float, progress: bool):
+    """The body of ``demo``: evaluate ``entry`` and the follower in its env; report; a video per town."""
+    import dataclasses
+    import json
+
+    from cli import environment, protocol, zoo
+    from cli.drive import record_episodes
+    from cli.evaluation import EpisodeSpec
+    from cli.report import build_report
+
+    rd = zoo.workspace(zoo.PREFIX + entry.name, out)
+    meta_file = rd.eval_dir / "meta.json"
+    meta = json.loads(meta_file.read_text()) if meta_file.is_file() else {}
+    if meta.get("episodes_per_town") != episodes or meta.get("deterministic"):
+        run_eval(rd.root, [], episodes, "auto", progress)
+    fol = RunDir(out / registry.FOLLOWER / "seed_0")
+    env = dict(rd.read_config()["env"])  # the follower drives the agent's towns (its map) and start noise
+    if not fol.config.is_file() or fol.read_config().get("env") != env:
+        cfg = dataclasses.replace(protocol.follower_config(0), env=env)
+        protocol.prepare_run_dir(fol.root, cfg, overwrite=fol.config.is_file())
+        fol.set_status("trained", steps=0)
+    fol_meta = fol.eval_dir / "meta.json"
+    if not fol.reached("evaluated") or json.loads(fol_meta.read_text()).get("episodes_per_town") != episodes:
+        run_eval(fol.root, [], episodes, "cpu", progress)
+    files = build_report(out, out / "report", ())
+    videos = []
+    episodes_run = rd.read_episodes()
+    for town in environment.held_out_towns():  # its first successful evaluation episode (else the first)
+        rows = [r for r in episodes_run if r["town"] == town]
+        row = next((r for r in rows if r["success"] == "1"), rows[0])
+        spec = EpisodeSpec(town, row["route"], int(row["env_seed"]))
+        videos += record_episodes(rd, [spec], out / "videos", gif_seconds=gif_seconds)
+    return files, videos
 
 
 def _demo_runs(out: Path, algo: str, budget: str, seeds: list[int], episodes: int, progress: bool):

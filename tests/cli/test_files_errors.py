@@ -296,10 +296,11 @@ def test_failed_demo_leaves_no_empty_directory(tmp_path, monkeypatch):
 
     monkeypatch.setattr(protocol, "train", broken)
     out = tmp_path / "demo"
-    _fails(["demo", "--algo", "ppo", "--budget", "debug", "--out", str(out), "--no-progress"], "simulated")
+    train = ["demo", "--train", "--algo", "ppo", "--budget"]
+    _fails([*train, "debug", "--out", str(out), "--no-progress"], "simulated")
     assert not out.exists()
-    _fails(["demo", "--algo", "ppo", "--budget", "debug", "--seeds", "a", "--out", str(out)], "--seeds")
-    _fails(["demo", "--algo", "ppo", "--budget", "nope", "--out", str(out)], "nope")
+    _fails([*train, "debug", "--seeds", "a", "--out", str(out)], "--seeds")
+    _fails([*train, "nope", "--out", str(out)], "nope")
     assert not out.exists()
 
 
