@@ -16,8 +16,9 @@ $(VENV)/.installed: pyproject.toml
 
 setup: $(VENV)/.installed
 
-# The main job: train sem_adv_aux (CPU demo budget), evaluate zero-shot on Town03/Town04 beside
-# the privileged route follower, write the report (runs/demo/report/).
+# The main job: the best shipped agent (town-gym zoo) and the privileged route follower drive the
+# held-out Town03/Town04; the report (runs/demo/report/) and a video per town, MP4 and GIF
+# (runs/demo/videos/). `town-gym demo --train` trains a short sem_adv_aux run instead.
 demo: setup
 	$(VENV)/bin/town-gym demo --out runs/demo
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The README's main job: train the paper's method (sem_adv_aux) on a CPU budget that finishes in a
-# few minutes, evaluate it zero-shot on the held-out towns beside the privileged route follower, and
-# write the report. Equivalent to `town-gym demo`; any `town-gym demo` option can be appended.
+# The README's main job: the best trained agent of the model zoo drives the held-out towns beside the
+# privileged route follower; writes the report and a video per town (MP4 and GIF). Equivalent to
+# `town-gym demo`; any `town-gym demo` option can be appended (`--train`: a short training run instead).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
