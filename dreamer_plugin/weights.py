@@ -271,6 +271,11 @@ def load(path: str | os.PathLike, device: torch.device | str = "auto", sha256: s
     Raises:
         WeightsError: the file is missing, damaged, not a weights file, or names an unknown class.
     """
+    if str(path).startswith("zoo:"):  # the zoo is the CLI's (cli/zoo), which this package never imports
+        raise WeightsError(
+            f"{path}: dreamer_plugin.load reads a weights file; load a zoo agent with "
+            f"cli.zoo.load({str(path)!r}), or pass its file, cli.zoo.get({str(path)!r}).weights"
+        )
     path = Path(path)
     tensors, meta = read_tensors(path, sha256)
     return build_agent(path, agent_metadata(meta, path), tensors, device)

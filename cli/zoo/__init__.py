@@ -127,7 +127,8 @@ def entries(folder: Path | None = None) -> list[ZooEntry]:
     """The shipped agents (of ``folder``, default :data:`ZOO_DIR`), by name."""
     folder = Path(ZOO_DIR if folder is None else folder)
     cards = sorted(folder.glob(f"*/{CARD_JSON}")) if folder.is_dir() else []
-    return [ZooEntry(p.parent, _read_card(p)) for p in cards]
+    # a dot folder is an export being written (cli/zoo/export.py), not an agent yet
+    return [ZooEntry(p.parent, _read_card(p)) for p in cards if not p.parent.name.startswith(".")]
 
 
 def get(spec: str, folder: Path | None = None) -> ZooEntry:

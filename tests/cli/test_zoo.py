@@ -236,8 +236,11 @@ def test_write_gif_keeps_frames_size_and_loops(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_each_cards_held_out_numbers_come_back(name, tmp_path, monkeypatch):
+    from cli.evaluation import EVAL_SEED
+
     entry = zoo.get(name)
     ev = entry.card["eval"]
+    assert ev["eval_seed"] == EVAL_SEED  # the seed `town-gym eval` uses
     monkeypatch.chdir(tmp_path)
     args = ["eval", f"zoo:{name}", "--episodes", str(ev["episodes_per_town"]), "--no-progress"]
     res = CliRunner().invoke(cli, args + (["--deterministic"] if ev["deterministic"] else []))

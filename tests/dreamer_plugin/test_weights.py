@@ -81,6 +81,7 @@ def test_damaged_and_foreign_files_fail_in_one_line(tmp_path):
         (tmp_path / "missing.safetensors", None, "cannot read"),
         (tmp_path / "plain.safetensors", None, "not a town-gym weights file"),
         (tmp_path / "os.safetensors", None, "'system' is not a dreamer_plugin agent"),
+        ("zoo:x", None, r"load a zoo agent with cli.zoo.load\('zoo:x'\)"),
     ]
     for p, sha, msg in cases:
         with pytest.raises(WeightsError, match=msg) as info:
