@@ -884,7 +884,7 @@ def zoo_cmd(ctx, as_json):
     import json
 
     from cli import zoo
-    from cli.zoo.export import describe
+    from cli.zoo_export import describe
 
     found = zoo.entries()
     if as_json:
@@ -916,7 +916,7 @@ def zoo_export(run_dir, name, commit, train_command, overwrite, dest):
           --command "town-gym train --algo dreamer_std --preset cpu_camera --seed 2 --set env.map=carla"
     """
     from cli import zoo
-    from cli.zoo.export import export_run
+    from cli.zoo_export import export_run
 
     try:
         entry = export_run(run_dir, name, commit, train_command, dest, overwrite, click.echo)

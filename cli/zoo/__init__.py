@@ -24,7 +24,7 @@ and Dreamer agents alike; only the CLI sees all of these (``dreamer_plugin`` kno
 environment nor SB3's algorithms, and ``town_gym`` has no torch). ``dreamer_plugin.load(path)``
 reads a Dreamer weights file (the zoo's included) without the CLI.
 
-Add an agent with ``town-gym zoo export RUN_DIR --name NAME --commit SHA`` (``cli/zoo/export.py``).
+Add an agent with ``town-gym zoo export RUN_DIR --name NAME --commit SHA`` (``cli/zoo_export.py``).
 """
 
 from __future__ import annotations
@@ -127,7 +127,7 @@ def entries(folder: Path | None = None) -> list[ZooEntry]:
     """The shipped agents (of ``folder``, default :data:`ZOO_DIR`), by name."""
     folder = Path(ZOO_DIR if folder is None else folder)
     cards = sorted(folder.glob(f"*/{CARD_JSON}")) if folder.is_dir() else []
-    # a dot folder is an export being written (cli/zoo/export.py), not an agent yet
+    # a dot folder is an export being written (cli/zoo_export.py), not an agent yet
     return [ZooEntry(p.parent, _read_card(p)) for p in cards if not p.parent.name.startswith(".")]
 
 
