@@ -53,6 +53,7 @@ nav:
       - The real CARLA towns: opendrive.md
   - The agents and the protocol:
       - The town-gym command: cli.md
+      - Trained agents (the model zoo): zoo.md
       - DreamerV3 learner: dreamer.md
       - The paper's auxiliaries: auxiliaries.md
       - Benchmarks: benchmarks.md

@@ -913,7 +913,7 @@ def zoo_export(run_dir, name, commit, train_command, overwrite, dest):
     \b
     Example:
       town-gym zoo export runs/cam_std_s2 --name dreamer_std_camera_carla --commit 8b7431f \\
-          --command "town-gym train --algo dreamer_std --preset cpu_camera --seed 2 --set env.map=carla"
+          --command "town-gym train --algo dreamer_std --budget cpu_camera --seed 2 --set env.map=carla"
     """
     from cli import zoo
     from cli.zoo_export import export_run
@@ -1110,8 +1110,8 @@ def demo(out, agent, train, algo, budget, preset_alias, seeds, episodes, video_s
     the report and one video per town (MP4, and a GIF of its first --video-seconds) of the
     agent's first successful evaluation episode there (the first episode when none succeeded).
 
-    --train keeps the short end-to-end run instead: train ALGO at PRESET on the source towns,
-    then evaluate it the same way (the demo preset shows the protocol; it does not learn to drive).
+    --train keeps the short end-to-end run instead: train ALGO on BUDGET on the source towns,
+    then evaluate it the same way (the demo budget shows the protocol; it does not learn to drive).
 
     \b
     Examples:

@@ -4,7 +4,7 @@ One command adds an agent (a camera agent of a finished run, say)::
 
     town-gym eval runs/cam_std_s2                      # the held-out table the card shows
     town-gym zoo export runs/cam_std_s2 --name dreamer_std_camera_carla --commit 8b7431f \\
-        --command "town-gym train --algo dreamer_std --preset cpu_camera --seed 2 --set env.map=carla"
+        --command "town-gym train --algo dreamer_std --budget cpu_camera --seed 2 --set env.map=carla"
 
 It loads the run's selected checkpoint, writes only its network weights as safetensors (no
 optimiser, replay or counters), reads them back to check every tensor, and writes the card
@@ -23,10 +23,8 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from cli import zoo
-from cli.rundir import RunDir, atomic_write_json, atomic_write_text, atomic_write_yaml, read_run_file
+from cli.rundir import RunDir, atomic_write_json, atomic_write_text, read_run_file
 
 NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_.-]{0,63}$")
 
@@ -161,8 +159,8 @@ def heldout_table(aggregates: Mapping[str, Mapping[str, Any]]) -> list[str]:
     return markdown_table(headers, rows)
 
 
-def card_markdown(card: Mapping[str, Any], config: Mapping[str, Any], aggregates: Mapping[str, Any]) -> str:
-    """The card for people (``card.md``)."""
+def card_markdown(card: Mapping[str, Any], config_text: str, aggregates: Mapping[str, Any]) -> str:
+    """The card for people (``card.md``); ``config_text`` is the run's ``config.yaml`` as written."""
     held = ", ".join(f"{t} {v:.1f} %" for t, v in sorted(card["heldout_success_pct"].items()))
     run = card["run"]
     stopped = (
@@ -175,7 +173,7 @@ def card_markdown(card: Mapping[str, Any], config: Mapping[str, Any], aggregates
         f"# zoo:{card['name']}",
         "",
         f"{card['display']} (`{card['algo']}`) on the `{card['observation']}` observation, map "
-        f"`{card['map']}`, preset `{card['preset']}`, seed {card['seed']}. Trained on the source towns "
+        f"`{card['map']}`, budget `{card['preset']}`, seed {card['seed']}. Trained on the source towns "
         f"(Town05, Town06); the checkpoint selected by source-town validation is at step "
         f"{card['steps']:,} ({card['source_success_pct']:.1f} % validation success).{stopped} "
         f"Held-out success: {held}.",
@@ -204,7 +202,7 @@ def card_markdown(card: Mapping[str, Any], config: Mapping[str, Any], aggregates
         "Resolved configuration (`config.yaml`):",
         "",
         "```yaml",
-        yaml.safe_dump(dict(config), sort_keys=False).rstrip(),
+        config_text.rstrip(),
         "```",
         "",
         "## File",
@@ -298,7 +296,7 @@ def export_run(
             "algo": str(cfg["algo"]),
             "observation": observation,
             "map": map_name,
-            "preset": str(cfg["preset"]),
+            "preset": str(cfg.get("budget", cfg.get("preset"))),  # the run's budget (`preset` before)
             "seed": int(cfg["seed"]),
             "steps": int(step),
             "source_success_pct": float(sel["success_pct"]),
@@ -330,7 +328,7 @@ def export_run(
             "config": cfg,
             "exported": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         }
-        atomic_write_yaml(tmp / "config.yaml", cfg)
+        shutil.copyfile(rd.config, tmp / "config.yaml")  # as the run wrote it
         shutil.copyfile(rd.selection_csv, tmp / "selection.csv")
         atomic_write_json(
             tmp / "selection.json", {**sel, "checkpoint": zoo.WEIGHTS, "source_checkpoint": sel["checkpoint"]}
@@ -342,7 +340,7 @@ def export_run(
             rd, step, tmp / zoo.CURVE_PNG, f"zoo:{name}: {card['display']}, {observation}, map {map_name}"
         )
         atomic_write_json(tmp / zoo.CARD_JSON, card)
-        atomic_write_text(tmp / zoo.CARD_MD, card_markdown(card, cfg, aggregates))
+        atomic_write_text(tmp / zoo.CARD_MD, card_markdown(card, rd.config.read_text(), aggregates))
         total = _zoo_size(dest, name) + sum(p.stat().st_size for p in tmp.rglob("*") if p.is_file())
         if total > zoo.MAX_TOTAL_BYTES:
             raise zoo.ZooError(f"{name}: the zoo would hold {total / 2**20:.1f} MB, over its 80 MB")
@@ -364,7 +362,7 @@ def describe(found: Sequence[zoo.ZooEntry]) -> list[str]:
         "algo",
         "obs",
         "map",
-        "preset",
+        "budget",
         "seed",
         "steps",
         "source %",

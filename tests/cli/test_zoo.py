@@ -132,9 +132,10 @@ def test_export_writes_a_card_whose_numbers_come_back(tmp_path, monkeypatch):
 
     monkeypatch.chdir(tmp_path)
     run = tmp_path / "ppo"
-    run_train("ppo", 3, preset="debug", out=run, progress=False, echo=lambda s: None)
+    quiet = {"progress": False, "echo": lambda s: None}
+    run_train("ppo", 3, budget="debug", sets=["env.map=builtin"], out=run, **quiet)
     run_eval(run, ["Town03"], 2, "cpu", False, echo=lambda s: None)
-    cmd = f"town-gym train --algo ppo --seed 3 --preset debug --out {run}"
+    cmd = f"town-gym train --algo ppo --seed 3 --budget debug --set env.map=builtin --out {run}"
     res = CliRunner().invoke(
         cli,
         [
