@@ -13,7 +13,7 @@ How the routes are found (``docs/opendrive.md``, "Routes"):
 2. **The route rules** of ``docs/routes.md``, by cost: the largest heading change is at least
    45 deg; the privileged follower completes the route with no collision; no line, circle or
    relaxing spiral from the start pose completes it (the model-free check of
-   ``examples/route_difficulty.py``); none of the 147 constant actions completes it in the environment.
+   :mod:`town_gym.route_difficulty`); none of the 147 constant actions completes it in the environment.
 3. **Choice.** Of the routes that pass, six are picked greedily for coverage: the town's required
    features first (Town03: its roundabout and its five-leg junction; Town04 and Town05: an overpass,
    when a candidate has one: none had in the files' runs), then spread over the town (start points
@@ -38,7 +38,6 @@ its lanes lies in one of the town's ceilings). The written file is what ``python
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import os
 import sys
@@ -46,10 +45,10 @@ import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
+from town_gym import route_difficulty as rd
 from town_gym.angles import wrap_angle
 from town_gym.routes import (
     MAX_LENGTH,
@@ -82,14 +81,6 @@ REQUIRED_TAGS: dict[str, tuple[str, ...]] = {
     "Town05": ("overpass", "left_turn"),
     "Town06": ("highway",),
 }
-
-
-def _route_difficulty():
-    path = Path(__file__).resolve().parent / "route_difficulty.py"
-    spec = importlib.util.spec_from_file_location("route_difficulty", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 @dataclass
@@ -353,7 +344,7 @@ def _compass(h: float) -> str:
 
 
 def check(
-    rd, searcher: Searcher, env, driver, name: str, spec: dict, noise_box: bool = False
+    searcher: Searcher, env, driver, name: str, spec: dict, noise_box: bool = False
 ) -> tuple[bool, str]:
     """Build a candidate route and run the rules; ``(passed, why not)``.
 
@@ -488,7 +479,6 @@ def main(argv=None) -> int:
     bad = [r for r in replace if r not in ROUTE_NAMES]
     if bad:
         p.error(f"--replace {args.replace!r}: {bad} are not route names (use {', '.join(ROUTE_NAMES)})")
-    rd = _route_difficulty()
     rng = np.random.default_rng(args.seed)
     t0 = time.perf_counter()
     searcher = Searcher(args.town, tuple(args.lead_in), tuple(args.lead_out))
@@ -529,7 +519,7 @@ def main(argv=None) -> int:
     passed = []
     for i, c in enumerate(cands[: args.max_check]):
         spec = searcher.spec(c)
-        ok, why = check(rd, searcher, env, driver, f"C{i}", spec, args.noise_box)
+        ok, why = check(searcher, env, driver, f"C{i}", spec, args.noise_box)
         print(f"  C{i}: {c.length:.0f} m {c.tags} {'PASS' if ok else why}", flush=True)
         if ok:
             passed.append((c, spec))

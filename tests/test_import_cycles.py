@@ -161,7 +161,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("town_gym.towns",),
     ("town_gym.views",),
     ("town_gym.config",),
-    ("town_gym.env", "town_gym"),
+    ("town_gym.env", "town_gym.route_difficulty", "town_gym"),
 )
 """town_gym's layers from the ground up, as the table of docs/architecture.md gives them: a module
 may import its own layer's folder and the layers below, never one above."""

@@ -2,18 +2,20 @@
 
 Bound: no constant action (all 147) and no uniformly random policy scores more than 5 % success on
 a town's protocol episode list (held-out towns: the 60-episode evaluation list; source towns their
-10 episodes of the 20-episode validation list). The functions and figures are those of
-``examples/route_difficulty.py`` (docs/routes.md). Without start noise every episode of a route
-is the same for a constant action, so one episode per route and action decides the whole list.
+10 episodes of the 20-episode validation list). The functions are those of
+:mod:`town_gym.route_difficulty`, the figures those of ``examples/route_difficulty.py``
+(docs/routes.md). Without start noise every episode of a route is the same for a constant action,
+so one episode per route and action decides the whole list.
 """
 
 import dataclasses
-import importlib.util
 import math
-from pathlib import Path
 
 import pytest
 
+from cli.evaluation import held_out_episodes
+from cli.protocol import validation_episodes
+from town_gym import route_difficulty as rd
 from town_gym.towns import TOWN_NAMES, get_town
 
 # the real CARLA towns (OpenDRIVE): the paper's four by default, the additional three in the slow run
@@ -24,15 +26,12 @@ LIMIT_PCT = 5.0
 RANDOM_SAMPLE = 20  # episodes of a list in the default run (random episodes are long); all: -m slow
 
 
-def _load_example():
-    path = Path(__file__).resolve().parents[2] / "examples" / "route_difficulty.py"
-    spec = importlib.util.spec_from_file_location("route_difficulty", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+VAL_EPISODES = 20  # the paper preset's validation list (val_episodes in cli/hyperparams/*.yaml)
 
 
-rd = _load_example()
+def episode_list(town: str):
+    """The protocol's episode list of ``town`` (as ``examples/route_difficulty.py`` drives it)."""
+    return rd.episode_list(town, held_out_episodes, validation_episodes(VAL_EPISODES))
 
 
 @pytest.fixture(scope="module", params=[*TOWN_NAMES, *REAL_TOWNS, *EXTRA_TOWNS])
@@ -52,23 +51,23 @@ def noisy_env(town):
 
 @pytest.fixture(scope="module")
 def episodes(town):
-    return rd.episode_list(town)[1]
+    return episode_list(town)[1]
 
 
 def test_lists_draw_every_route_of_a_held_out_town():
     for town in ("Town03", "Town04"):
-        name, specs = rd.episode_list(town)
+        name, specs = episode_list(town)
         assert name == "evaluation" and len(specs) == 60
         assert {s.route for s in specs} == {f"R{k}" for k in range(6)}
     for town in ("Town05", "Town06"):
-        name, specs = rd.episode_list(town)
+        name, specs = episode_list(town)
         assert name == "validation" and len(specs) == 10 and {s.town for s in specs} == {town}
     # a real town drives its namesake's list (what --set env.map=carla runs); the extra ones each route
-    name, specs = rd.episode_list("CarlaTown03")
-    builtin = rd.episode_list("Town03")[1]
+    name, specs = episode_list("CarlaTown03")
+    builtin = episode_list("Town03")[1]
     assert name == "evaluation" and {s.town for s in specs} == {"CarlaTown03"}
     assert [(s.route, s.env_seed) for s in specs] == [(s.route, s.env_seed) for s in builtin]
-    name, specs = rd.episode_list("CarlaTown07")
+    name, specs = episode_list("CarlaTown07")
     assert name == "routes" and [s.route for s in specs] == [f"R{k}" for k in range(6)]
 
 
