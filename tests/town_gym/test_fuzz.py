@@ -128,7 +128,6 @@ ENV_KEYS = [
     "observation",
     "max_steps",
     "dt",
-    "traffic",
     "ego",
     "camera",
     "start_lateral_noise",
