@@ -60,9 +60,9 @@ def keyboard_drive(
     except ImportError as e:  # pragma: no cover - pygame-ce ships with highway-env
         raise RuntimeError("`town-gym drive` needs pygame: pip install pygame-ce") from e
     import gymnasium as gym
-    from town_gym.render import init_pygame_display
 
     import town_gym  # noqa: F401
+    from town_gym.views.render import init_pygame_display
 
     env = gym.make(f"TownGym/{town}-v0", render_mode="rgb_array", map=map_name)
     obs, info = env.reset(seed=seed, options={"town": town, "route": route})

@@ -231,7 +231,7 @@ class FollowerActor:
         """The follower's action: its table index, or ``[steer, longitudinal]`` under continuous actions."""
         index = int(self._follower.act(env.unwrapped))
         if isinstance(env.action_space, gym.spaces.Box):
-            from town_gym.actions import index_to_control
+            from town_gym.vehicle.actions import index_to_control
 
             steer, throttle, brake = index_to_control(index)
             return np.array([steer, throttle - brake], dtype=np.float32)

@@ -36,7 +36,7 @@ subprocess vector envs.
 
 Importing the package changes nothing else in the process (no environment variables). On a
 machine without a display, ``render_mode="human"`` and ``town-gym drive`` render offscreen and
-warn once (``town_gym.render.init_pygame_display``); ``render_mode="rgb_array"`` and the camera
+warn once (``town_gym.views.render.init_pygame_display``); ``render_mode="rgb_array"`` and the camera
 need no display at all.
 """
 

@@ -1,4 +1,4 @@
-"""mkdocs hook: the docstrings' Sphinx roles (``:mod:`town_gym.actions```) shown as code.
+"""mkdocs hook: the docstrings' Sphinx roles (``:mod:`town_gym.vehicle.actions```) shown as code.
 
 The docstrings are Google style with Sphinx cross-reference roles; mkdocstrings renders the
 backticked target as code and leaves the role's name before it. This drops the name.

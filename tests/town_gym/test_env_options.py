@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import town_gym  # noqa: F401  (registers the ids)
-from town_gym.vehicle.actions import ACTION_TABLE, index_to_control
 from town_gym.config import make_config
 from town_gym.env import TownDrivingEnv
+from town_gym.vehicle.actions import ACTION_TABLE, index_to_control
 from town_gym.views.state_observation import (
     NEIGHBOUR_FIELDS,
     NEIGHBOUR_SCALES,
