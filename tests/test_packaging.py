@@ -169,7 +169,7 @@ def test_wheel_without_extras_steps_the_camera_env_and_names_the_agents_extra(tm
     assert any(line.split()[:2] == ["ppo", "unavailable:"] and hint in line for line in listing.splitlines())
     out = tmp_path / "run"
     res = subprocess.run(
-        [str(bindir / "town-gym"), "train", "--algo", "ppo", "--preset", "debug", "--out", str(out)],
+        [str(bindir / "town-gym"), "train", "--algo", "ppo", "--budget", "debug", "--out", str(out)],
         capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env,
     )
     assert res.returncode == 1, res

@@ -48,7 +48,7 @@ def _run_without(modules: str, args: list[str], cwd: Path) -> subprocess.Complet
 @pytest.mark.parametrize(
     "args",
     [
-        ["train", "--algo", "ppo", "--preset", "debug", "--out", "runs/ppo"],
+        ["train", "--algo", "ppo", "--budget", "debug", "--out", "runs/ppo"],
         ["train", "--algo", "follower", "--out", "runs/follower"],
         ["sweep", "--algos", "ppo", "--seeds", "2", "--out", "runs"],
         ["report", "runs"],
@@ -69,8 +69,10 @@ def test_list_names_the_extra_of_each_unavailable_algorithm(tmp_path):
     assert res.returncode == 0, res.stderr
     lines = {line.split()[0]: line for line in res.stdout.splitlines() if line.startswith("  ")}
     hint = "unavailable: needs the agents extra: pip install 'town-gym[agents]'"
-    for name in ("ppo", "qrdqn", "dreamer_std", "sem_adv_aux"):
+    for name in ("ppo", "qrdqn"):  # SB3's and sb3-contrib's
         assert hint in lines[name], lines[name]
+    unavailable = [line for line in lines.values() if "unavailable:" in line]
+    assert len(unavailable) > 2 and all(hint in line for line in unavailable), unavailable  # plugins too
     assert "TownGym/Town03-v0" in res.stdout  # the env-only part still works
 
 
