@@ -84,8 +84,9 @@ class TownDrivingEnv(gym.Env):
     and ``"state"``, a privileged ``Box(28,)`` float32 vector (it sees the reference path, which
     the paper's agents never do; use it for baselines and upper bounds only). By default
     (``state_units="scaled"``) each entry is its raw value over the scale below, so that values
-    while driving lie in about ``[-1, 1]`` (within ``[-3, 3]`` on the routes; the box bounds are
-    the raw bounds over the same scales); ``state_units="raw"`` gives the raw units:
+    while driving lie in about ``[-1, 1]`` (on the routes every entry but the curvatures within 3,
+    curvatures up to 5 in CARLA's tight junction corners; the box bounds are the raw bounds over
+    the same scales); ``state_units="raw"`` gives the raw units:
 
     | index | field | raw unit | scale |
     |-------|-------|----------|-------|

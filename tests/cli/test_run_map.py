@@ -29,7 +29,7 @@ def _town_of(env, town="Town04"):
 
 def test_new_runs_write_every_changed_key(tmp_path):
     cfg = _train_follower(tmp_path / "real")
-    assert {k: cfg["env"][k] for k in ENV_DEFAULTS_BEFORE} == {"map": "carla"}
+    assert {k: cfg["env"][k] for k in ENV_DEFAULTS_BEFORE} == {"map": "carla", "state_units": "scaled"}
     cfg = _train_follower(tmp_path / "builtin", "env.map=builtin")
     assert cfg["env"]["map"] == "builtin"
     assert _town_of(make_eval_env(RunDir(tmp_path / "builtin").read_config())) == "Town04"
@@ -54,3 +54,20 @@ def test_a_run_written_before_the_change_keeps_the_builtin_towns(tmp_path):
     res = CliRunner().invoke(cli, ["eval", str(out), "--episodes", "1", "--no-progress"])
     assert res.exit_code == 0, res.output
     assert yaml.safe_load((out / "config.yaml").read_text()) == cfg  # the file is left as written
+
+
+def test_a_state_run_written_before_the_scaling_keeps_the_raw_state(tmp_path):
+    """An old ``config.yaml`` (no ``env.state_units``) evaluates on the raw state its model was trained on."""
+    out = tmp_path / "old_state"
+    cfg = _train_follower(out, "env.observation=state")
+    assert cfg["env"]["state_units"] == "scaled"
+    del cfg["env"]["state_units"]
+    (out / "config.yaml").write_text(yaml.safe_dump(cfg))
+    read = RunDir(out).read_config()
+    assert read["env"]["state_units"] == "raw"
+    env = make_eval_env(read)
+    try:
+        obs, _ = env.reset(seed=0, options={"town": "Town03", "route": "R0"})
+        assert env.unwrapped.config.state_units == "raw" and obs[23] > 20.0  # goal distance in metres
+    finally:
+        env.close()

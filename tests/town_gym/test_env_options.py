@@ -61,21 +61,27 @@ def test_scaled_state_stays_about_unit_range_while_driving_the_routes():
     from town_gym.vehicle.follower import RouteFollower
 
     follower = RouteFollower()
-    for units, bound in (("scaled", 3.0), ("raw", None)):
+    curvature = [i for i, f in enumerate(STATE_FIELDS) if f[0].startswith("curvature")]
+    for units in ("scaled", "raw"):
         env = TownDrivingEnv(towns=("Town05", "Town06"), observation="state", state_units=units)
-        peak = np.zeros(len(STATE_FIELDS))
+        seen = []
         for seed in range(4):
             obs, _ = env.reset(seed=seed)
             follower.reset()
             for _ in range(600):
-                peak = np.maximum(peak, np.abs(obs))
+                seen.append(np.abs(obs))
                 obs, _, term, trunc, _ = env.step(follower.act(env))
                 if term or trunc:
                     break
-        if bound is None:
-            assert peak.max() > 50.0  # raw units: distances to the goal in metres
-        else:
-            assert peak.max() <= bound, STATE_FIELDS[int(peak.argmax())][0]
+        seen = np.array(seen)
+        if units == "raw":
+            assert seen.max() > 50.0  # raw units: distances to the goal in metres
+            continue
+        others = [k for k in range(len(STATE_FIELDS)) if k not in curvature]
+        peak = seen[:, others].max(0)
+        assert peak.max() <= 3.0, STATE_FIELDS[others[int(peak.argmax())]][0]
+        assert np.median(seen[:, others], axis=0).max() <= 1.0
+        assert seen[:, curvature].max() <= 5.0  # CARLA's tightest junction corners: a 2 m radius
 
 
 def test_bad_state_units_and_reward_scale_are_one_line_errors():

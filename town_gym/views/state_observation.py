@@ -3,7 +3,9 @@
 By default (``EnvConfig.state_units="scaled"``) each entry is divided by a fixed scale of its own
 (:data:`STATE_SCALES`: 10 m/s for speeds, 2 m for the lateral offset, 0.1 1/m for curvatures, the
 preview distance for each preview point, 100 m for the distances to the goal), so that an episode's
-values lie in about ``[-1, 1]`` (a few reach 2 to 3) and an MLP can read them without a running
+values lie in about ``[-1, 1]`` (while driving the routes every entry but the curvatures stays
+within 3; the curvatures reach 4 to 5 in the tight junction corners of CARLA's towns, radius 2 to
+2.5 m, and 1 in the built-in towns) and an MLP can read them without a running
 normaliser. ``state_units="raw"`` gives the paper's units (m, m/s, 1/m), as before scaling existed.
 
 It reads the internal reference path (route-relative pose, the path's shape ahead, the distance to
