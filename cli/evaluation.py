@@ -455,7 +455,7 @@ def load_selected_actor(
         from cli import zoo
 
         model = zoo.load_weights(path, zoo.recorded_sha256(rd), device)
-        return ModelActor(model, deterministic=deterministic), int(sel["selected_step"])
+        return ModelActor(model, deterministic=deterministic), step
     cls = registry.get_algorithm(cfg["algo"]).load()
     model = read_run_file(
         path,
