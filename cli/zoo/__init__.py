@@ -100,6 +100,14 @@ class ZooEntry:
         vals = [float(v) for v in self.card["heldout_success_pct"].values()]
         return sum(vals) / len(vals) if vals else 0.0
 
+    def env_settings(self) -> dict[str, Any]:
+        """The env settings the agent expects (its ``config.yaml`` as :meth:`RunDir.read_config` reads it).
+
+        ``cli.environment.make_env(cli.environment.HELD_OUT_ENV_ID, entry.env_settings())`` builds
+        its held-out env; settings whose default changed since it was trained keep its values.
+        """
+        return dict(RunDir(self.folder).read_config()["env"])
+
     def listing(self) -> dict[str, Any]:
         """The agent as ``town-gym zoo --json`` prints it (``file``: the installed weights' path)."""
         out = {k: self.card[k] for k in LISTED_KEYS}
@@ -235,7 +243,7 @@ def load(spec: str, device: str = "auto") -> Any:
 
     A Dreamer agent comes back as its ``dreamer_plugin`` class, an SB3 baseline as its SB3 class
     (``PPO``), rebuilt from the card's weights file without unpickling anything. Build its env
-    from the card's config: ``cli.environment.make_env(env_id, entry.card["config"]["env"])``.
+    with ``cli.environment.make_env(env_id, get(spec).env_settings())``.
 
     Raises:
         ZooError: an unknown name (the message lists the valid ones) or a damaged file.

@@ -44,8 +44,7 @@ def test_every_zoo_agent_loads_with_its_sha256_and_drives_an_episode(name):
     entry = zoo.get("zoo:" + name)
     assert sha256_of(entry.weights) == entry.sha256
     model = zoo.load("zoo:" + name, device="cpu")
-    cfg = entry.card["config"]
-    env = environment.make_env(environment.HELD_OUT_ENV_ID, {**cfg["env"], "max_steps": 40})
+    env = environment.make_env(environment.HELD_OUT_ENV_ID, {**entry.env_settings(), "max_steps": 40})
     try:
         check_observation_space(model.observation_space, env.observation_space)
         rec = run_episode(env, ModelActor(model), EpisodeSpec("Town03", "R0", 7))
