@@ -9,7 +9,7 @@ loss was within 2 % of the trained encoder's, 22.7 against 22.4, docs/dreamer.md
 
 Slow (``pytest -m slow``): DreamerV3 with a small CNN learns :class:`~dreamer_plugin.envs.PixelReach`
 from 16 x 16 images alone, to a mean return no policy reaches by chance (random 2.6, best constant
-2.7, best 18.3), within 15 minutes of one core (docs/dreamer.md, "Camera driving check").
+2.7, best 18.3), within about 15 minutes of one core (docs/dreamer.md, "Camera driving check").
 """
 
 import copy
@@ -92,6 +92,7 @@ def test_pixel_reach_chance_levels_are_far_below_the_threshold():
 
 @pytest.mark.slow
 def test_small_cnn_learns_pixel_reach():
+    """About 15 CPU minutes: 8,000 env steps, one 16 x 16 update per env step after the prefill."""
     torch.set_num_threads(1)
     model = DreamerV3(
         "CnnPolicy",
@@ -100,14 +101,15 @@ def test_small_cnn_learns_pixel_reach():
         size="debug",
         batch_size=16,
         batch_length=16,
-        prefill=1000,
-        train_ratio=64,
+        prefill=500,
+        train_ratio=256,
         actor_lr=3e-4,
         **TINY_CNN,
     )
     eval_env = Monitor(PixelReach())
     stop = StopOnConsecutiveEvals(REACH_THRESHOLD + 2, n_evals=2)
-    model.learn(30_000, callback=EvalCallback(eval_env, eval_freq=2000, n_eval_episodes=20,
-                                              callback_after_eval=stop, verbose=1))
-    mean, _ = evaluate_policy(model, eval_env, n_eval_episodes=20)
+    evals = EvalCallback(eval_env, eval_freq=1000, n_eval_episodes=20, callback_after_eval=stop,
+                         deterministic=False)
+    model.learn(8_000, callback=evals)
+    mean, _ = evaluate_policy(model, eval_env, n_eval_episodes=40, deterministic=False)
     assert mean >= REACH_THRESHOLD, f"mean return {mean:.1f} after {model.num_timesteps} env steps"
