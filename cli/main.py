@@ -16,6 +16,7 @@ import threading
 import time
 from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -31,6 +32,7 @@ EXTRA_OF_MODULE: dict[str, str] = {
         ("torch", "torchvision", "open_clip", "stable_baselines3", "sb3_contrib", "tensorboard"), "agents"
     ),
     **dict.fromkeys(("scipy", "tqdm", "rich"), "agents"),  # report, progress bars, the sweep board
+    "safetensors": "agents",  # weights-only agent files (dreamer_plugin.weights, the model zoo)
     "moviepy": "video",
     "ray": "ray",
 }
@@ -353,7 +355,7 @@ def _resume_options(rd: RunDir, cfg: dict, given: Collection[str] | None, **opti
             cfg.get(name, cfg.get("preset")) if name == "budget" else cfg.get(name)
         )  # preset: older runs
         if name == "sets":
-            differ += [f"--set {s}" for s in value]
+            differ += [f"--set {s}" for s in value if not _set_matches(cfg, s)]
         elif value != recorded:
             differ.append(f"{flag} {value} (config.yaml: {recorded})")
     if differ:
@@ -361,6 +363,25 @@ def _resume_options(rd: RunDir, cfg: dict, given: Collection[str] | None, **opti
             f"--resume continues {rd.root} as its config.yaml says, and these options differ from it: "
             f"{', '.join(differ)}; drop them (--steps alone may change the budget) or start a new run"
         )
+
+
+def _set_matches(cfg: dict, item: str) -> bool:
+    """Whether ``--set KEY=VALUE`` restates what ``config.yaml`` already records (``env.max_steps=60``)."""
+    import yaml
+
+    key, sep, raw = item.partition("=")
+    if not sep:
+        return False
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError:
+        return False
+    node: Any = cfg
+    for part in key.strip().split("."):
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return node == value
 
 
 def _change_budget(rd: RunDir, cfg: dict, steps: int, echo: Callable[[str], None]) -> None:
@@ -692,7 +713,8 @@ def sweep(
             raise click.UsageError("--gpus-per-run and --max-retries must be >= 0 and --cpus-per-run > 0")
         if device.startswith("cuda") and gpus_per_run == 0:
             raise click.UsageError(f"--device {device} needs --gpus-per-run > 0 on the ray backend")
-        if address != "local":
+        ray_mod = sys.modules.get("ray")  # an initialised Ray (a test's own cluster) is used as it is
+        if address != "local" and not (ray_mod is not None and ray_mod.is_initialized()):
             try:  # before the configs are built: a wrong address is told in a second, not a minute
                 sweepmod.check_reachable(address)
             except sweepmod.SweepError as e:

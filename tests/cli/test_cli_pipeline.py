@@ -12,10 +12,10 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from cli import protocol
+from cli import environment, protocol
 from cli.main import cli
 from cli.protocol import is_better
-from cli.rundir import RunDir
+from cli.rundir import ENV_DEFAULTS_BEFORE, RunDir
 
 ALGOS = ("ppo", "a2c")
 SEEDS = (2, 3)
@@ -288,7 +288,8 @@ def test_follower_run_keeps_its_env_settings_for_evaluation(tmp_path):
         return cfg, list(csv.DictReader((out / "eval" / "episodes.csv").open()))
 
     cfg, noisy = run("noisy", "env.start_lateral_noise=0.5")
-    assert cfg["env"] == {**protocol.START_NOISE, "start_lateral_noise": 0.5}
+    recorded = {k: environment.env_default(k) for k in ENV_DEFAULTS_BEFORE}  # map, state_units
+    assert cfg["env"] == {**protocol.START_NOISE, "start_lateral_noise": 0.5, **recorded}
     _, plain = run(
         "plain", "env.start_lateral_noise=0", "env.start_longitudinal_noise=0", "env.start_heading_noise=0"
     )

@@ -115,17 +115,18 @@ def test_ctrl_c_ends_train_with_one_line_and_130(tmp_path, monkeypatch):
 
     monkeypatch.setattr(protocol, "train", interrupted)
     out = tmp_path / "ppo"
-    args = ["train", "--algo", "ppo", "--preset", "debug", "--out", str(out), "--no-progress"]
+    args = ["train", "--algo", "ppo", "--budget", "debug", "--out", str(out), "--no-progress"]
+    before = signal.getsignal(signal.SIGTERM)  # another library of the test process may hold one
     res = CliRunner().invoke(cli, args)
     assert res.exit_code == 130, res.output
     assert "train: interrupted by Ctrl-C" in res.output and "Aborted!" not in res.output
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the command's handler is gone again
+    assert signal.getsignal(signal.SIGTERM) is before  # the command's handler is gone again
 
 
 def test_sigterm_releases_the_lock_and_still_ends_by_the_signal(tmp_path):
     out = tmp_path / "ppo"
     rd = RunDir(out)
-    cmd = [sys.executable, "-m", "cli.main", "train", "--algo", "ppo", "--preset", "debug"]
+    cmd = [sys.executable, "-m", "cli.main", "train", "--algo", "ppo", "--budget", "debug"]
     cmd += ["--steps", "100000", "--out", str(out), "--no-progress"]
     train = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:

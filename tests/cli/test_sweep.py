@@ -320,7 +320,7 @@ def test_a_stopped_run_is_named_once(tmp_path):
 
 def test_ctrl_c_is_answered_within_two_seconds(tmp_path):
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "cli.main", "sweep", "--algos", "ppo", "--seeds", "2", "--preset", "debug"]
+    cmd = [sys.executable, "-m", "cli.main", "sweep", "--algos", "ppo", "--seeds", "2", "--budget", "debug"]
     cmd += ["--steps", "100000", "--out", str(out)]
     sweep = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
