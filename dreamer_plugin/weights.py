@@ -305,6 +305,18 @@ def build_agent(
             f"{path}: its learner config does not fit this version ({str(e).splitlines()[0]})"
         ) from e
     model = cls(agent["policy"], env=None, device=device, config=cfg, _init_setup_model=False)
+    return restore_policy(model, agent, tensors, path)
+
+
+def restore_policy(model: Any, agent: Mapping[str, Any], tensors: Mapping[str, Any], path: Path) -> Any:
+    """Give an unbuilt SB3-shaped ``model`` the record's spaces, build it and load ``tensors``.
+
+    Shared by the Dreamer agents here and the zoo's SB3 agents (``cli.zoo``): the model is in
+    evaluation mode afterwards.
+
+    Raises:
+        WeightsError: the tensors do not fit the model the record describes.
+    """
     model.observation_space = space_from_dict(agent["observation_space"])
     model.action_space = space_from_dict(agent["action_space"])
     model.n_envs = 1

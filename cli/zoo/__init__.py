@@ -191,7 +191,7 @@ def sb3_classes() -> dict[str, type]:
 
 def _load_sb3(path: Path, agent: Mapping[str, Any], tensors: dict, device: str) -> Any:
     """Rebuild an SB3 model from a weights file's agent record (as SB3's ``load`` does, less pickle)."""
-    from dreamer_plugin.weights import WeightsError, space_from_dict
+    from dreamer_plugin.weights import WeightsError, restore_policy
 
     classes = sb3_classes()
     cls = classes.get(str(agent["class"]))
@@ -199,18 +199,7 @@ def _load_sb3(path: Path, agent: Mapping[str, Any], tensors: dict, device: str) 
         raise WeightsError(f"{path}: agent class {agent['class']!r} is not one of {', '.join(classes)}")
     kwargs = dict(agent.get("algo_kwargs") or {})
     model = cls(agent["policy"], env=None, device=device, _init_setup_model=False, **kwargs)
-    model.observation_space = space_from_dict(agent["observation_space"])
-    model.action_space = space_from_dict(agent["action_space"])
-    model.n_envs = 1
-    model._setup_model()
-    try:
-        model.policy.load_state_dict(tensors, strict=True)
-    except RuntimeError as e:
-        raise WeightsError(
-            f"{path}: the weights do not fit the agent they describe ({str(e).splitlines()[0]})"
-        ) from e
-    model.policy.set_training_mode(False)
-    return model
+    return restore_policy(model, agent, tensors, path)
 
 
 def load_weights(path: str | os.PathLike, sha256: str | None = None, device: str = "auto") -> Any:
