@@ -93,18 +93,9 @@ def keyboard_drive(
         ret += float(r)
         steps += 1
         line = _metrics_line(info, ret)
-        frame = np.asarray(env.render())
-        surf = pygame.surfarray.make_surface(np.ascontiguousarray(frame.swapaxes(0, 1)))
-        screen.fill((0, 0, 0))
-        screen.blit(pygame.transform.scale(surf, (frame.shape[1] * scale, frame.shape[0] * scale)), (0, 0))
-        screen.blit(font.render(line, True, (255, 255, 255)), (4, frame.shape[0] * scale + 4))
-        pygame.display.flip()
+        _show(pygame, screen, font, np.asarray(env.render()), line, scale)
         if term or trunc:
-            summary = environment.episode_metrics(info)
-            echo(
-                f"episode end: {summary['termination']}, success {summary['success']}, "
-                f"distance {summary['distance_m']:.1f} m, return {ret:.1f}"
-            )
+            _echo_episode_end(echo, info, ret)
             obs, info = env.reset(seed=seed, options={"town": town, "route": route})
             ret, hold = 0.0, 0
         if max_steps is not None and steps >= max_steps:
@@ -113,6 +104,24 @@ def keyboard_drive(
     env.close()
     pygame.display.quit()
     return summary
+
+
+def _show(pygame, screen, font, frame: np.ndarray, line: str, scale: int) -> None:
+    """Draw one rendered frame, scaled, with its metrics line under it (the drive window)."""
+    surf = pygame.surfarray.make_surface(np.ascontiguousarray(frame.swapaxes(0, 1)))
+    screen.fill((0, 0, 0))
+    screen.blit(pygame.transform.scale(surf, (frame.shape[1] * scale, frame.shape[0] * scale)), (0, 0))
+    screen.blit(font.render(line, True, (255, 255, 255)), (4, frame.shape[0] * scale + 4))
+    pygame.display.flip()
+
+
+def _echo_episode_end(echo: Callable[[str], None], info: dict, ret: float) -> None:
+    """The one line the drive window prints when an episode ends."""
+    summary = environment.episode_metrics(info)
+    echo(
+        f"episode end: {summary['termination']}, success {summary['success']}, "
+        f"distance {summary['distance_m']:.1f} m, return {ret:.1f}"
+    )
 
 
 def _metrics_line(info: dict, ret: float) -> str:
@@ -339,22 +348,9 @@ def agent_drive(
             obs, r, term, trunc, info = env.step(actor.act(obs, env))
             ret += float(r)
             steps += 1
-            frame = np.asarray(env.render())
-            surf = pygame.surfarray.make_surface(np.ascontiguousarray(frame.swapaxes(0, 1)))
-            screen.fill((0, 0, 0))
-            screen.blit(
-                pygame.transform.scale(surf, (frame.shape[1] * scale, frame.shape[0] * scale)), (0, 0)
-            )
-            screen.blit(
-                font.render(_metrics_line(info, ret), True, (255, 255, 255)), (4, frame.shape[0] * scale + 4)
-            )
-            pygame.display.flip()
+            _show(pygame, screen, font, np.asarray(env.render()), _metrics_line(info, ret), scale)
             if term or trunc:
-                summary = environment.episode_metrics(info)
-                echo(
-                    f"episode end: {summary['termination']}, success {summary['success']}, "
-                    f"distance {summary['distance_m']:.1f} m, return {ret:.1f}"
-                )
+                _echo_episode_end(echo, info, ret)
                 obs, info = env.reset(seed=seed, options={"town": town, "route": route})
                 actor.reset(seed)
                 ret = 0.0
