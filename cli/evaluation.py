@@ -193,8 +193,6 @@ def run_episode(env: gym.Env, actor: Actor, spec: EpisodeSpec) -> dict[str, Any]
     }
 
 
-#: Prefix of the folder under ``eval/`` that holds an evaluation under a shifted env setting.
-SHIFT_PREFIX = "shift_"
 #: Environment settings a shift may not change: the held-out towns and their routes come from the
 #: episode lists (``--towns``), never from the run's env.
 NOT_SHIFTABLE = ("towns", "route")
@@ -216,8 +214,8 @@ def shift_label(shift: Mapping[str, Any]) -> str:
 
 def eval_folder(run_dir: Path, shift: Mapping[str, Any] | None = None) -> Path:
     """Where an evaluation's files go: ``eval/``, or ``eval/shift_<label>/`` under a shift."""
-    root = RunDir(Path(run_dir)).eval_dir
-    return root / f"{SHIFT_PREFIX}{shift_label(shift)}" if shift else root
+    rd = RunDir(Path(run_dir))
+    return rd.shift_dir(shift_label(shift)) if shift else rd.eval_dir
 
 
 def shifted_env(cfg: Mapping[str, Any], shift: Mapping[str, Any]) -> dict[str, Any]:
@@ -320,13 +318,16 @@ def recorded_setting(run_dir: Path, folder: Path | None = None) -> str | None:
     Args:
         run_dir: the run directory.
         folder: the evaluation's folder (default ``eval/``; ``eval/shift_<label>/`` for a shift).
+
+    Raises:
+        RunFileError: the record (``meta.json``) is unreadable.
     """
-    folder = RunDir(Path(run_dir)).eval_dir if folder is None else Path(folder)
-    try:
-        meta = json.loads((folder / "meta.json").read_text())
-    except (OSError, ValueError):
-        return None
-    if not isinstance(meta, dict) or "start_noise" not in meta or "deterministic" not in meta:
+    return setting_of(RunDir(Path(run_dir)).read_eval_meta(folder, missing_ok=True))
+
+
+def setting_of(meta: Mapping[str, Any] | None) -> str | None:
+    """The setting sentence of an evaluation's record (``meta.json``); None when it does not hold one."""
+    if meta is None or "start_noise" not in meta or "deterministic" not in meta:
         return None
     line = settings_line(bool(meta["deterministic"]), meta["start_noise"], meta.get("episodes_per_town"),
                          follower=meta.get("actions") == FOLLOWER_ACTIONS)
@@ -546,7 +547,7 @@ def evaluate_run(
         "trained_with": {k: _env_value(cfg["env"], k) for k in shift},
         "wall_s": time.time() - t0,
     }
-    atomic_write_json(folder / "meta.json", meta)
+    atomic_write_json(folder / rd.eval_meta.name, meta)
     atomic_write_json(folder / rd.aggregates_json.name, aggregates)
     if not shift:  # a shifted evaluation is extra: the lifecycle (and `sweep`) follow the clean one
         rd.set_status("evaluated", **meta)

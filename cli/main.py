@@ -1085,7 +1085,7 @@ def video(run_dir, town, route, episodes, out, progress):
         bar.update(1)
 
     try:
-        folder = Path(out) if out else rd.root / "videos"
+        folder = Path(out) if out else rd.videos_dir
         with _lock(rd.root):  # not while train or eval writes the run
             paths = record_video(rd, town, route, episodes, folder, None if bar is None else on_frame)
     except RunFileError:
@@ -1219,7 +1219,6 @@ def demo(out, agent, train, algo, budget, preset_alias, seeds, episodes, video_s
 def _demo_zoo(out: Path, entry, episodes: int, gif_seconds: float, progress: bool):
     """The body of ``demo``: evaluate ``entry`` and the follower in its env; report; a video per town."""
     import dataclasses
-    import json
 
     from cli import environment, protocol, zoo
     from cli.drive import record_episodes
@@ -1227,8 +1226,7 @@ def _demo_zoo(out: Path, entry, episodes: int, gif_seconds: float, progress: boo
     from cli.report import build_report
 
     rd = zoo.workspace(zoo.PREFIX + entry.name, out)
-    meta_file = rd.eval_dir / "meta.json"
-    meta = json.loads(meta_file.read_text()) if meta_file.is_file() else {}
+    meta = rd.read_eval_meta(missing_ok=True) or {}
     if meta.get("episodes_per_town") != episodes or meta.get("deterministic"):
         run_eval(rd.root, [], episodes, "auto", progress)
     fol = RunDir(out / registry.FOLLOWER / "seed_0")
@@ -1237,8 +1235,8 @@ def _demo_zoo(out: Path, entry, episodes: int, gif_seconds: float, progress: boo
         cfg = dataclasses.replace(protocol.follower_config(0), env=env)
         protocol.prepare_run_dir(fol.root, cfg, overwrite=fol.config.is_file())
         fol.set_status("trained", steps=0)
-    fol_meta = fol.eval_dir / "meta.json"
-    if not fol.reached("evaluated") or json.loads(fol_meta.read_text()).get("episodes_per_town") != episodes:
+    fol_meta = fol.read_eval_meta(missing_ok=True) if fol.reached("evaluated") else None
+    if (fol_meta or {}).get("episodes_per_town") != episodes:
         run_eval(fol.root, [], episodes, "cpu", progress)
     files = build_report(out, out / "report", ())
     videos = []

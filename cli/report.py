@@ -14,7 +14,7 @@ import dataclasses
 import math
 import warnings
 from collections import defaultdict
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -181,19 +181,18 @@ class EvaluatedRun:
     shift: str = ""
     #: the evaluation's folder (``eval/`` or ``eval/shift_<label>/``)
     eval_dir: Path | None = None
+    #: the evaluation's record (its ``meta.json``), None when it has none (evaluated before it was kept)
+    meta: Mapping[str, Any] | None = None
 
 
 def _evaluations(rd) -> list[tuple[str, Path]]:
     """A run's complete evaluations: ``("", eval/)`` and ``(label, eval/shift_<label>/)``, clean first."""
-    from cli.evaluation import SHIFT_PREFIX
-
-    found = []
-    folders = [rd.eval_dir, *sorted(rd.eval_dir.glob(SHIFT_PREFIX + "*"))] if rd.eval_dir.is_dir() else []
-    for folder in folders:
-        if (folder / rd.aggregates_json.name).is_file() and (folder / rd.episodes_csv.name).is_file():
-            label = "" if folder == rd.eval_dir else folder.name[len(SHIFT_PREFIX) :]
-            found.append((label, folder))
-    return found
+    folders = [("", rd.eval_dir), *rd.shift_dirs().items()] if rd.eval_dir.is_dir() else []
+    return [
+        (label, folder)
+        for label, folder in folders
+        if (folder / rd.aggregates_json.name).is_file() and (folder / rd.episodes_csv.name).is_file()
+    ]
 
 
 def run_label(cfg: dict[str, Any]) -> str:
@@ -244,6 +243,7 @@ def load_runs(runs_dir: Path) -> tuple[list[EvaluatedRun], list[str], list[str]]
                     episodes=tuple(rd.read_episodes(None if not label else folder)),
                     shift=label,
                     eval_dir=folder,
+                    meta=rd.read_eval_meta(folder, missing_ok=True),
                 )
                 for label, folder in evaluations
             ]
@@ -278,11 +278,11 @@ def evaluation_settings(runs: Sequence[EvaluatedRun]) -> list[str]:
     the runs differ, every setting is listed with its runs and a warning says that their numbers
     do not compare.
     """
-    from cli.evaluation import recorded_setting
+    from cli.evaluation import setting_of
 
     groups: dict[str, list[str]] = defaultdict(list)
     for r in runs:
-        text = recorded_setting(r.run_dir, r.eval_dir) or (
+        text = setting_of(r.meta) or (
             "not recorded (eval/meta.json missing or older than this record; re-run `town-gym eval`)"
         )
         groups[text].append(f"{r.algo} seed {r.seed}")
@@ -741,17 +741,13 @@ def group_by_shift(runs: Iterable[EvaluatedRun]) -> dict[str, list[EvaluatedRun]
 
 def trained_with(runs: Sequence[EvaluatedRun]) -> str:
     """What the runs were trained with for the shifted keys (their meta.json), e.g. ``weather=default``."""
-    import json
-
     texts = []
     for r in runs:
-        try:
-            meta = json.loads((Path(r.eval_dir) / "meta.json").read_text())
-            base = meta["trained_with"]
-        except (OSError, ValueError, KeyError, TypeError):
-            text = "not recorded"
-        else:
+        base = (r.meta or {}).get("trained_with")
+        if isinstance(base, Mapping):
             text = ", ".join(f"{k}={'default' if v is None else v}" for k, v in sorted(base.items()))
+        else:
+            text = "not recorded"
         if text not in texts:
             texts.append(text)
     return " / ".join(texts)

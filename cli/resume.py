@@ -43,7 +43,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from cli.rundir import RunDir, RunFileError, atomic_save, is_temporary, read_run_file
+from cli.rundir import RunDir, RunFileError, atomic_save, checkpoint_step_of, is_temporary, read_run_file
 
 _FIX = "delete it to resume from the checkpoint before it, or retrain with `town-gym train --overwrite`"
 RESUME_SUFFIX = ".resume.npz"
@@ -102,8 +102,8 @@ def dreamer_replay(model: Any) -> Any:
 
 
 def side_file(rd: RunDir, step: int, suffix: str) -> Path:
-    """``checkpoints/step_<N><suffix>``."""
-    return rd.checkpoints / f"step_{int(step)}{suffix}"
+    """``checkpoints/step_<N><suffix>`` (:meth:`cli.rundir.RunDir.side_file`)."""
+    return rd.side_file(step, suffix)
 
 
 # --------------------------------------------------------------------------------------------
@@ -164,8 +164,9 @@ def save_checkpoint(rd: RunDir, step: int, model: Any) -> Path:
         "lstm": copy.deepcopy(getattr(model, "_last_lstm_states", None)),
     }
     if dreamer_replay(model) is not None:
-        # the chunks go straight to checkpoints/replay/ (each one atomic), the manifest beside
-        # the checkpoint; it is listed by the checkpoint only once step_<N>.zip exists.
+        # the chunks go straight to checkpoints/replay/ (rd.replay_dir: replay/ beside the
+        # manifest, each one atomic), the manifest beside the checkpoint; it is listed by the
+        # checkpoint only once step_<N>.zip exists.
         model.save_replay(side_file(rd, step, REPLAY_SUFFIX))
 
     def save(tmp: Path) -> None:
@@ -376,19 +377,18 @@ def remove_leftovers(rd: RunDir) -> list[Path]:
     gone = rd.remove_temporaries()
     if rd.checkpoints.is_dir():
         have = set(rd.checkpoint_steps())
-        for p in rd.checkpoints.glob("step_*.*"):
-            head = p.name.split(".", 1)[0]
-            if p.suffix != ".zip" and not is_temporary(p) and head[len("step_") :].isdigit():
-                if int(head[len("step_") :]) not in have:
-                    p.unlink(missing_ok=True)
-                    gone.append(p)
+        for p in rd.checkpoints.iterdir():
+            step = checkpoint_step_of(p)
+            if step is not None and step not in have and p.suffix != ".zip" and not is_temporary(p):
+                p.unlink(missing_ok=True)
+                gone.append(p)
     prune_replay(rd)
     return gone
 
 
 def prune_replay(rd: RunDir) -> None:
     """Delete the replay chunks that no remaining checkpoint lists."""
-    folder = rd.checkpoints / "replay"
+    folder = rd.replay_dir
     if not folder.is_dir():
         return
     from dreamer_plugin.replay import prune_chunks

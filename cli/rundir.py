@@ -1,19 +1,36 @@
 """Run-directory layout and atomic file writes.
 
-A run directory holds everything a report needs, so tables can be rebuilt from files alone::
+A run directory holds everything a report needs, so tables can be rebuilt from files alone. Every
+path of a run is a member of :class:`RunDir`, and this tree lists them all
+(``tests/cli/test_rundir.py`` checks that no member is missing from it)::
 
     RUN_DIR/
-      config.yaml          resolved configuration (algorithm, seed, budget, hyperparameters, env)
-      status.json          lifecycle: configured -> training -> trained -> evaluated
-      logs/progress.csv    SB3 logger csv (training and validation scalars)
-      logs/tb/             tensorboard event files
-      checkpoints/         step_<N>.zip (one per validation), last.zip
-      selection.csv        one row per validation: step, success, collisions/km, ... , is_best
-      selection.json       the selected checkpoint and the rule that chose it
-      eval/episodes.csv    one row per held-out evaluation episode
-      eval/aggregates.json per-town aggregates of this seed
-      run.lock             held by the one process writing the run (cli.runlock)
-      .replaced/           the run that `train --overwrite` replaces, until the new run's first checkpoint
+      config.yaml                       resolved configuration (algorithm, seed, budget, hyperparameters, env)
+      status.json                       lifecycle: configured -> training -> trained -> evaluated
+      logs/                             the SB3 logger's folder of the first training process
+      logs/progress.csv                 SB3 logger csv (training and validation scalars)
+      logs/events.out.tfevents.*        tensorboard event files
+      logs/config.json                  a DreamerV3 learner's resolved config (written by the agent)
+      logs/resume_<N>/                  the same files, of the process that resumed from step N
+      checkpoints/                      the selected and the latest (all: `--set keep_all_checkpoints=true`)
+      checkpoints/step_<N>.zip          the model after N environment steps (one per validation)
+      checkpoints/step_<N>.resume.npz   its resume state: random states, env episodes (cli.resume)
+      checkpoints/step_<N>.replay.json  a DreamerV3 checkpoint's replay manifest
+      checkpoints/replay/               the replay chunks the manifests list (DreamerV3)
+      selection.csv                     one row per validation: step, success, collisions/km, ..., best
+      selection.json                    the selected checkpoint and the rule that chose it
+      eval/                             the held-out evaluation of the selected checkpoint
+      eval/episodes.csv                 one row per held-out evaluation episode
+      eval/aggregates.json              per-town aggregates of this seed
+      eval/meta.json                    the evaluation's setting: seed, episodes, actions, start noise
+      eval/shift_<label>/               a held-out shift's evaluation (`eval --set env.K=V`), the same files
+      videos/                           `town-gym video`'s recordings
+      run.lock                          held by the one process writing the run (cli.runlock)
+      .replaced/                        the run `train --overwrite` replaces, until the first new checkpoint
+
+The replay chunks are written by ``dreamer_plugin.replay``, which knows no run directory: it puts
+them in ``replay/`` beside the manifest it is given (``chunk_dir``), and the CLI hands it
+``checkpoints/step_<N>.replay.json``, so they land in :attr:`RunDir.replay_dir`.
 
 Every file is written to a temporary file in the same folder (``.<name>.<random>.tmp``, created
 with the process's umask like any other file) and then renamed over the target (``os.replace``),
@@ -244,12 +261,18 @@ ENV_DEFAULTS_BEFORE: Mapping[str, Any] = MappingProxyType(
     }
 )
 
-#: The entries of a run directory that belong to the run: what ``train --overwrite`` replaces.
-RUN_ENTRIES = frozenset(
-    {"config.yaml", "status.json", "logs", "checkpoints", "selection.csv", "selection.json", "eval", "videos"}
-)
-
 RESUME_LOGS = "resume_"  # logs/resume_<N>/: the logs of the process that resumed from step N
+SHIFT_PREFIX = "shift_"  # eval/shift_<label>/: the evaluation under a held-out shift
+_CHECKPOINT_PREFIX = "step_"  # checkpoints/step_<N>.zip and its side files step_<N>.<suffix>
+
+
+def checkpoint_step_of(path: Path) -> int | None:
+    """The step N of a checkpoint file or side file ``step_<N>.<suffix>`` (None for another name)."""
+    head, dot, _ = Path(path).name.partition(".")
+    digits = head[len(_CHECKPOINT_PREFIX) :]
+    if not (dot and head.startswith(_CHECKPOINT_PREFIX) and digits.isascii() and digits.isdigit()):
+        return None
+    return int(digits)
 
 
 @dataclass(frozen=True)
@@ -282,6 +305,11 @@ class RunDir:
         return self.root / "logs"
 
     @property
+    def progress_csv(self) -> Path:
+        """``logs/progress.csv``: the first training process's log (all of them: :meth:`progress_logs`)."""
+        return self.logs / "progress.csv"
+
+    @property
     def checkpoints(self) -> Path:  # noqa: D102
         return self.root / "checkpoints"
 
@@ -296,6 +324,43 @@ class RunDir:
     @property
     def eval_dir(self) -> Path:  # noqa: D102
         return self.root / "eval"
+
+    @property
+    def eval_meta(self) -> Path:
+        """``eval/meta.json``: the setting of the clean evaluation (read it with :meth:`read_eval_meta`)."""
+        return self.eval_dir / "meta.json"
+
+    def shift_dir(self, label: str) -> Path:
+        """``eval/shift_<label>/``: the evaluation under the held-out shift ``label`` (``"weather=fog"``).
+
+        It holds the files of ``eval/`` under the same names (:attr:`episodes_csv`,
+        :attr:`aggregates_json`, :attr:`eval_meta`); ``cli.evaluation.shift_label`` makes the label.
+        """
+        if not label:
+            raise ValueError("a held-out shift needs a label; the clean evaluation is eval_dir")
+        return self.eval_dir / f"{SHIFT_PREFIX}{label}"
+
+    def shift_dirs(self) -> dict[str, Path]:
+        """The folders of the held-out shifts evaluated so far, ``{label: shift_dir(label)}``, sorted."""
+        if not self.eval_dir.is_dir():
+            return {}
+        found = sorted(p for p in self.eval_dir.glob(f"{SHIFT_PREFIX}?*") if p.is_dir())
+        return {p.name[len(SHIFT_PREFIX) :]: p for p in found}
+
+    @property
+    def videos_dir(self) -> Path:
+        """``videos/``: where ``town-gym video`` records (unless given ``--out``)."""
+        return self.root / "videos"
+
+    @property
+    def replay_dir(self) -> Path:
+        """``checkpoints/replay/``: the DreamerV3 replay chunks that the ``.replay.json`` manifests list.
+
+        ``dreamer_plugin.replay`` (which knows no run directory) writes them into ``replay/`` beside
+        the manifest it is given (``chunk_dir``); the manifest is :meth:`side_file` of the
+        checkpoint, so its ``replay/`` is this one.
+        """
+        return self.checkpoints / "replay"
 
     @property
     def episodes_csv(self) -> Path:  # noqa: D102
@@ -428,11 +493,11 @@ class RunDir:
 
     def checkpoint(self, step: int) -> Path:
         """Path of the checkpoint saved after ``step`` environment steps."""
-        return self.checkpoints / f"step_{int(step)}.zip"
+        return self.side_file(step, ".zip")
 
-    @property
-    def last_checkpoint(self) -> Path:  # noqa: D102
-        return self.checkpoints / "last.zip"
+    def side_file(self, step: int, suffix: str) -> Path:
+        """``checkpoints/step_<N><suffix>``: a file of the checkpoint of ``step`` (``".resume.npz"``)."""
+        return self.checkpoints / f"{_CHECKPOINT_PREFIX}{int(step)}{suffix}"
 
     def read_config(self) -> dict[str, Any]:
         """Load the resolved configuration, with a clear error when this is not a run directory.
@@ -562,6 +627,21 @@ class RunDir:
             required=("town", "route", "success", "termination"),
         )
 
+    def read_eval_meta(self, folder: Path | None = None, missing_ok: bool = False) -> dict[str, Any] | None:
+        """The record of an evaluation's setting: :attr:`eval_meta`, or that of ``folder`` (a shift's).
+
+        Args:
+            folder: the evaluation's folder (default ``eval/``; :meth:`shift_dir` for a shift).
+            missing_ok: return None when there is no record (a run evaluated before it was kept).
+
+        Raises:
+            RunFileError: the record is unreadable or not a mapping, or missing (unless ``missing_ok``).
+        """
+        path = self.eval_meta if folder is None else Path(folder) / self.eval_meta.name
+        if missing_ok and not path.is_file():
+            return None
+        return read_run_file(path, _read_json, "evaluation record", f"rerun `town-gym eval {self.root}`")
+
     def read_selection_rows(self) -> list[dict[str, str]]:
         """The validation rows of ``selection.csv`` (one per checkpoint, oldest first)."""
         return read_csv(
@@ -578,7 +658,7 @@ class RunDir:
         checkpoint (ignored), never a checkpoint without its side files.
         """
         self.checkpoint(step).unlink(missing_ok=True)
-        for p in self.checkpoints.glob(f"step_{int(step)}.*"):
+        for p in self.checkpoints.glob(self.side_file(step, ".*").name):
             p.unlink(missing_ok=True)
 
     def remove_temporaries(self) -> list[Path]:
@@ -606,25 +686,37 @@ class RunDir:
         :func:`dreamer_plugin.auxiliary.diagnostics.read_progress` to read them as one log.
         """
         resumed = []
-        for p in self.logs.glob(f"{RESUME_LOGS}*/progress.csv"):
+        for p in self.logs.glob(f"{RESUME_LOGS}*/{self.progress_csv.name}"):
             try:
                 resumed.append((int(p.parent.name[len(RESUME_LOGS) :]), p))
             except ValueError:
                 continue
-        first = self.logs / "progress.csv"
+        first = self.progress_csv
         return ([first] if first.is_file() else []) + [p for _, p in sorted(resumed)]
 
     def checkpoint_steps(self) -> list[int]:
         """Steps of the saved ``step_<N>.zip`` checkpoints, ascending."""
         if not self.checkpoints.is_dir():
             return []
-        steps = []
-        for p in self.checkpoints.glob("step_*.zip"):
-            try:
-                steps.append(int(p.name[len("step_") : -len(".zip")]))
-            except ValueError:
-                continue
-        return sorted(steps)
+        steps = (checkpoint_step_of(p) for p in self.checkpoints.glob(f"{_CHECKPOINT_PREFIX}*.zip"))
+        return sorted({s for s in steps if s is not None and self.checkpoint(s).is_file()})
+
+
+_ANY = RunDir(Path("RUN_DIR"))
+#: The entries of a run directory that belong to the run: what ``train --overwrite`` replaces.
+RUN_ENTRIES = frozenset(
+    p.name
+    for p in (
+        _ANY.config,
+        _ANY.status_file,
+        _ANY.logs,
+        _ANY.checkpoints,
+        _ANY.selection_csv,
+        _ANY.selection_json,
+        _ANY.eval_dir,
+        _ANY.videos_dir,
+    )
+)
 
 
 def find_run_dirs(root: Path) -> list[RunDir]:
@@ -636,7 +728,7 @@ def find_run_dirs(root: Path) -> list[RunDir]:
     root = Path(root)
     found = {
         p.parent
-        for p in root.rglob("config.yaml")
+        for p in root.rglob(_ANY.config.name)
         if not any(part.startswith(".") for part in p.relative_to(root).parts[:-1])
     }
     return [RunDir(p) for p in sorted(found)]

@@ -14,7 +14,6 @@ files beside them (``cli/zoo/__init__.py`` lists them) into ``cli/zoo/agents/NAM
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import shutil
@@ -24,18 +23,9 @@ from pathlib import Path
 from typing import Any
 
 from cli import zoo
-from cli.rundir import RunDir, atomic_write_json, atomic_write_text, read_run_file
+from cli.rundir import RunDir, atomic_write_json, atomic_write_text
 
 NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_.-]{0,63}$")
-
-
-def _eval_meta(rd: RunDir) -> dict[str, Any]:
-    return read_run_file(
-        rd.eval_dir / "meta.json",
-        lambda p: json.loads(p.read_text()),
-        "evaluation record",
-        f"rerun `town-gym eval {rd.root}`",
-    )
 
 
 def _weights_and_agent(model: Any, cfg: Mapping[str, Any], path: Path, facts: Mapping[str, Any]) -> None:
@@ -264,13 +254,13 @@ def export_run(
         )
     aggregates = rd.read_aggregates()
     rd.read_episodes()  # complete and readable
-    meta = _eval_meta(rd)
+    meta = rd.read_eval_meta()
     if int(meta.get("checkpoint_step", -1)) != int(sel["selected_step"]):
         raise zoo.ZooError(
             f"{rd.root}: eval/ scored step {meta.get('checkpoint_step')}, the selection is step "
             f"{sel['selected_step']}; rerun `town-gym eval {rd.root}`"
         )
-    status = json.loads(rd.status_file.read_text()) if rd.status_file.is_file() else {}
+    status = rd.status() if rd.status_file.is_file() else None
     observation, map_name = env_labels(cfg["env"])
     echo(f"loading {rd.root / sel['checkpoint']}")
     actor, step = load_selected_actor(rd, cfg, device="cpu")
@@ -322,20 +312,25 @@ def export_run(
                 "selection_final": bool(sel.get("final", False)),
                 "trained_steps": max(int(r["step"]) for r in sel_rows),
                 "budget_steps": int(cfg["steps"]),
-                "status": status.get("status"),
+                "status": status,
                 "validations": len(sel_rows),
             },
             "config": cfg,
             "exported": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         }
-        shutil.copyfile(rd.config, tmp / "config.yaml")  # as the run wrote it
-        shutil.copyfile(rd.selection_csv, tmp / "selection.csv")
+        agent = RunDir(tmp)  # the agent's folder is shaped like an evaluated run directory
+        shutil.copyfile(rd.config, agent.config)  # as the run wrote it
+        shutil.copyfile(rd.selection_csv, agent.selection_csv)
         atomic_write_json(
-            tmp / "selection.json", {**sel, "checkpoint": zoo.WEIGHTS, "source_checkpoint": sel["checkpoint"]}
+            agent.selection_json, {**sel, "checkpoint": zoo.WEIGHTS, "source_checkpoint": sel["checkpoint"]}
         )
-        (tmp / "eval").mkdir()
-        for f in ("episodes.csv", "aggregates.json", "meta.json"):
-            shutil.copyfile(rd.eval_dir / f, tmp / "eval" / f)
+        agent.eval_dir.mkdir()
+        for src, dst in (
+            (rd.episodes_csv, agent.episodes_csv),
+            (rd.aggregates_json, agent.aggregates_json),
+            (rd.eval_meta, agent.eval_meta),
+        ):
+            shutil.copyfile(src, dst)
         plot_curve(
             rd, step, tmp / zoo.CURVE_PNG, f"zoo:{name}: {card['display']}, {observation}, map {map_name}"
         )

@@ -43,7 +43,12 @@ _CHUNK_NAME = re.compile(r"^env(\d+)_(\d+)_(\d+)\.npz$")
 
 
 def chunk_dir(manifest: str | os.PathLike) -> Path:
-    """The folder of the chunk files of a :meth:`Replay.save_chunks` manifest (``replay/`` beside it)."""
+    """The folder of the chunk files of a :meth:`Replay.save_chunks` manifest (``replay/`` beside it).
+
+    The writer knows no run directory: the CLI hands it ``checkpoints/step_<N>.replay.json``, so
+    the chunks land in ``checkpoints/replay/``, the run directory's ``RunDir.replay_dir``
+    (``tests/cli/test_rundir.py`` checks that the two agree).
+    """
     return Path(manifest).parent / "replay"
 
 

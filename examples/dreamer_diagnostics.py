@@ -29,6 +29,7 @@ import torch
 import yaml
 
 from cli import registry
+from cli.resume import REPLAY_SUFFIX
 from cli.rundir import RunDir
 from dreamer_plugin import diagnostics
 from dreamer_plugin.auxiliary.diagnostics import read_progress
@@ -48,7 +49,7 @@ CURVE_KEYS = (
 
 def load(run: Path, step: int | None):
     rd = RunDir(run)
-    cfg = yaml.safe_load((run / "config.yaml").read_text()) or {}
+    cfg = yaml.safe_load(rd.config.read_text()) or {}
     steps = rd.checkpoint_steps()
     if not steps:
         raise SystemExit(f"{rd.checkpoints}: no step_<N>.zip checkpoint yet; wait for the first validation")
@@ -57,7 +58,7 @@ def load(run: Path, step: int | None):
         raise SystemExit(f"{run}: no checkpoint of step {step}; saved steps: {steps}")
     cls = registry.get_algorithm(cfg["algo"]).load()
     model = cls.load(str(rd.checkpoint(step)), device="cpu")
-    manifest = rd.checkpoints / f"step_{step}.replay.json"
+    manifest = rd.side_file(step, REPLAY_SUFFIX)
     if not manifest.is_file():
         raise SystemExit(f"{manifest}: no replay saved with this checkpoint; diagnostics need one")
     model.load_replay(manifest)

@@ -24,7 +24,10 @@ import yaml
 
 def read_run(run: Path) -> tuple[dict, list[dict]]:
     """The run's config and its validation rows (one per validation, in step order)."""
-    table, cfg_file = run / "selection.csv", run / "config.yaml"
+    from cli.rundir import RunDir
+
+    rd = RunDir(run)
+    table, cfg_file = rd.selection_csv, rd.config
     for f in (table, cfg_file):
         if not f.is_file():
             raise SystemExit(f"{f}: not found; give run directories that `town-gym train` wrote")

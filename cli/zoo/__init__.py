@@ -292,8 +292,8 @@ def workspace(spec: str, root: Path | None = None) -> RunDir:
     shutil.rmtree(tmp, ignore_errors=True)
     try:
         shutil.copytree(entry.folder, tmp)
-        meta = json.loads((tmp / "eval" / "meta.json").read_text())
-        RunDir(tmp).set_status("evaluated", **meta)
+        copied = RunDir(tmp)
+        copied.set_status("evaluated", **copied.read_eval_meta())
         atomic_write_json(
             tmp / MARKER, {"name": entry.name, "sha256": entry.sha256, "from": str(entry.folder)}
         )

@@ -132,6 +132,16 @@ def test_report_skips_unreadable_runs_and_reports_the_rest(runs, tmp_path):
     _fails(["report", str(tmp_path / "runs")], "no evaluated run", "2 unreadable run(s)")
 
 
+def test_report_skips_a_run_whose_evaluation_record_is_corrupt(runs, tmp_path):
+    shutil.copytree(runs, tmp_path / "runs")
+    bad = RunDir(tmp_path / "runs" / "ppo" / "seed_2").eval_meta
+    _truncate(bad, 20)
+    res = _ok(["report", str(tmp_path / "runs"), "--out", str(tmp_path / "rep")])
+    warns = [line for line in res.output.splitlines() if line.startswith("warning:")]
+    assert len(warns) == 1 and f"{bad}: unreadable evaluation record" in warns[0], res.output
+    assert "1 evaluated runs" in (tmp_path / "rep" / "report.md").read_text()
+
+
 @pytest.mark.parametrize(
     "algo, file, edit, key",
     [
