@@ -7,7 +7,6 @@ do, exit status 1.
 
 from __future__ import annotations
 
-import contextlib
 import os
 import shutil
 import signal
@@ -629,26 +628,7 @@ def eval_cmd(run_dir, towns, episodes, device, progress, deterministic, sets):
     default=None,
     help="Print the progress table of the sweep writing into this folder (any node) and exit.",
 )
-def sweep(
-    algos,
-    seeds,
-    budget,
-    preset_alias,
-    steps,
-    sets,
-    out,
-    device,
-    towns,
-    episodes,
-    backend,
-    jobs,
-    address,
-    gpus_per_run,
-    cpus_per_run,
-    max_retries,
-    refresh,
-    status_dir,
-):
+def sweep(status_dir, preset_alias, **options):
     """Train and evaluate every (algorithm, seed) run, locally or on a Ray cluster; resumable.
 
     Runs go to OUT/ALGO/seed_N, logs to OUT/sweep_logs/, the live progress table to
@@ -664,7 +644,6 @@ def sweep(
           --algos sem_adv_aux --seeds 2,3,4,5,6 --out /mnt/shared/runs
       town-gym sweep --status /mnt/shared/runs
     """
-    from cli import protocol
     from cli import sweep as sweepmod
 
     if status_dir is not None:
@@ -673,97 +652,22 @@ def sweep(
         except (FileNotFoundError, ValueError, KeyError, TypeError) as e:
             raise _fail(e) from e
         return
-    budget = chosen_budgets(budget, preset_alias, "paper")
-    algo_list, seed_list = _csv_list(algos), _csv_list(seeds)
-    if not algo_list:
-        raise click.UsageError(
-            "--algos is empty; name the algorithms to run (or pass --status OUT to watch a sweep)"
-        )
+    options["budget"] = chosen_budgets(options["budget"], preset_alias, "paper")
     try:
-        seed_ints = [int(s) for s in seed_list]
-    except ValueError as e:
-        raise click.UsageError(f"--seeds must be integers, got {seeds!r}") from e
-    if not seed_ints:
-        raise click.UsageError("--seeds is empty; name the training seeds (paper: 2,3,4,5,6)")
-    if episodes < 1 or refresh <= 0:
-        raise click.UsageError("--episodes must be at least 1 and --refresh positive (seconds)")
-    ray_opts = {
-        "--address": address,
-        "--gpus-per-run": gpus_per_run,
-        "--cpus-per-run": cpus_per_run,
-        "--max-retries": max_retries,
-    }
-    if backend == "local":
-        given = [k for k, v in ray_opts.items() if v is not None]
-        if given:
-            raise click.UsageError(f"{given[0]} is an option of --backend ray")
-        jobs = 1 if jobs is None else jobs
-        if jobs < 1:
-            raise click.UsageError("--jobs must be at least 1")
-    else:
-        if jobs is not None:
-            raise click.UsageError(
-                "--jobs is for --backend local; on Ray, --cpus-per-run/--gpus-per-run and the cluster decide"
-            )
-        address = address or "auto"
-        gpus_per_run = 0.0 if gpus_per_run is None else gpus_per_run
-        cpus_per_run = 1.0 if cpus_per_run is None else cpus_per_run
-        max_retries = 3 if max_retries is None else max_retries
-        if gpus_per_run < 0 or cpus_per_run <= 0 or max_retries < 0:
-            raise click.UsageError("--gpus-per-run and --max-retries must be >= 0 and --cpus-per-run > 0")
-        if device.startswith("cuda") and gpus_per_run == 0:
-            raise click.UsageError(f"--device {device} needs --gpus-per-run > 0 on the ray backend")
-        ray_mod = sys.modules.get("ray")  # an initialised Ray (a test's own cluster) is used as it is
-        if address != "local" and not (ray_mod is not None and ray_mod.is_initialized()):
-            try:  # before the configs are built: a wrong address is told in a second, not a minute
-                sweepmod.check_reachable(address)
-            except sweepmod.SweepError as e:
-                raise _fail(e) from e
-    for a in algo_list:
-        if a == registry.FOLLOWER:
-            continue
-        try:
-            protocol.make_run_config(a, seed_ints[0], budget, steps, None, None, device, sets)
-        except (registry.RegistryError, protocol.ConfigError, ValueError, TypeError) as e:
-            raise click.UsageError(str(e).splitlines()[0]) from e
-    spec = sweepmod.SweepSpec(
-        tuple(algo_list),
-        tuple(seed_ints),
-        Path(out).absolute(),
-        budget,
-        steps,
-        tuple(sets),
-        device,
-        tuple(_csv_list(towns)),
-        episodes,
-    )
-    with contextlib.ExitStack() as stack:
-        try:  # connect before the first file is written: a sweep that cannot start leaves nothing
-            ray = stack.enter_context(sweepmod.ray_connection(address)) if backend == "ray" else None
-            stack.enter_context(runlock.sweep_lock(spec.out))
-        except sweepmod.SweepInterrupted as e:  # Ctrl-C while connecting
-            click.echo(str(e), err=True)
-            raise click.exceptions.Exit(128 + e.signum) from e
-        except (sweepmod.SweepError, runlock.LockedError, OSError) as e:
-            raise _fail(e) from e
-        board = sweepmod.StatusBoard(spec, backend, refresh, click.echo, live=sys.stdout.isatty())
-        try:
-            if backend == "local":
-                results = sweepmod.run_local(spec, jobs, board)
-            else:
-                results = sweepmod.run_ray(
-                    spec, board, ray, gpus_per_run, cpus_per_run, max_retries, echo=click.echo
-                )
-        except sweepmod.SweepInterrupted as e:
-            click.echo(str(e), err=True)
-            raise click.exceptions.Exit(128 + e.signum) from e
-    order = {r: i for i, r in enumerate(spec.runs())}
-    results.sort(key=lambda r: order[(r.algo, r.seed)])
+        spec, plan = sweepmod.plan_sweep(**options)  # the options are its arguments, name for name
+        results = sweepmod.run_sweep(spec, plan, options["refresh"], click.echo, live=sys.stdout.isatty())
+    except sweepmod.SweepUsageError as e:
+        raise click.UsageError(str(e)) from e
+    except sweepmod.SweepNotStarted as e:  # no cluster, or another sweep holds OUT
+        raise _fail(e) from e
+    except sweepmod.SweepInterrupted as e:  # Ctrl-C or SIGTERM, while connecting or running
+        click.echo(str(e), err=True)
+        raise click.exceptions.Exit(128 + e.signum) from e
     for r in results:
         click.echo(r.message)
     if not all(r.ok for r in results):
         raise click.ClickException("some runs failed; rerun the same sweep to resume them")
-    click.echo(f"all {len(results)} runs evaluated; next: town-gym report {out}")
+    click.echo(f"all {len(results)} runs evaluated; next: town-gym report {options['out']}")
 
 
 # --------------------------------------------------------------------------------------------

@@ -928,6 +928,192 @@ def _cancel(ray, pending: dict, board: StatusBoard) -> None:
         board.set(a, s, "stopped", f"{a} seed {s}: stopped")
 
 
+# --------------------------------------------------------------------------------------------
+# the command: its options checked, then the sweep run
+
+
+class SweepUsageError(ValueError):
+    """Options of ``town-gym sweep`` that do not fit together (the command prints a usage error)."""
+
+
+class SweepNotStarted(SweepError):
+    """The sweep cannot reach its cluster or lock its output folder; nothing was written.
+
+    The message is the cause's first line (its type's name when it has none).
+    """
+
+
+@dataclass(frozen=True)
+class Backend:
+    """Where a sweep's runs go, its options resolved by :func:`plan_sweep`.
+
+    Attributes:
+        name: ``"local"`` (processes on this machine) or ``"ray"`` (one Ray task per run).
+        jobs: local: runs at a time.
+        address: ray: the cluster's address (auto, HOST:PORT, ray://HOST:10001 or local).
+        gpus_per_run: ray: GPUs each run reserves (fractions share a GPU).
+        cpus_per_run: ray: CPUs each run reserves.
+        max_retries: ray: retries of a run whose worker or node dies.
+    """
+
+    name: str
+    jobs: int = 1
+    address: str = "auto"
+    gpus_per_run: float = 0.0
+    cpus_per_run: float = 1.0
+    max_retries: int = 3
+
+
+def _first_line(e: BaseException) -> str:
+    """The first line of an error's message (its type's name when it has none)."""
+    lines = str(e).strip().splitlines()
+    return lines[0] if lines else type(e).__name__
+
+
+def _names(value: str | None) -> list[str]:
+    """The items of a comma-separated option (``"ppo, a2c"``), blanks dropped."""
+    return [v.strip() for v in value.split(",") if v.strip()] if value else []
+
+
+def plan_sweep(
+    algos: str | None,
+    seeds: str = "2,3,4,5,6",
+    budget: str = "paper",
+    steps: int | None = None,
+    sets: Sequence[str] = (),
+    out: Path = Path("runs"),
+    device: str = "auto",
+    towns: str | None = None,
+    episodes: int = 60,
+    backend: str = "local",
+    jobs: int | None = None,
+    address: str | None = None,
+    gpus_per_run: float | None = None,
+    cpus_per_run: float | None = None,
+    max_retries: int | None = None,
+    refresh: float = 5.0,
+) -> tuple[SweepSpec, Backend]:
+    """Check the options of ``town-gym sweep`` and resolve them into the grid and its backend.
+
+    The arguments are the command's options (``algos``, ``seeds`` and ``towns`` comma-separated;
+    ``None``: not given, the backend's default). Every check runs before anything is written: the
+    options, then (ray) that a cluster answers at the address, then each algorithm's run config.
+
+    Raises:
+        SweepUsageError: an option is empty, out of range, or one of the other backend.
+        SweepNotStarted: no Ray cluster answers at ``address``.
+    """
+    from cli import protocol, registry
+
+    algo_list, seed_list = _names(algos), _names(seeds)
+    if not algo_list:
+        raise SweepUsageError(
+            "--algos is empty; name the algorithms to run (or pass --status OUT to watch a sweep)"
+        )
+    try:
+        seed_ints = [int(s) for s in seed_list]
+    except ValueError as e:
+        raise SweepUsageError(f"--seeds must be integers, got {seeds!r}") from e
+    if not seed_ints:
+        raise SweepUsageError("--seeds is empty; name the training seeds (paper: 2,3,4,5,6)")
+    if episodes < 1 or refresh <= 0:
+        raise SweepUsageError("--episodes must be at least 1 and --refresh positive (seconds)")
+    ray_opts = {
+        "--address": address,
+        "--gpus-per-run": gpus_per_run,
+        "--cpus-per-run": cpus_per_run,
+        "--max-retries": max_retries,
+    }
+    if backend == "local":
+        given = [k for k, v in ray_opts.items() if v is not None]
+        if given:
+            raise SweepUsageError(f"{given[0]} is an option of --backend ray")
+        jobs = 1 if jobs is None else jobs
+        if jobs < 1:
+            raise SweepUsageError("--jobs must be at least 1")
+        plan = Backend("local", jobs=jobs)
+    else:
+        if jobs is not None:
+            raise SweepUsageError(
+                "--jobs is for --backend local; on Ray, --cpus-per-run/--gpus-per-run and the cluster decide"
+            )
+        plan = Backend(
+            "ray",
+            address=address or "auto",
+            gpus_per_run=0.0 if gpus_per_run is None else gpus_per_run,
+            cpus_per_run=1.0 if cpus_per_run is None else cpus_per_run,
+            max_retries=3 if max_retries is None else max_retries,
+        )
+        if plan.gpus_per_run < 0 or plan.cpus_per_run <= 0 or plan.max_retries < 0:
+            raise SweepUsageError("--gpus-per-run and --max-retries must be >= 0 and --cpus-per-run > 0")
+        if device.startswith("cuda") and plan.gpus_per_run == 0:
+            raise SweepUsageError(f"--device {device} needs --gpus-per-run > 0 on the ray backend")
+        ray_mod = sys.modules.get("ray")  # an initialised Ray (a test's own cluster) is used as it is
+        if plan.address != "local" and not (ray_mod is not None and ray_mod.is_initialized()):
+            try:  # before the configs are built: a wrong address is told in a second, not a minute
+                check_reachable(plan.address)
+            except SweepError as e:
+                raise SweepNotStarted(_first_line(e)) from e
+    for a in algo_list:
+        if a == registry.FOLLOWER:
+            continue
+        try:
+            protocol.make_run_config(a, seed_ints[0], budget, steps, None, None, device, sets)
+        except (registry.RegistryError, protocol.ConfigError, ValueError, TypeError) as e:
+            raise SweepUsageError(str(e).splitlines()[0]) from e
+    spec = SweepSpec(
+        tuple(algo_list),
+        tuple(seed_ints),
+        Path(out).absolute(),
+        budget,
+        steps,
+        tuple(sets),
+        device,
+        tuple(_names(towns)),
+        episodes,
+    )
+    return spec, plan
+
+
+def run_sweep(
+    spec: SweepSpec,
+    backend: Backend,
+    refresh: float = 5.0,
+    echo: Callable[[str], None] = print,
+    live: bool = False,
+) -> list[RunResult]:
+    """Run a planned sweep (:func:`plan_sweep`): connect, lock ``OUT``, run every run to its end.
+
+    Args:
+        spec: the grid.
+        backend: where the runs go.
+        refresh: seconds between updates of the status table.
+        echo: line printer (the table, notes about the cluster).
+        live: redraw the table in place (a terminal).
+
+    Returns:
+        How each run ended, in the grid's order (algorithms outermost).
+
+    Raises:
+        SweepNotStarted: the cluster or the sweep lock could not be had; nothing was written.
+        SweepInterrupted: SIGINT or SIGTERM stopped the sweep (while connecting, too).
+    """
+    with contextlib.ExitStack() as stack:
+        try:  # connect before the first file is written: a sweep that cannot start leaves nothing
+            ray = stack.enter_context(ray_connection(backend.address)) if backend.name == "ray" else None
+            stack.enter_context(runlock.sweep_lock(spec.out))
+        except (SweepError, runlock.LockedError, OSError) as e:
+            raise SweepNotStarted(_first_line(e)) from e
+        board = StatusBoard(spec, backend.name, refresh, echo, live=live)
+        if backend.name == "local":
+            results = run_local(spec, backend.jobs, board)
+        else:
+            results = run_ray(
+                spec, board, ray, backend.gpus_per_run, backend.cpus_per_run, backend.max_retries, echo=echo
+            )
+    order = {r: i for i, r in enumerate(spec.runs())}
+    return sorted(results, key=lambda r: order[(r.algo, r.seed)])
+
 if __name__ == "__main__":
     if len(sys.argv) > 4 and sys.argv[1] == EXEC_FLAG and sys.argv[3] == "--":
         exec_with_parent(int(sys.argv[2]), sys.argv[4:])
