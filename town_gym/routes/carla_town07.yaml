@@ -36,38 +36,32 @@ routes:
     - [-152.28, -0.4]
     - [-152.4, -10.4]
   R1:
-    description: Westbound, a left turn at the T junction, a 84 deg left curve, eastbound.
-    tags: [t_junction, left_turn, curve]
-    start: {x: -168.43, y: -48.67, heading_deg: 179.5}
-    goal: {x: -153.66, y: -113.75}
+    description: Eastbound, a left turn at the T junction, a right turn at the T junction, eastbound.
+    tags: [t_junction, left_turn, right_turn]
+    start: {x: -138.97, y: 33.37, heading_deg: -0.44}
+    goal: {x: -56.88, y: 62.2}
     lanes:
-    - [1.0R, 1.1R, 0]
-    - [1.1R, 151.1R, 0]
-    - [151.1R, 151.2R, 0]
-    - [151.2R, 151.3R, 0]
-    - [151.3R, 60.0R, 0]
-    - [60.0R, 60.1R, 0]
-    - [60.1R, 61.0R, 0]
-    - [61.0R, 61.1R, 0]
+    - [47.0R, 47.1R, 0]
+    - [47.1R, 42.1L, 0]
+    - [42.1L, 42.0L, 0]
+    - [42.0L, 18.1L, 0]
+    - [18.1L, 17.1L, 0]
+    - [17.1L, 16.1L, 0]
     waypoints:
-    - [-178.43, -48.58]
-    - [-188.43, -48.49]
-    - [-198.34, -49.06]
-    - [-202.58, -57.35]
-    - [-202.68, -67.35]
-    - [-202.8, -77.35]
-    - [-202.91, -87.35]
-    - [-203.02, -97.35]
-    - [-200.96, -106.81]
-    - [-191.66, -109.67]
-    - [-181.71, -110.74]
-    - [-171.77, -111.81]
-    - [-161.83, -112.87]
+    - [-128.97, 33.29]
+    - [-118.97, 33.21]
+    - [-108.97, 33.14]
+    - [-100.12, 36.55]
+    - [-99.02, 46.34]
+    - [-98.86, 56.33]
+    - [-91.38, 61.87]
+    - [-81.38, 61.98]
+    - [-71.38, 62.07]
   R2:
-    description: Eastbound, a left turn at the T junction, a left turn at the T junction, westbound.
-    tags: [t_junction, left_turn]
-    start: {x: -39.54, y: 105.52, heading_deg: -0.18}
-    goal: {x: -42.81, y: 161.54}
+    description: Eastbound, a right turn at the T junction, a right turn at the T junction, westbound.
+    tags: [t_junction, right_turn]
+    start: {x: -38.91, y: 105.51, heading_deg: -0.18}
+    goal: {x: -44.85, y: 65.82}
     lanes:
     - [52.1L, 52.0L, 0]
     - [52.0L, 325.8L, 0]
@@ -76,29 +70,23 @@ routes:
     - [325.2L, 325.1L, 0]
     - [325.1L, 51.1L, 0]
     - [51.1L, 51.0L, 0]
-    - [51.0L, 711.3L, 0]
-    - [711.3L, 711.2L, 0]
-    - [711.2L, 711.1L, 0]
-    - [711.1L, 12.1L, 0]
-    - [12.1L, 12.0L, 0]
-    - [12.0L, 291.3L, 0]
-    - [291.3L, 291.2L, 0]
-    - [291.2L, 291.1L, 0]
-    - [291.1L, 3.0R, 0]
-    - [3.0R, 3.1R, 0]
+    - [51.0L, 13.0R, 0]
+    - [13.0R, 13.1R, 0]
+    - [13.1R, 405.1R, 0]
+    - [405.1R, 16.0R, 0]
+    - [16.0R, 16.1R, 0]
+    - [16.1R, 17.1R, 0]
     waypoints:
-    - [-29.54, 105.49]
-    - [-19.54, 105.45]
-    - [-9.54, 105.42]
-    - [-1.54, 110.42]
-    - [-0.97, 120.35]
-    - [-0.89, 130.35]
-    - [-0.8, 140.35]
-    - [-0.72, 150.35]
-    - [-3.57, 159.49]
-    - [-13.17, 161.25]
-    - [-23.17, 161.35]
-    - [-33.17, 161.45]
+    - [-28.91, 105.48]
+    - [-18.91, 105.45]
+    - [-8.99, 104.86]
+    - [-4.67, 96.63]
+    - [-4.75, 86.63]
+    - [-4.84, 76.63]
+    - [-7.7, 67.53]
+    - [-17.4, 66.07]
+    - [-27.4, 65.98]
+    - [-37.4, 65.88]
   R3:
     description: Westbound, a left turn at the cross junction, a right turn at the T junction, westbound.
     tags: [cross_junction, left_turn, t_junction, right_turn]
