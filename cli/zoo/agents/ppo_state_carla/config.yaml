@@ -1,6 +1,6 @@
 algo: ppo
-seed: 0
-preset: cpu
+seed: 3
+budget: cpu
 steps: 300000
 eval_every: 20000
 val_episodes: 20
@@ -13,6 +13,7 @@ env:
   start_heading_noise: 0.1
   observation: state
   map: carla
+  state_units: scaled
 algo_kwargs:
   learning_rate: 0.0003
   n_steps: 512
