@@ -1,3 +1,6 @@
+import ctypes
+import ctypes.util
+import gc
 import importlib.util
 import os
 from pathlib import Path
@@ -9,6 +12,25 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+_LIBC = ctypes.CDLL(ctypes.util.find_library("c")) if ctypes.util.find_library("c") else None
+_TRIM = getattr(_LIBC, "malloc_trim", None)  # glibc only
+
+
+@pytest.fixture(autouse=True)
+def _free_memory_after_each_test():
+    """Collect each test's models and hand their memory back to the OS before the next test.
+
+    An SB3/Dreamer model is a web of reference cycles (policy, env wrappers, callbacks, logger),
+    so it outlives its test until the cyclic collector happens to run, and glibc keeps freed heap
+    pages in the process. Without this, one worker of ``tests/dreamer_plugin/test_variants.py``
+    grew by 0.3-0.5 GB per variant test to a 12.4 GB peak; with it the file peaks at about 2 GB
+    (docs/benchmarks.md, "Test suite memory").
+    """
+    yield
+    gc.collect()
+    if _TRIM is not None:
+        _TRIM(0)
 
 
 @pytest.fixture(scope="session")
