@@ -152,7 +152,7 @@ def test_no_import_circle_between_the_folders_of_any_package():
 
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("town_gym.angles", "town_gym.atomic_write"),
+    ("town_gym.angles", "town_gym.atomic_write", "town_gym.quiet_highway_env"),
     ("town_gym.task",),
     ("town_gym.vehicle",),
     ("town_gym.road",),

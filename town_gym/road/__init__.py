@@ -4,3 +4,5 @@ The town's data (``town``: lanes, markings, surfaces, structures, routes), the l
 (``lane_index``), collision geometry (``collision``) and the ego's lane status (``lane_monitor``);
 see ``docs/architecture.md``.
 """
+
+from town_gym import quiet_highway_env  # noqa: F401  (highway-env, the caller's os.environ kept)

@@ -29,6 +29,10 @@ asks for it.
 
 from __future__ import annotations
 
+from town_gym import quiet_highway_env  # noqa: F401  (before highway-env: the caller's os.environ kept)
+
+# isort: split
+
 import fcntl
 import hashlib
 import logging

@@ -20,6 +20,10 @@ width at each vertex) instead of resampling the lane, so it sees exactly this ge
 
 from __future__ import annotations
 
+from town_gym import quiet_highway_env  # noqa: F401  (before highway-env: the caller's os.environ kept)
+
+# isort: split
+
 import numpy as np
 from highway_env.road.lane import AbstractLane, LineType
 

@@ -28,6 +28,10 @@ roads between the same two roads share their nodes).
 
 from __future__ import annotations
 
+from town_gym import quiet_highway_env  # noqa: F401  (before highway-env: the caller's os.environ kept)
+
+# isort: split
+
 import math
 from collections import defaultdict
 from dataclasses import dataclass

@@ -25,6 +25,10 @@ objects stay shared: a network's lanes are the town's lanes. Decoding runs botto
 
 from __future__ import annotations
 
+from town_gym import quiet_highway_env  # noqa: F401  (before highway-env: the caller's os.environ kept)
+
+# isort: split
+
 import enum
 import io
 import json
