@@ -25,7 +25,8 @@ def _free_memory_after_each_test():
     so it outlives its test until the cyclic collector happens to run, and glibc keeps freed heap
     pages in the process. Without this, one worker of ``tests/dreamer_plugin/test_variants.py``
     grew by 0.3-0.5 GB per variant test to a 12.4 GB peak; with it the file peaks at about 2 GB
-    (docs/benchmarks.md, "Test suite memory").
+    (docs/benchmarks.md, "Test suite memory"). Collecting alone is not enough: the learner's
+    ``tune_malloc`` tells glibc never to trim, and the same file still peaked at 12.0 GB.
     """
     yield
     gc.collect()

@@ -621,7 +621,11 @@ def test_tune_malloc_keeps_freed_tensor_memory_mapped():
         return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
 
     pages = n * 4 // resource.getpagesize()
-    faults_of_one_buffer()  # the first one maps the memory
+    # The first ones map the memory. Three, not one: a heap handed back by malloc_trim (the
+    # suite's per-test cleanup, tests/conftest.py) has dropped pages in its free blocks, and the
+    # buffer may land in a different one of them the first few times.
+    for _ in range(3):
+        faults_of_one_buffer()
     reuse = sum(faults_of_one_buffer() for _ in range(6))
     # glibc's default hands the buffer back each time: 6 x 16,384 faults; kept memory costs none,
     # except when a small allocation fragments the freed block once and the heap grows by one more
