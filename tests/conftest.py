@@ -10,6 +10,11 @@ import pytest
 # pygame must never try to open a real display in tests.
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+# The learner's tune_malloc (never trim, no mmap: faster updates in a training process) keeps
+# every freed block of a long test process: with OpenCLIP and several learners in one process,
+# `make test` peaked at 7.5 GB (2.6 GB without it, docs/benchmarks.md, "Test suite memory").
+# Its own test runs it in a fresh process (tests/dreamer_plugin/test_agent.py).
+os.environ.setdefault("DREAMER_TUNE_MALLOC", "0")
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

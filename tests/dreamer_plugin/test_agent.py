@@ -1,5 +1,4 @@
 import json
-import resource
 import sys
 
 import gymnasium as gym
@@ -604,29 +603,39 @@ def test_gpu_options_are_checked():
 
 
 # ---------------------------------------------------------------- allocator
+_TUNE_MALLOC_CHECK = """
+import os, resource, torch
+os.environ["DREAMER_TUNE_MALLOC"] = "1"
+from dreamer_plugin.agent import tune_malloc
+assert tune_malloc()
+assert tune_malloc()  # idempotent
+n = 16 * 2**20  # float32 elements: 64 MiB
+def faults_of_one_buffer():
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    x = torch.empty(n).fill_(1.0)
+    del x
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+pages = n * 4 // resource.getpagesize()
+faults_of_one_buffer()  # the first one maps the memory
+reuse = sum(faults_of_one_buffer() for _ in range(6))
+print(reuse, pages)
+"""
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc mallopt is Linux-only")
 def test_tune_malloc_keeps_freed_tensor_memory_mapped():
     """After tune_malloc a freed 64 MiB buffer is reused without new page faults (glibc's default
-    unmaps it and faults in 16K fresh pages at every allocation)."""
-    from dreamer_plugin.agent import tune_malloc
+    unmaps it and faults in 16K fresh pages at every allocation).
 
-    assert tune_malloc()
-    assert tune_malloc()  # idempotent
-    n = 16 * 2**20  # float32 elements: 64 MiB
+    In a fresh process: the suite itself runs with ``DREAMER_TUNE_MALLOC=0`` (tests/conftest.py),
+    and mallopt's settings cannot be undone within a process.
+    """
+    import subprocess
 
-    def faults_of_one_buffer():
-        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-        x = torch.empty(n).fill_(1.0)
-        del x
-        return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
-
-    pages = n * 4 // resource.getpagesize()
-    # The first ones map the memory. Three, not one: a heap handed back by malloc_trim (the
-    # suite's per-test cleanup, tests/conftest.py) has dropped pages in its free blocks, and the
-    # buffer may land in a different one of them the first few times.
-    for _ in range(3):
-        faults_of_one_buffer()
-    reuse = sum(faults_of_one_buffer() for _ in range(6))
+    cmd = [sys.executable, "-c", _TUNE_MALLOC_CHECK]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr[-2000:]
+    reuse, pages = map(int, res.stdout.split())
     # glibc's default hands the buffer back each time: 6 x 16,384 faults; kept memory costs none,
     # except when a small allocation fragments the freed block once and the heap grows by one more
     assert reuse <= 2 * pages, f"{reuse} minor page faults for 6 reuses of a {pages}-page buffer"
