@@ -18,8 +18,8 @@ os.environ.setdefault("DREAMER_TUNE_MALLOC", "0")
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
-_LIBC = ctypes.CDLL(ctypes.util.find_library("c")) if ctypes.util.find_library("c") else None
-_TRIM = getattr(_LIBC, "malloc_trim", None)  # glibc only
+_LIBC_NAME = ctypes.util.find_library("c")
+_TRIM = getattr(ctypes.CDLL(_LIBC_NAME), "malloc_trim", None) if _LIBC_NAME else None  # glibc only
 
 
 @pytest.fixture(autouse=True)
@@ -30,8 +30,8 @@ def _free_memory_after_each_test():
     so it outlives its test until the cyclic collector happens to run, and glibc keeps freed heap
     pages in the process. Without this, one worker of ``tests/dreamer_plugin/test_variants.py``
     grew by 0.3-0.5 GB per variant test to a 12.4 GB peak; with it the file peaks at about 2 GB
-    (docs/benchmarks.md, "Test suite memory"). Collecting alone is not enough: the learner's
-    ``tune_malloc`` tells glibc never to trim, and the same file still peaked at 12.0 GB.
+    (docs/benchmarks.md, "Test suite memory"). ``malloc_trim`` also hands back the free pages in
+    the middle of the heap, which glibc's own trimming (the heap's top only) keeps.
     """
     yield
     gc.collect()
