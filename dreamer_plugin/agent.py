@@ -338,6 +338,8 @@ class DreamerV3(BaseAlgorithm):
         self._check_policy_name(policy, self.observation_space if env is not None else None)
         self.replay_buffer: Replay | None = None
         self._act_state: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+        # the held prefill action of each env and its age in steps (see _sample_actions)
+        self._prefill_held: tuple[list[Any], np.ndarray] | None = None
         self._pending_reward: np.ndarray | None = None
         self._updates_due = 0.0
         self._last_metrics: dict[str, float] = {}
@@ -756,11 +758,22 @@ class DreamerV3(BaseAlgorithm):
     def _sample_actions(self, obs: Any, is_first: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The env actions for ``obs`` and their model vectors (one-hot or in [-1, 1]).
 
-        During ``prefill`` the actions are uniform random; the filter still steps, so acting after
+        During ``prefill`` the actions are uniform random, each held for ``prefill_hold`` env
+        steps (a fresh one at every episode start); the filter still steps, so acting after
         prefill starts from real beliefs. Afterwards the actor samples from the posterior feature.
         """
         if self.num_timesteps < self.cfg.prefill:
-            actions = np.array([self.action_space.sample() for _ in range(len(is_first))])
+            n, hold = len(is_first), self.cfg.prefill_hold
+            held = getattr(self, "_prefill_held", None)
+            if held is None or len(held[0]) != n:
+                held = ([None] * n, np.zeros(n, np.int64))
+            picked, age = held
+            for i in range(n):
+                if picked[i] is None or is_first[i] or age[i] >= hold:
+                    picked[i], age[i] = self.action_space.sample(), 0
+                age[i] += 1
+            self._prefill_held = held
+            actions = np.array(picked)
             vec = self._from_env_action(actions)
             _, self._act_state = self._act(obs, self._act_state, is_first, False)
             self._act_state = (*self._act_state[:2], torch.as_tensor(vec, device=self.device))
@@ -994,7 +1007,8 @@ class DreamerV3(BaseAlgorithm):
     def _excluded_save_params(self) -> list[str]:
         return [
             *super()._excluded_save_params(),
-            *("model_opt", "actor_opt", "critic_opt", "_act_state", "_metric_sums", "_metric_count"),
+            *("model_opt", "actor_opt", "critic_opt", "_act_state", "_prefill_held", "_metric_sums",
+              "_metric_count"),
         ]
 
     @property

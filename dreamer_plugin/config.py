@@ -90,6 +90,12 @@ class DreamerConfig:
         replay_capacity: Transitions kept in replay (shared over the vectorised envs).
         train_ratio: Replayed steps per environment step (updates = env_steps * ratio / (B * T)).
         prefill: Environment steps collected with random actions before the first update.
+        prefill_hold: Env steps each random prefill action is held for (1 = a fresh uniform
+            action every step, DreamerV3's prefill). Holding draws temporally correlated
+            exploration: on town_gym's 147 actions, uniform per-step actions average zero
+            throttle and the car crawls (1.0 km/h mean over 6,000 steps), while actions held for
+            20 steps (1 s) reach 6.8 km/h with a quarter of the steps above 3 m/s and episodes
+            that end off the road (docs/dreamer.md, "Camera driving check").
 
     Observation keys (regexes matched with ``re.fullmatch`` against the observation keys: a Dict
     space's keys, or ``"obs"`` for any other space; DreamerV3's ``enc.spaces`` / ``dec.spaces``):
@@ -175,6 +181,7 @@ class DreamerConfig:
     replay_capacity: int = 100_000
     train_ratio: float = 512.0
     prefill: int = 1024
+    prefill_hold: int = 1
     # augmentation
     augment: bool = False
     aug_brightness: float = 0.2
@@ -233,6 +240,8 @@ class DreamerConfig:
             raise ValueError("DreamerConfig.replay_capacity must be at least batch_length")
         if self.train_ratio < 0 or self.prefill < 0:
             raise ValueError("DreamerConfig.train_ratio and prefill must be >= 0")
+        if not isinstance(self.prefill_hold, int) or self.prefill_hold < 1:
+            raise ValueError(f"DreamerConfig.prefill_hold must be an integer >= 1, got {self.prefill_hold!r}")
         for name in ("encoder_keys", "decoder_keys"):
             value = getattr(self, name)
             try:

@@ -639,3 +639,49 @@ def test_tune_malloc_keeps_freed_tensor_memory_mapped():
     # glibc's default hands the buffer back each time: 6 x 16,384 faults; kept memory costs none,
     # except when a small allocation fragments the freed block once and the heap grows by one more
     assert reuse <= 2 * pages, f"{reuse} minor page faults for 6 reuses of a {pages}-page buffer"
+
+
+# ---------------------------------------------------------------- prefill
+class _Countdown(gym.Env):
+    """Episodes of 13 steps over 50 actions; records every action it is given."""
+
+    observation_space = spaces.Box(-1, 1, (2,), np.float32)
+    action_space = spaces.Discrete(50)
+
+    def __init__(self):
+        self.actions, self.starts = [], []
+
+    def reset(self, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        self.starts.append(len(self.actions))
+        return np.zeros(2, np.float32), {}
+
+    def step(self, action):
+        self.actions.append(int(action))
+        self.t += 1
+        return np.zeros(2, np.float32), 0.0, self.t >= 13, False, {}
+
+
+def test_prefill_hold_holds_each_random_action_and_redraws_at_episode_starts():
+    env = _Countdown()
+    m = tiny(env=env, prefill=60, prefill_hold=5, train_ratio=0)
+    m.learn(60)
+    acts, starts = env.actions, set(env.starts)
+    assert len(acts) == 60
+    # the held runs: an action may change only at an episode start or 5 steps after the last draw
+    draws = [0]
+    for t in range(1, 60):
+        if t in starts or t - draws[-1] == 5:
+            draws.append(t)
+        else:
+            assert acts[t] == acts[t - 1], (t, acts[t - 1 : t + 1])
+    assert 13 in draws and 26 in draws and 5 in draws
+    # the draws are uniform random: over 50 actions, 15 or more draws are rarely all one value
+    assert len({acts[t] for t in draws}) > 5
+    # the default redraws every step, as DreamerV3's prefill does
+    env1 = _Countdown()
+    tiny(env=env1, prefill=60, train_ratio=0).learn(60)
+    assert sum(a == b for a, b in zip(env1.actions, env1.actions[1:])) < 10
+    with pytest.raises(ValueError, match="prefill_hold must be an integer >= 1, got 0"):
+        DreamerConfig(prefill_hold=0)
