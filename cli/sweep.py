@@ -813,8 +813,9 @@ def run_ray(
 
     Raises:
         SweepInterrupted: SIGINT or SIGTERM arrived; every task was cancelled first.
+
+    :func:`run_sweep` has checked that ``spec.out`` is shared (:func:`check_shared_out`) before.
     """
-    check_shared_out(ray, spec.out)
     gpus = ray.cluster_resources().get("GPU", 0)
     if gpus and not gpus_per_run:
         echo(f"note: the cluster has {gpus:g} GPUs but --gpus-per-run is 0: runs train on CPUs")
@@ -1095,13 +1096,16 @@ def run_sweep(
         How each run ended, in the grid's order (algorithms outermost).
 
     Raises:
-        SweepNotStarted: the cluster or the sweep lock could not be had; nothing was written.
+        SweepNotStarted: the cluster or the sweep lock could not be had, or ``OUT`` is not
+            shared by the cluster's nodes; no run was started.
         SweepInterrupted: SIGINT or SIGTERM stopped the sweep (while connecting, too).
     """
     with contextlib.ExitStack() as stack:
         try:  # connect before the first file is written: a sweep that cannot start leaves nothing
             ray = stack.enter_context(ray_connection(backend.address)) if backend.name == "ray" else None
             stack.enter_context(runlock.sweep_lock(spec.out))
+            if ray is not None:  # every node must see OUT before a run starts (one line if not)
+                check_shared_out(ray, spec.out)
         except (SweepError, runlock.LockedError, OSError) as e:
             raise SweepNotStarted(_first_line(e)) from e
         board = StatusBoard(spec, backend.name, refresh, echo, live=live)

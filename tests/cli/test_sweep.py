@@ -310,6 +310,24 @@ def test_the_driver_refuses_an_out_folder_the_workers_do_not_share(tmp_path):
     assert not (tmp_path / "out" / ".sweep_shared").exists()  # the driver's markers are cleaned up
 
 
+def test_a_sweep_whose_out_is_not_shared_stops_with_one_line_before_any_run(tmp_path, monkeypatch):
+    import contextlib
+
+    monkeypatch.setattr(
+        sweepmod, "ray_connection", lambda address: contextlib.nullcontext(_FakeRay(tmp_path / "node_b_disk"))
+    )
+    out = tmp_path / "out"
+    res = CliRunner().invoke(
+        cli, ["sweep", "--algos", "ppo", "--seeds", "2", "--budget", "debug", "--backend", "ray", "--address", "10.0.0.1:6379",
+              "--out", str(out)],
+    )
+    assert res.exit_code == 1, res.output
+    assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "is not shared: a task on node" in lines[0] and "Traceback" not in res.output, lines
+    assert not (out / "ppo").exists()  # no run was started
+
+
 def test_a_stopped_run_is_named_once(tmp_path):
     lines = []
     board = StatusBoard(SweepSpec(("ppo",), (2,), tmp_path), "local", 0.0, lines.append)
