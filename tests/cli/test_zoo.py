@@ -195,6 +195,37 @@ def test_export_writes_a_card_whose_numbers_come_back(tmp_path, monkeypatch):
     assert not (tmp_path / "z" / "t2").exists()
 
 
+def test_a_dreamer_run_exports_and_its_zoo_agent_acts_and_scores_as_the_checkpoint(tmp_path, monkeypatch):
+    import torch
+
+    from cli.evaluation import load_selected_actor
+    from cli.main import run_eval, run_train
+    from cli.rundir import RunDir
+
+    monkeypatch.chdir(tmp_path)
+    run = tmp_path / "std"
+    quiet = {"progress": False, "echo": lambda s: None}
+    run_train("dreamer_std", 0, budget="debug", sets=["env.observation=state", "env.map=builtin"], out=run, **quiet)
+    run_eval(run, ["Town04"], 1, "cpu", False, echo=lambda s: None)
+    cmd = "town-gym train --algo dreamer_std --budget debug --seed 0 --set env.observation=state --set env.map=builtin"
+    res = CliRunner().invoke(
+        cli, ["zoo", "export", str(run), "--name", "t_std", "--commit", "abc1234", "--command", cmd, "--dest", "z"]
+    )
+    assert res.exit_code == 0, res.output
+    monkeypatch.setattr(zoo, "ZOO_DIR", tmp_path / "z")
+    card = zoo.get("zoo:t_std").card
+    assert (card["algo"], card["observation"], card["format"]) == ("dreamer_std", "state", "dreamer_plugin")
+    # weights only: the shipped model's tensors are the selected checkpoint's, and it acts the same
+    original = load_selected_actor(RunDir(run), RunDir(run).read_config(), device="cpu")[0].model
+    shipped = zoo.load("zoo:t_std", device="cpu")
+    assert type(shipped) is type(original)
+    a, b = original.policy.state_dict(), shipped.policy.state_dict()
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    res = CliRunner().invoke(cli, ["eval", "zoo:t_std", "--towns", "Town04", "--episodes", "1", "--no-progress"])
+    assert res.exit_code == 0, res.output
+    assert RunDir(tmp_path / "runs" / "zoo" / "t_std").read_aggregates() == card["eval"]["aggregates"]
+
+
 def test_drive_shows_a_zoo_agent_headless(tmp_path, monkeypatch):
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
     monkeypatch.chdir(tmp_path)
