@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-__all__ = ["Predictions", "predict_batch", "open_loop", "image_strip", "summary"]
+__all__ = ["Predictions", "predict_batch", "open_loop", "action_probe", "image_strip", "summary"]
 
 
 @dataclass(frozen=True)
@@ -137,6 +137,59 @@ def open_loop(
             batch["reward"].float().cpu().numpy(),
             wm.reward(feat).float().cpu().numpy(),
         )
+
+
+@torch.no_grad()
+def action_probe(
+    agent, batch: dict[str, torch.Tensor], actions: dict[str, torch.Tensor], context: int = 8, horizon: int = 15
+) -> dict[str, dict[str, float]]:
+    """What the world model expects of holding one action: imagined reward sums and end values.
+
+    From the posterior after ``context`` replayed steps, the prior rolls ``horizon`` steps forward
+    under each action held fixed (the same start states for every action: the posterior is
+    sampled once, as in training; the imagined steps take the prior's mode). A model that has
+    learned what an action does gives it a different future: if full throttle and full brake
+    imagine the same rewards, the actor has nothing to learn from (docs/dreamer.md, "Camera
+    driving check").
+
+    Args:
+        agent: a DreamerV3 (or variant) with a world model and critic.
+        batch: a replay batch (:func:`sample_batch`) of more than ``context`` steps.
+        actions: name -> the model's action vector (one-hot for a Discrete space), shape (A,).
+        context: filtered steps before the probe starts.
+        horizon: imagined steps per action.
+
+    Returns:
+        name -> ``reward_sum`` (the mean over the batch of the summed imagined rewards),
+        ``reward_sum_std`` (their spread over the batch's start states), ``cont`` (the mean
+        continuation probability at the end) and ``value_end`` (the critic's mean value there).
+    """
+    wm, ac = agent.policy.wm, agent.policy.ac
+    T = batch["is_first"].shape[1]
+    if not 0 < context <= T:
+        raise ValueError(f"context must be in 1..{T} (the batch has {T} steps), got {context}")
+    out: dict[str, dict[str, float]] = {}
+    with _Eval(agent.policy):
+        embed = wm.encode(wm.images(batch), wm.vectors(batch))
+        post, _ = wm.rssm.observe(embed[:, :context], _prev_action(batch)[:, :context], batch["is_first"][:, :context])
+        start = post.map(lambda x: x[:, -1])
+        B = batch["is_first"].shape[0]
+        for name, vec in actions.items():
+            act = torch.as_tensor(vec, dtype=batch["action"].dtype, device=batch["action"].device)
+            act = act.expand(B, *act.shape)
+            state, rewards = start, []
+            for _ in range(horizon):
+                state = wm.rssm.img_step(state, act, sample=False)
+                rewards.append(wm.reward(state.feat()).float())
+            total = torch.stack(rewards, 0).sum(0)
+            value = ac.twohot.mean(ac.critic(wm.ac_feature(state))).float()
+            out[name] = {
+                "reward_sum": float(total.mean()),
+                "reward_sum_std": float(total.std()) if B > 1 else 0.0,
+                "cont": float(wm.cont(state.feat()).float().mean()),
+                "value_end": float(value.mean()),
+            }
+    return out
 
 
 def image_strip(rows: list[np.ndarray], every: int = 1, gap: int = 2) -> np.ndarray:

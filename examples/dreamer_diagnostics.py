@@ -9,8 +9,10 @@ the replay saved beside it, this writes into ``--out``:
 - ``reward.png``: predicted against real rewards (posterior, and open-loop);
 - ``curves.png``: the training log's actor entropy, value and return scale, and the model losses,
   against gradient updates;
-- ``summary.json``: reconstruction error against the mean-frame baseline, reward fit, and the
-  checkpoint's step.
+- ``summary.json``: reconstruction error against the mean-frame baseline, reward fit, the
+  checkpoint's step, and (on the paper's 147 actions) the action probe: the imagined reward sum
+  over ``--probe-horizon`` steps and the critic's value at their end under each of a few held
+  actions (full throttle, coasting, full brake, ...) from the same replayed start states.
 
     .venv/bin/python examples/dreamer_diagnostics.py /work/runs/cam_std_s2 --out docs/images/cam_diag
 
@@ -33,6 +35,7 @@ from cli.resume import REPLAY_SUFFIX
 from cli.rundir import RunDir
 from dreamer_plugin import diagnostics
 from dreamer_plugin.auxiliary.diagnostics import read_progress
+from town_gym.vehicle.actions import N_ACTIONS, control_to_index
 
 CURVE_KEYS = (
     "time/total_timesteps",
@@ -122,6 +125,23 @@ def plot_curves(png: Path, rd: RunDir) -> None:
     plt.close(fig)
 
 
+def _one_hot(steer: float, throttle: float, brake: float) -> np.ndarray:
+    v = np.zeros(N_ACTIONS, np.float32)
+    v[control_to_index(steer, throttle, brake)] = 1.0
+    return v
+
+
+#: The held actions of the probe: straight on at full throttle, coasting, full brake, and steering.
+PROBE_ACTIONS = {
+    "full_throttle": _one_hot(0.0, 1.0, 0.0),
+    "half_throttle": _one_hot(0.0, 0.5, 0.0),
+    "coast": _one_hot(0.0, 0.0, 0.0),
+    "full_brake": _one_hot(0.0, 0.0, 1.0),
+    "half_throttle_left": _one_hot(0.5, 0.5, 0.0),
+    "half_throttle_right": _one_hot(-0.5, 0.5, 0.0),
+}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", type=Path)
@@ -132,6 +152,7 @@ def main() -> None:
     p.add_argument("--context", type=int, default=8, help="open loop: filtered steps before imagining")
     p.add_argument("--every", type=int, default=2, help="draw every n-th frame of a sequence")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--probe-horizon", type=int, default=15, help="imagined steps per held action of the probe")
     a = p.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(a.seed)
@@ -153,6 +174,9 @@ def main() -> None:
     summ = {"run": str(a.run), "step": step, **diagnostics.summary(pred)}
     ol = ol_pred[:, a.context :] - ol_real[:, a.context :]
     summ["openloop_reward_mae"] = float(np.abs(ol).mean())
+    if getattr(model.action_space, "n", None) == N_ACTIONS:  # the paper's 147 discrete actions
+        probe = diagnostics.action_probe(model, batch, PROBE_ACTIONS, a.context, a.probe_horizon)
+        summ["action_probe"] = {"horizon": a.probe_horizon, **probe}
     (a.out / "summary.json").write_text(json.dumps(summ, indent=2) + "\n")
     json.dump(summ, sys.stdout, indent=2)
     print()

@@ -1,0 +1,85 @@
+"""The world-model diagnostics (dreamer_plugin.diagnostics): the arrays that examples/dreamer_diagnostics.py
+draws, and the action probe that tells whether a model has learned what its actions do."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+
+from dreamer_plugin import DreamerV3, diagnostics
+
+TINY = dict(
+    deter=32, hidden=32, units=32, stoch=4, classes=4, mlp_layers=1, head_layers=1, cnn_depth=4,
+    batch_size=8, batch_length=8, imag_horizon=5, log_every=1000, model_lr=1e-3,
+)
+
+
+class PayForOne(gym.Env):
+    """The observation shows the last action (a frame, or a vector); action 1 pays 1, action 0 pays 0."""
+
+    action_space = spaces.Discrete(2)
+
+    def __init__(self, image: bool):
+        self.image = image
+        self.observation_space = (
+            spaces.Box(0, 255, (16, 16, 3), np.uint8) if image else spaces.Box(-1, 1, (2,), np.float32)
+        )
+
+    def _obs(self, a):
+        if self.image:
+            return np.full((16, 16, 3), 40 + 160 * a, np.uint8)
+        return np.array([a, 1 - a], np.float32)
+
+    def reset(self, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return self._obs(0), {}
+
+    def step(self, action):
+        self.t += 1
+        return self._obs(int(action)), float(action), False, self.t >= 20, {}
+
+
+def _trained(policy: str, image: bool, updates: int) -> DreamerV3:
+    """A tiny agent whose replay holds 400 uniformly random steps, after ``updates`` model updates."""
+    m = DreamerV3(policy, PayForOne(image), seed=0, size="debug", prefill=400, train_ratio=0, **TINY)
+    m.learn(400)
+    for _ in range(updates):
+        m.train_step()
+    return m
+
+
+def test_predictions_and_open_loop_have_the_batch_shapes():
+    m = _trained("CnnPolicy", True, 30)
+    batch = diagnostics.sample_batch(m, 4, 8)
+    pred = diagnostics.predict_batch(m, batch)
+    assert pred.frames.shape == pred.recon.shape == (4, 8, 16, 16, 3) and pred.recon.dtype == np.uint8
+    assert pred.reward.shape == pred.reward_pred.shape == pred.cont.shape == (4, 8)
+    assert set(np.unique(pred.frames)) <= {40, 200}  # the replayed frames themselves
+    real, imag, r, r_pred = diagnostics.open_loop(m, batch, context=3)
+    assert real.shape == imag.shape == pred.frames.shape and r.shape == r_pred.shape == (4, 8)
+    with pytest.raises(ValueError, match="context must be in 1..7"):
+        diagnostics.open_loop(m, batch, context=8)
+    assert {"recon_mse", "mean_frame_mse", "reward_corr", "cont_brier"} <= set(diagnostics.summary(pred))
+
+
+def test_the_action_probe_tells_a_paying_action_from_one_that_does_not():
+    one_hot = {"zero": np.array([1.0, 0.0]), "one": np.array([0.0, 1.0])}
+    untrained = _trained("MlpPolicy", False, 0)
+    batch = diagnostics.sample_batch(untrained, 8, 8)
+    before = diagnostics.action_probe(untrained, batch, one_hot, context=4, horizon=5)
+    assert set(before) == {"zero", "one"}
+    assert set(before["one"]) == {"reward_sum", "reward_sum_std", "cont", "value_end"}
+    assert abs(before["one"]["reward_sum"] - before["zero"]["reward_sum"]) < 0.5  # zero-initialised head
+    m = _trained("MlpPolicy", False, 300)
+    batch = diagnostics.sample_batch(m, 8, 8)
+    probe = diagnostics.action_probe(m, batch, one_hot, context=4, horizon=5)
+    # holding action 1 for 5 steps pays 5 in the env, action 0 pays 0: the trained model knows it
+    assert probe["one"]["reward_sum"] - probe["zero"]["reward_sum"] > 2.5, probe
+    torch.manual_seed(5)
+    again = diagnostics.action_probe(m, batch, one_hot, context=4, horizon=5)
+    torch.manual_seed(5)
+    assert again == diagnostics.action_probe(m, batch, one_hot, context=4, horizon=5)  # seeded: repeatable
+    with pytest.raises(ValueError, match="context must be in 1..8"):
+        diagnostics.action_probe(m, batch, one_hot, context=9)
