@@ -12,7 +12,9 @@ the replay saved beside it, this writes into ``--out``:
 - ``summary.json``: reconstruction error against the mean-frame baseline, reward fit, the
   checkpoint's step, and (on the paper's 147 actions) the action probe: the imagined reward sum
   over ``--probe-horizon`` steps and the critic's value at their end under each of a few held
-  actions (full throttle, coasting, full brake, ...) from the same replayed start states.
+  actions (full throttle, coasting, full brake, ...) from the same replayed start states, and
+  with ``--env-probe N`` what the environment pays for the same held actions from N crawled
+  starts.
 
     .venv/bin/python examples/dreamer_diagnostics.py /work/runs/cam_std_s2 --out docs/images/cam_diag
 
@@ -142,6 +144,37 @@ PROBE_ACTIONS = {
 }
 
 
+def env_probe(cfg: dict, episodes: int, horizon: int, crawl: int = 60) -> dict[str, dict[str, float]]:
+    """The environment's answer to the action probe, on the run's map and source towns.
+
+    Each of ``episodes`` starts crawls ``crawl`` steps under uniformly random actions (what a
+    near-uniform policy does, so the states are like the replay's), then holds each probe action
+    for ``horizon`` steps from that same state (the same seeds for every action). The reward does
+    not depend on the observation, so the env runs with the cheap state vector.
+    """
+    import gymnasium as gym
+
+    env_kwargs = {**(cfg.get("env") or {}), "observation": "state"}
+    env_kwargs.pop("camera", None)
+    sums: dict[str, list[float]] = {name: [] for name in PROBE_ACTIONS}
+    for ep in range(episodes):
+        for name, vec in PROBE_ACTIONS.items():
+            env = gym.make(cfg.get("env_id", "TownGym/SourceTowns-v0"), **env_kwargs)
+            env.reset(seed=1000 + ep)
+            rng = np.random.default_rng(ep)
+            for _ in range(crawl):
+                env.step(int(rng.integers(N_ACTIONS)))
+            total = 0.0
+            for _ in range(horizon):
+                _, r, terminated, truncated, _ = env.step(int(vec.argmax()))
+                total += float(r)
+                if terminated or truncated:
+                    break
+            sums[name].append(total)
+            env.close()
+    return {k: {"reward_sum": float(np.mean(v)), "reward_sum_std": float(np.std(v))} for k, v in sums.items()}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", type=Path)
@@ -153,6 +186,8 @@ def main() -> None:
     p.add_argument("--every", type=int, default=2, help="draw every n-th frame of a sequence")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--probe-horizon", type=int, default=15, help="imagined steps per held action of the probe")
+    p.add_argument("--env-probe", type=int, default=0, metavar="N",
+                   help="also hold the probe's actions in the real env from N crawled start states")
     a = p.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(a.seed)
@@ -177,6 +212,10 @@ def main() -> None:
     if getattr(model.action_space, "n", None) == N_ACTIONS:  # the paper's 147 discrete actions
         probe = diagnostics.action_probe(model, batch, PROBE_ACTIONS, a.context, a.probe_horizon)
         summ["action_probe"] = {"horizon": a.probe_horizon, **probe}
+        if a.env_probe:
+            cfg = yaml.safe_load(RunDir(a.run).config.read_text()) or {}
+            summ["env_probe"] = {"horizon": a.probe_horizon, "episodes": a.env_probe,
+                                 **env_probe(cfg, a.env_probe, a.probe_horizon)}
     (a.out / "summary.json").write_text(json.dumps(summ, indent=2) + "\n")
     json.dump(summ, sys.stdout, indent=2)
     print()
