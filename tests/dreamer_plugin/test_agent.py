@@ -604,41 +604,50 @@ def test_gpu_options_are_checked():
 
 # ---------------------------------------------------------------- allocator
 _TUNE_MALLOC_CHECK = """
-import os, resource, torch
-os.environ["DREAMER_TUNE_MALLOC"] = "1"
+import ctypes, os, sys, torch
+os.environ["DREAMER_TUNE_MALLOC"] = sys.argv[1]
 from dreamer_plugin.agent import tune_malloc
-assert tune_malloc()
-assert tune_malloc()  # idempotent
-n = 16 * 2**20  # float32 elements: 64 MiB
-def faults_of_one_buffer():
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-    x = torch.empty(n).fill_(1.0)
-    del x
-    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
-pages = n * 4 // resource.getpagesize()
-faults_of_one_buffer()  # the first one maps the memory
-reuse = sum(faults_of_one_buffer() for _ in range(6))
-print(reuse, pages)
+print(int(tune_malloc()), int(tune_malloc()))  # applied, and idempotent
+class Info(ctypes.Structure):  # glibc's struct mallinfo2
+    _fields_ = [(k, ctypes.c_size_t) for k in
+                ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
+libc = ctypes.CDLL("libc.so.6")
+libc.mallinfo2.restype = Info
+before = libc.mallinfo2()
+x = torch.empty(16 * 2**20).fill_(1.0)  # 64 MiB
+during = libc.mallinfo2()
+del x
+after = libc.mallinfo2()
+# the bytes it added to mmap'ed blocks while it lived, and to the heap that is kept after its free
+print(during.hblkhd - before.hblkhd, after.arena - before.arena)
 """
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc mallopt is Linux-only")
-def test_tune_malloc_keeps_freed_tensor_memory_mapped():
-    """After tune_malloc a freed 64 MiB buffer is reused without new page faults (glibc's default
-    unmaps it and faults in 16K fresh pages at every allocation).
-
-    In a fresh process: the suite itself runs with ``DREAMER_TUNE_MALLOC=0`` (tests/conftest.py),
-    and mallopt's settings cannot be undone within a process.
-    """
+def _malloc_check(tune: str) -> list[int]:
     import subprocess
 
-    cmd = [sys.executable, "-c", _TUNE_MALLOC_CHECK]
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    res = subprocess.run([sys.executable, "-c", _TUNE_MALLOC_CHECK, tune], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr[-2000:]
-    reuse, pages = map(int, res.stdout.split())
-    # glibc's default hands the buffer back each time: 6 x 16,384 faults; kept memory costs none,
-    # except when a small allocation fragments the freed block once and the heap grows by one more
-    assert reuse <= 2 * pages, f"{reuse} minor page faults for 6 reuses of a {pages}-page buffer"
+    return [int(v) for v in res.stdout.split()]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc mallopt is Linux-only")
+def test_tune_malloc_serves_big_tensors_from_the_heap_and_keeps_them_after_free():
+    """After tune_malloc a 64 MiB tensor comes from the heap, not a fresh mmap, and its memory stays
+    in the heap once freed (so the next update reuses it without page faults); glibc's default maps
+    it separately and unmaps it at free. Read from glibc's own counters (mallinfo2), not from page
+    faults, which the kernel's reclaim also causes.
+
+    In fresh processes: the suite itself runs with ``DREAMER_TUNE_MALLOC=0`` (tests/conftest.py),
+    and mallopt's settings cannot be undone within a process.
+    """
+    mib64 = 64 * 2**20
+    applied, again, mapped, kept = _malloc_check("1")
+    assert applied == again == 1
+    assert mapped < mib64 and kept >= mib64, (mapped, kept)
+    applied, again, mapped, kept = _malloc_check("0")  # the default: what the tuning changes
+    assert applied == again == 0
+    assert mapped >= mib64 and kept < mib64, (mapped, kept)
 
 
 # ---------------------------------------------------------------- prefill
