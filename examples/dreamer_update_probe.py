@@ -1,0 +1,70 @@
+"""Does more world-model training teach a checkpoint what its actions do? (docs/dreamer.md, "Camera driving check")
+
+Loads a run's checkpoint with its replay (as ``examples/dreamer_diagnostics.py`` does; nothing in
+the run directory is written), optionally sets the world model's learning rate and restricts
+sampling to the replay's first K steps (the prefill, say), then runs N more updates and prints,
+every 100 updates, the action probe's imagined 15-step reward sums (full throttle, full brake,
+...) and the reward head's correlation with the paid reward, both on one fixed batch of 16
+sequences of 32 steps.
+
+    .venv/bin/python examples/dreamer_update_probe.py runs/cam_hold_s2 --step 15000 --model-lr 1e-3 --updates 300
+    .venv/bin/python examples/dreamer_update_probe.py runs/cam_hold_s2 --step 15000 --replay-first 5000
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).parent))
+import dreamer_diagnostics as dd  # noqa: E402
+
+from dreamer_plugin import diagnostics  # noqa: E402
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("run", type=Path)
+    p.add_argument("--step", type=int, default=None, help="checkpoint step (default: the latest)")
+    p.add_argument("--updates", type=int, default=300)
+    p.add_argument("--model-lr", type=float, default=None, help="world-model learning rate (default: the run's)")
+    p.add_argument("--replay-first", type=int, default=None, metavar="K", help="sample only the first K steps")
+    a = p.parse_args()
+    torch.set_num_threads(1)
+    model, step = dd.load(a.run, a.step)
+    if a.model_lr is not None:
+        for group in model.model_opt.param_groups:
+            group["lr"] = a.model_lr
+    if a.replay_first is not None:
+        rb = model.replay_buffer
+        if rb.n_envs != 1 or a.replay_first > int(rb.count[0]):
+            raise SystemExit(f"--replay-first {a.replay_first}: the replay holds {rb.count.tolist()} steps")
+        if int(rb.total[0]) > rb.cap:
+            raise SystemExit("--replay-first needs a replay that has not wrapped around")
+        rb.pos[:] = rb.count[:] = a.replay_first
+
+    def probe() -> str:
+        torch.manual_seed(0)
+        model.replay_buffer.rng = np.random.default_rng(0)
+        batch = diagnostics.sample_batch(model, 16, 32)
+        sums = diagnostics.action_probe(model, batch, dd.PROBE_ACTIONS, 8, 15)
+        corr = diagnostics.summary(diagnostics.predict_batch(model, batch))["reward_corr"]
+        return " ".join(f"{k} {v['reward_sum']:.1f}" for k, v in sums.items()) + f" | reward corr {corr:.3f}"
+
+    print(f"step {step}, lr {model.model_opt.param_groups[0]['lr']:g}: before:", probe(), flush=True)
+    t0 = time.process_time()
+    for i in range(1, a.updates + 1):
+        torch.manual_seed(1000 + i)
+        model.replay_buffer.rng = np.random.default_rng(1000 + i)
+        model.train_step()
+        if i % 100 == 0 or i == a.updates:
+            print(f"{i} updates ({time.process_time() - t0:.0f} CPU s):", probe(), flush=True)
+
+
+if __name__ == "__main__":
+    main()
