@@ -25,8 +25,8 @@ def _one_error_line(res) -> str:
     return lines[0]
 
 
-def test_the_zoo_ships_a_ppo_baseline_and_every_card_within_the_size_limits():
-    assert {e.card["algo"] for e in ENTRIES} >= {"ppo"}, NAMES
+def test_the_zoo_ships_a_dreamer_agent_and_a_ppo_baseline_and_every_card_within_the_size_limits():
+    assert {e.card["algo"] for e in ENTRIES} >= {"dreamer_std", "ppo"}, NAMES
     total = 0
     for e in ENTRIES:
         size = e.weights.stat().st_size
