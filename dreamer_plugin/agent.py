@@ -764,7 +764,7 @@ class DreamerV3(BaseAlgorithm):
         """
         if self.num_timesteps < self.cfg.prefill:
             n, hold = len(is_first), self.cfg.prefill_hold
-            held = getattr(self, "_prefill_held", None)
+            held = self._prefill_held
             if held is None or len(held[0]) != n:
                 held = ([None] * n, np.zeros(n, np.int64))
             picked, age = held

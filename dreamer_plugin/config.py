@@ -94,7 +94,7 @@ class DreamerConfig:
             action every step, DreamerV3's prefill). Holding draws temporally correlated
             exploration: on town_gym's 147 actions, uniform per-step actions average zero
             throttle and the car crawls (1.0 km/h mean over 6,000 steps), while actions held for
-            20 steps (1 s) reach 7.4 km/h with 28 % of the steps above 3 m/s and episodes that
+            20 steps (1 s) reach 7.8 km/h with 30 % of the steps above 3 m/s and episodes that
             end off the road (``examples/prefill_speeds.py``; docs/dreamer.md, "Camera driving
             check").
 

@@ -141,7 +141,11 @@ def open_loop(
 
 @torch.no_grad()
 def action_probe(
-    agent, batch: dict[str, torch.Tensor], actions: dict[str, torch.Tensor], context: int = 8, horizon: int = 15
+    agent,
+    batch: dict[str, torch.Tensor],
+    actions: dict[str, np.ndarray | torch.Tensor],
+    context: int = 8,
+    horizon: int = 15,
 ) -> dict[str, dict[str, float]]:
     """What the world model expects of holding one action: imagined reward sums and end values.
 

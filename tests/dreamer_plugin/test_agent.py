@@ -644,10 +644,11 @@ def test_tune_malloc_serves_big_tensors_from_the_heap_and_keeps_them_after_free(
     mib64 = 64 * 2**20
     applied, again, mapped, kept = _malloc_check("1")
     assert applied == again == 1
-    assert mapped < mib64 and kept >= mib64, (mapped, kept)
+    # the heap grows by the block less whatever free space its top already had (a few KiB)
+    assert mapped < mib64 and kept > mib64 // 2, (mapped, kept)
     applied, again, mapped, kept = _malloc_check("0")  # the default: what the tuning changes
     assert applied == again == 0
-    assert mapped >= mib64 and kept < mib64, (mapped, kept)
+    assert mapped >= mib64 and kept < mib64 // 2, (mapped, kept)
 
 
 # ---------------------------------------------------------------- prefill
