@@ -333,6 +333,8 @@ def agent_drive(
         pygame.display.set_caption(f"town-gym drive: {cfg['algo']} step {step} on {town} {route}")
         font = pygame.font.Font(None, 22)
         clock = pygame.time.Clock()
+        # ``fps`` counts control steps (20 = real time); a run with action_repeat shows one frame per repeat
+        frame_rate = max(1.0, fps / int(cfg["env"].get("action_repeat", 1)))
         steps, ret, summary, running = 0, 0.0, {}, True
         while running:
             restart = False
@@ -356,7 +358,7 @@ def agent_drive(
                 ret = 0.0
             if max_steps is not None and steps >= max_steps:
                 running = False
-            clock.tick(fps)
+            clock.tick(frame_rate)
     finally:
         env.close()
         pygame.quit()

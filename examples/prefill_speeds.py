@@ -7,6 +7,11 @@ CARLA's source towns; a wrapper records what the environment reports. Prints the
 episodes ended (docs/dreamer.md, "Camera driving check").
 
     .venv/bin/python examples/prefill_speeds.py --holds 1 10 20 40
+    .venv/bin/python examples/prefill_speeds.py --action-repeat 4 --holds 1 5
+
+With ``--action-repeat N`` every call of ``step`` holds its action for N control steps
+(``env.action_repeat``); a hold of h then holds each prefill action for h x N control steps, and
+``--steps`` counts calls of ``step``.
 """
 
 from __future__ import annotations
@@ -45,9 +50,11 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=6000)
     p.add_argument("--map", default="carla")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--action-repeat", type=int, default=1)
     a = p.parse_args()
     for hold in a.holds:
-        env = Record(gym.make("TownGym/SourceTowns-v0", observation="state", map=a.map))
+        env = Record(gym.make("TownGym/SourceTowns-v0", observation="state", map=a.map,
+                              action_repeat=a.action_repeat))
         agent = DreamerV3(
             "MlpPolicy", env, seed=a.seed, size="debug", prefill=a.steps, prefill_hold=hold, train_ratio=0
         )

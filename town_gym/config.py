@@ -101,6 +101,15 @@ class EnvConfig:
             ``info["episode_metrics"]["return"]`` stay in the paper's units.
         action: ``"discrete"`` (default, the paper's ``Discrete(147)`` table) or ``"continuous"``
             (``Box(-1, 1, (2,))``: steer, and throttle (+) / brake (-); :mod:`town_gym.vehicle.actions`).
+        action_repeat: control steps of ``dt`` each ``step`` holds its action for (1 to 20;
+            default 1: the paper's 20 Hz). The reward and its terms, the delta progress and the
+            new lane-invasion and collision counts in ``info`` are summed over them, the other
+            ``info`` entries and the observation come from the last one, and the repeat stops at
+            the step that ends the episode. ``max_steps`` and every timer of the terminations
+            stay in control steps (seconds of driving), so an episode is at most
+            ``ceil(max_steps / action_repeat)`` calls of ``step``. A learner on a small camera
+            image needs it: at 20 Hz a car at 5 km/h moves 7 cm a step, under a pixel of the
+            road ahead at 64 x 64 (``docs/dreamer.md``).
 
     The evaluation protocol of ``town-gym`` turns the three start noises on (``cli.protocol.START_NOISE``);
     a plain ``gym.make`` keeps the paper's fixed start poses.
@@ -126,6 +135,7 @@ class EnvConfig:
     state_units: str = "scaled"
     reward_scale: float = 1.0
     action: str = "discrete"
+    action_repeat: int = 1
 
     def __post_init__(self) -> None:
         check_weather(self.weather)
@@ -149,6 +159,12 @@ class EnvConfig:
                 or not 0.0 < self.reward_scale < float("inf")):
             raise ValueError(
                 f"reward_scale must be a positive number (1: the paper's units), got {self.reward_scale!r}"
+            )
+        if (not isinstance(self.action_repeat, int) or isinstance(self.action_repeat, bool)
+                or not 1 <= self.action_repeat <= 20):
+            raise ValueError(
+                f"action_repeat must be an int in [1, 20] control steps (1: the paper's 20 Hz), "
+                f"got {self.action_repeat!r}"
             )
         if self.action not in ACTION_KINDS:
             raise ValueError(f"action must be one of {list(ACTION_KINDS)}, got {self.action!r}")

@@ -153,7 +153,8 @@ class TownDrivingEnv(gym.Env):
     ``traffic_density`` (vehicles per km of lane, default 0: none) and ``pedestrians`` (walkers per
     km of sidewalk, default 0: none; both in ``docs/traffic.md``), ``weather`` (``docs/weather.md``),
     ``state_units`` (``"scaled"`` or ``"raw"``), ``reward_scale``, ``action`` (``"discrete"`` or
-    ``"continuous"``), plus ``render_mode``.
+    ``"continuous"``), ``action_repeat`` (control steps per ``step``, default 1), plus
+    ``render_mode``.
     ``reset(seed=..., options={"town": "Town05", "route": "R2"})`` fixes the episode's town
     (which must be in the pool) and route. The registered ids also carry
     ``max_episode_steps=2000`` (Gymnasium's ``TimeLimit``); for a horizon above 2000 pass both
@@ -201,6 +202,9 @@ class TownDrivingEnv(gym.Env):
         self._observation = make_observation(self.config.observation, self.config)
         self.observation_space = self._observation.space()
         self.dt = self.config.dt
+        # one frame per call of step: a video or the window plays in real time at any dt and repeat
+        self.metadata = {**type(self).metadata,
+                         "render_fps": max(1, round(1.0 / (self.dt * self.config.action_repeat)))}
         self.params = self.config.ego
         self.tracker = TerminationTracker(self.dt, self.config.max_steps)
         self.metrics = EpisodeMetrics()
@@ -371,10 +375,28 @@ class TownDrivingEnv(gym.Env):
 
     # ---- step ------------------------------------------------------------------------------
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
-        """Apply one action (an index of the 147, or ``[steer, longitudinal]``) for one step (0.05 s)."""
+        """Apply one action (an index of the 147, or ``[steer, longitudinal]``) for ``action_repeat`` steps of 0.05 s."""
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (the episode has ended or never started)")
         control = continuous_to_control(action) if self._continuous else _CONTROLS[validate_action(action)]
+        reward, info, terminated, truncated = self._control_step(control)
+        for _ in range(self.config.action_repeat - 1):
+            if terminated or truncated:
+                break
+            r, later, terminated, truncated = self._control_step(control)
+            reward += r
+            # the events and increments of the held steps add up; the state is the last step's
+            later["reward_terms"] = {k: v + later["reward_terms"][k] for k, v in info["reward_terms"].items()}
+            for key in ("delta_progress", "n_invasions", "n_collisions"):
+                later[key] += info[key]
+            info = later
+        obs = self._observation.observe(self._view())
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, truncated, info
+
+    def _control_step(self, control: tuple[float, float, float]) -> tuple[float, dict, bool, bool]:
+        """Advance the world by one control step of ``dt`` under ``control``; no observation."""
         steer, throttle, brake = control
         prev = self.ego
         ego = dynamics_step(self.params, prev, steer, throttle, brake, self.dt)
@@ -430,10 +452,7 @@ class TownDrivingEnv(gym.Env):
             self._needs_reset = True
             ep = self.metrics.summary(mode, self._town_name, self.route.name)
             info["episode_metrics"] = ep
-        obs = self._observation.observe(self._view())
-        if self.render_mode == "human":
-            self.render()
-        return obs, reward, terminated, truncated, info
+        return reward, info, terminated, truncated
 
     def episode_summary(self, termination: str = "timeout") -> dict:
         """The running episode's metrics (``info["episode_metrics"]``) as if it ended now, by ``termination``.

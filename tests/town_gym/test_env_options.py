@@ -178,3 +178,40 @@ def test_pickle_and_deepcopy_after_render():
         b = copy.deepcopy(env).step(STRAIGHT_THROTTLE)
         np.testing.assert_array_equal(a[0], b[0])
     assert env.unwrapped._renderer is not None  # the original keeps its renderer
+
+
+@pytest.mark.parametrize("observation", ["state", "camera"])
+def test_action_repeat_holds_the_action_and_sums_what_happened(observation):
+    kw = dict(towns="Town05", observation=observation, camera={"width": 32, "height": 32})
+    one, four = TownDrivingEnv(**kw), TownDrivingEnv(action_repeat=4, **kw)
+    assert make_config().action_repeat == 1  # the paper's 20 Hz by default
+    assert (one.metadata["render_fps"], four.metadata["render_fps"]) == (20, 5)  # videos stay real time
+    actions = [STRAIGHT_THROTTLE] * 12 + [3 * 21 + 2] * 8  # throttle, then brake
+    obs1, rew1, info1 = _drive(one, actions)
+    obs4, rew4, info4 = _drive(four, actions[::4])
+    assert len(rew4) == 5 and info4[-1]["step"] == 20
+    np.testing.assert_array_equal(obs4, obs1[::4])  # the observation after the last held step
+    np.testing.assert_allclose(rew4, rew1.reshape(5, 4).sum(axis=1), rtol=1e-9, atol=1e-9)
+    for k in range(5):
+        held = info1[4 * k:4 * k + 4]
+        for key in ("delta_progress", "n_invasions", "n_collisions"):
+            assert info4[k][key] == pytest.approx(sum(i[key] for i in held))
+        for key, v in info4[k]["reward_terms"].items():
+            assert v == pytest.approx(sum(i["reward_terms"][key] for i in held))
+        assert info4[k]["speed_kmh"] == held[-1]["speed_kmh"] and info4[k]["progress"] == held[-1]["progress"]
+
+
+def test_action_repeat_stops_at_the_step_that_ends_the_episode():
+    env = TownDrivingEnv(towns="Town05", observation="state", action_repeat=7, max_steps=10)
+    env.reset(seed=0, options={"route": "R0"})
+    _, _, term, trunc, info = env.step(STRAIGHT_THROTTLE)
+    assert not (term or trunc) and info["step"] == 7
+    _, _, term, trunc, info = env.step(STRAIGHT_THROTTLE)
+    assert trunc and info["step"] == 10 and info["termination"] == "timeout"
+    assert info["episode_metrics"]["steps"] == 10
+
+
+@pytest.mark.parametrize("bad", [0, 21, 2.0, True, "4"])
+def test_action_repeat_must_be_a_small_int(bad):
+    with pytest.raises(ValueError, match="action_repeat must be an int in \\[1, 20\\].*got"):
+        make_config(action_repeat=bad)

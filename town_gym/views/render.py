@@ -134,7 +134,7 @@ class EnvRenderer:
         ego, ps = env.ego, env.path_state
         length = env.reference.length if getattr(env, "reference", None) is not None else float("nan")
         steps, ret = env.metrics.steps, env.metrics.ret
-        if steps == self._last_step + 1:
+        if steps > self._last_step:  # one call of step: one control step, or action_repeat of them
             self._last_reward = ret - self._last_return
         elif steps == 0:
             self._last_reward = 0.0
