@@ -112,6 +112,11 @@ def plot_curve(rd: RunDir, selected_step: int, out: Path, title: str) -> None:
     if rets:
         ax2 = axes[1][0]
         ax2.plot(ret_steps, rets, color="tab:green")
+        # SB3 keeps its 100-episode window in memory only: a resumed process starts it afresh
+        for i, step in enumerate(_resume_steps(logs)):
+            ax2.axvline(step, color="0.5", ls=":", lw=1, label="resumed (the window restarts)" if i == 0 else None)
+        if ax2.get_legend_handles_labels()[0]:
+            ax2.legend(loc="lower right", fontsize=8)
         ax2.set_ylabel("training return\n(last 100 episodes)")
         ax2.grid(alpha=0.3)
     axes[-1][0].set_xlabel("environment steps")
@@ -119,6 +124,17 @@ def plot_curve(rd: RunDir, selected_step: int, out: Path, title: str) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
     plt.close(fig)
+
+
+def _resume_steps(logs: Sequence[Path]) -> list[int]:
+    """The steps at which each resumed process's ``progress.csv`` (``logs/resume_<N>/``) begins."""
+    out = []
+    for p in logs[1:]:
+        try:
+            out.append(int(p.parent.name.rsplit("_", 1)[1]))
+        except (IndexError, ValueError):
+            continue
+    return out
 
 
 def heldout_table(aggregates: Mapping[str, Mapping[str, Any]]) -> list[str]:

@@ -280,3 +280,15 @@ def test_each_cards_held_out_numbers_come_back(name, tmp_path, monkeypatch):
     for town, agg in ev["aggregates"].items():
         assert got[town]["successes"] == agg["successes"], town
         assert got[town]["distance_km"] == pytest.approx(agg["distance_km"], rel=1e-6)
+
+
+def test_the_card_curve_marks_where_each_resumed_process_starts(tmp_path):
+    from cli.rundir import RunDir
+    from cli.zoo_export import _resume_steps
+
+    rd = RunDir(tmp_path / "run")
+    for sub in ("", "resume_60000/", "resume_20000/"):
+        (rd.logs / sub).mkdir(parents=True, exist_ok=True)
+        (rd.logs / sub / "progress.csv").write_text("time/total_timesteps\n1\n")
+    # training order, the first process's log first: its window restarts at each resume
+    assert _resume_steps(rd.progress_logs()) == [20000, 60000]
