@@ -9,11 +9,13 @@ sequences of 32 steps.
 
     .venv/bin/python examples/dreamer_update_probe.py runs/cam_hold_s2 --step 15000 --model-lr 1e-3 --updates 300
     .venv/bin/python examples/dreamer_update_probe.py runs/cam_hold_s2 --step 15000 --replay-first 5000
+    .venv/bin/python examples/dreamer_update_probe.py runs/cam_rep4_s2 --step 15000 --reward-loss-scale 30
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -33,6 +35,9 @@ def main() -> None:
     p.add_argument("--step", type=int, default=None, help="checkpoint step (default: the latest)")
     p.add_argument("--updates", type=int, default=300)
     p.add_argument("--model-lr", type=float, default=None, help="world-model learning rate (default: the run's)")
+    p.add_argument(
+        "--reward-loss-scale", type=float, default=None, help="weight of the reward head's loss (default: the run's)"
+    )
     p.add_argument("--replay-first", type=int, default=None, metavar="K", help="sample only the first K steps")
     a = p.parse_args()
     torch.set_num_threads(1)
@@ -40,6 +45,9 @@ def main() -> None:
     if a.model_lr is not None:
         for group in model.model_opt.param_groups:
             group["lr"] = a.model_lr
+    if a.reward_loss_scale is not None:
+        wm = model.policy.wm
+        wm.cfg = dataclasses.replace(wm.cfg, reward_loss_scale=a.reward_loss_scale)
     if a.replay_first is not None:
         rb = model.replay_buffer
         if rb.n_envs != 1 or a.replay_first > int(rb.count[0]):
@@ -56,7 +64,8 @@ def main() -> None:
         corr = diagnostics.summary(diagnostics.predict_batch(model, batch))["reward_corr"]
         return " ".join(f"{k} {v['reward_sum']:.1f}" for k, v in sums.items()) + f" | reward corr {corr:.3f}"
 
-    print(f"step {step}, lr {model.model_opt.param_groups[0]['lr']:g}: before:", probe(), flush=True)
+    print(f"step {step}, lr {model.model_opt.param_groups[0]['lr']:g}, "
+          f"reward loss scale {model.policy.wm.cfg.reward_loss_scale:g}: before:", probe(), flush=True)
     t0 = time.process_time()
     for i in range(1, a.updates + 1):
         torch.manual_seed(1000 + i)
