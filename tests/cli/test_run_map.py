@@ -71,3 +71,20 @@ def test_a_state_run_written_before_the_scaling_keeps_the_raw_state(tmp_path):
         assert env.unwrapped.config.state_units == "raw" and obs[23] > 20.0  # goal distance in metres
     finally:
         env.close()
+
+
+def test_a_runs_action_repeat_holds_in_training_and_held_out_evaluation(tmp_path):
+    out = tmp_path / "repeat"
+    cfg = _train_follower(out, "env.action_repeat=4")
+    assert cfg["env"]["action_repeat"] == 4
+    read = RunDir(out).read_config()
+    venv = make_training_env(RunConfig.from_dict(read))
+    try:
+        assert {e.unwrapped.config.action_repeat for e in venv.envs} == {4}
+    finally:
+        venv.close()
+    env = make_eval_env(read)
+    env.reset(seed=0, options={"town": "Town04", "route": "R1"})
+    *_, info = env.step(env.action_space.sample())
+    env.close()
+    assert info["step"] == 4  # one decision of the agent, four control steps of the held-out town
