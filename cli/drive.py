@@ -334,7 +334,7 @@ def agent_drive(
         font = pygame.font.Font(None, 22)
         clock = pygame.time.Clock()
         # ``fps`` counts control steps (20 = real time); a run with action_repeat shows one frame per repeat
-        frame_rate = max(1.0, fps / int(cfg["env"].get("action_repeat", 1)))
+        frame_rate = max(1.0, fps / env.unwrapped.config.action_repeat)
         steps, ret, summary, running = 0, 0.0, {}, True
         while running:
             restart = False

@@ -685,14 +685,18 @@ class RunDir:
         resume, by step: pass the list to
         :func:`dreamer_plugin.auxiliary.diagnostics.read_progress` to read them as one log.
         """
+        first = self.progress_csv
+        return ([first] if first.is_file() else []) + [p for _, p in self.resumed_progress_logs()]
+
+    def resumed_progress_logs(self) -> list[tuple[int, Path]]:
+        """``(start step, progress.csv)`` of each resumed process that wrote one, by step."""
         resumed = []
         for p in self.logs.glob(f"{RESUME_LOGS}*/{self.progress_csv.name}"):
             try:
                 resumed.append((int(p.parent.name[len(RESUME_LOGS) :]), p))
             except ValueError:
                 continue
-        first = self.progress_csv
-        return ([first] if first.is_file() else []) + [p for _, p in sorted(resumed)]
+        return sorted(resumed)
 
     def checkpoint_steps(self) -> list[int]:
         """Steps of the saved ``step_<N>.zip`` checkpoints, ascending."""

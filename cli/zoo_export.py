@@ -113,7 +113,7 @@ def plot_curve(rd: RunDir, selected_step: int, out: Path, title: str) -> None:
         ax2 = axes[1][0]
         ax2.plot(ret_steps, rets, color="tab:green")
         # SB3 keeps its 100-episode window in memory only: a resumed process starts it afresh
-        for i, step in enumerate(_resume_steps(logs)):
+        for i, (step, _) in enumerate(rd.resumed_progress_logs()):
             ax2.axvline(step, color="0.5", ls=":", lw=1, label="resumed (the window restarts)" if i == 0 else None)
         if ax2.get_legend_handles_labels()[0]:
             ax2.legend(loc="lower right", fontsize=8)
@@ -124,17 +124,6 @@ def plot_curve(rd: RunDir, selected_step: int, out: Path, title: str) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
     plt.close(fig)
-
-
-def _resume_steps(logs: Sequence[Path]) -> list[int]:
-    """The steps at which each resumed process's ``progress.csv`` (``logs/resume_<N>/``) begins."""
-    out = []
-    for p in logs[1:]:
-        try:
-            out.append(int(p.parent.name.rsplit("_", 1)[1]))
-        except (IndexError, ValueError):
-            continue
-    return out
 
 
 def heldout_table(aggregates: Mapping[str, Mapping[str, Any]]) -> list[str]:

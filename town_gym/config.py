@@ -107,9 +107,9 @@ class EnvConfig:
             ``info`` entries and the observation come from the last one, and the repeat stops at
             the step that ends the episode. ``max_steps`` and every timer of the terminations
             stay in control steps (seconds of driving), so an episode is at most
-            ``ceil(max_steps / action_repeat)`` calls of ``step``. A learner on a small camera
-            image needs it: at 20 Hz a car at 5 km/h moves 7 cm a step, under a pixel of the
-            road ahead at 64 x 64 (``docs/dreamer.md``).
+            ``ceil(max_steps / action_repeat)`` calls of ``step``. At 20 Hz a car at 5 km/h
+            moves 7 cm a step; a Dreamer on the 64 x 64 camera first drove with 4
+            (``docs/dreamer.md``, "Camera driving check").
 
     The evaluation protocol of ``town-gym`` turns the three start noises on (``cli.protocol.START_NOISE``);
     a plain ``gym.make`` keeps the paper's fixed start poses.

@@ -284,11 +284,11 @@ def test_each_cards_held_out_numbers_come_back(name, tmp_path, monkeypatch):
 
 def test_the_card_curve_marks_where_each_resumed_process_starts(tmp_path):
     from cli.rundir import RunDir
-    from cli.zoo_export import _resume_steps
 
     rd = RunDir(tmp_path / "run")
     for sub in ("", "resume_60000/", "resume_20000/"):
         (rd.logs / sub).mkdir(parents=True, exist_ok=True)
         (rd.logs / sub / "progress.csv").write_text("time/total_timesteps\n1\n")
     # training order, the first process's log first: its window restarts at each resume
-    assert _resume_steps(rd.progress_logs()) == [20000, 60000]
+    assert [step for step, _ in rd.resumed_progress_logs()] == [20000, 60000]
+    assert rd.progress_logs() == [rd.progress_csv] + [rd.resume_logs(n) / "progress.csv" for n in (20000, 60000)]
