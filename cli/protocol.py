@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections import Counter
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from types import MappingProxyType
@@ -73,6 +74,7 @@ SELECTION_FIELDS = [
     "lane_invasions_per_100m",
     "mean_speed_kmh",
     "mean_return",
+    "terminations",
     "best",
     "wall_s",
 ]
@@ -439,6 +441,16 @@ def check_source_only(specs: Sequence[EpisodeSpec]) -> None:
         environment.assert_source_town(s.town, "validation")
 
 
+def termination_counts(records: Iterable[Mapping[str, Any]]) -> str:
+    """How the episodes ended, most frequent first: ``"goal 7, off_road 3, timeout 2"``.
+
+    The validation row's ``terminations`` column: a run whose success stays at 0 % says here whether
+    its car leaves the road, stops (``low_speed``) or runs out of time.
+    """
+    counts = Counter(str(r["termination"]) for r in records)
+    return ", ".join(f"{mode} {n}" for mode, n in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
+
+
 def is_better(candidate: Mapping[str, float], best: Mapping[str, float] | None) -> bool:
     """The selection rule: higher success, then lower collisions/km (equal: keep the earlier)."""
     if best is None:
@@ -542,6 +554,7 @@ class ValidationCallback(BaseCallback):
         row = {
             "step": step,
             **{k: agg[k] for k in SELECTION_FIELDS if k in agg},
+            "terminations": termination_counts(recs),
             "wall_s": time.time() - self.t0,
         }
         self.rows.append(row)
@@ -560,7 +573,7 @@ class ValidationCallback(BaseCallback):
             self.echo(
                 f"[val] step {step}: success {agg['success_pct']:.1f}% "
                 f"({agg['successes']}/{agg['episodes']}), collisions/km {agg['collisions_per_km']:.2f}, "
-                f"return {agg['mean_return']:.1f}; best step {best['step']}"
+                f"return {agg['mean_return']:.1f}; ended by {row['terminations']}; best step {best['step']}"
             )
         return row
 

@@ -16,6 +16,7 @@ from cli import environment, protocol
 from cli.main import cli
 from cli.protocol import is_better
 from cli.rundir import ENV_DEFAULTS_BEFORE, RunDir
+from town_gym.task import termination
 
 ALGOS = ("ppo", "a2c")
 SEEDS = (2, 3)
@@ -66,6 +67,12 @@ def test_run_directory_files(runs):
     rows = list(csv.DictReader(open(rd.selection_csv)))
     assert [int(r["step"]) for r in rows] == [128, 256]
     assert all(int(r["episodes"]) == 2 for r in rows)
+    # how the validation episodes ended, counted per mode: the counts add up to the episodes
+    modes = {"goal", "timeout", *termination.MODES}
+    for r in rows:
+        counts = {m: int(n) for m, n in (part.rsplit(" ", 1) for part in r["terminations"].split(", "))}
+        assert set(counts) <= modes and sum(counts.values()) == int(r["episodes"])
+        assert counts.get("goal", 0) == int(r["successes"])
     best = [r for r in rows if r["best"] == "1"]
     assert len(best) == 1
     sel = json.loads(rd.selection_json.read_text())
