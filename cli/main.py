@@ -20,6 +20,7 @@ from typing import Any
 import click
 
 from cli import registry, runlock
+from cli.checks import comma_list
 from cli.rundir import RunDir, RunFileError
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
@@ -143,10 +144,6 @@ def _fail(e: BaseException) -> click.ClickException:
     return click.ClickException(msg)
 
 
-def _csv_list(value: str | None) -> list[str]:
-    return [v.strip() for v in value.split(",") if v.strip()] if value else []
-
-
 #: Help of ``--budget``, the run budgets of the algorithm's hyperparameters.
 BUDGET_HELP = (
     "Run budget(s) of the algorithm's hyperparameters (`town-gym list`): comma-separated or repeated, "
@@ -173,7 +170,7 @@ def chosen_budgets(budget: Sequence[str], preset_alias: Sequence[str], default: 
         if budget:
             raise click.UsageError("--preset is the old name of --budget; give --budget only")
         budget = preset_alias
-    names = [n for item in budget for n in _csv_list(item)]
+    names = [n for item in budget for n in comma_list(item)]
     if budget and not names:
         raise click.UsageError("--budget is empty; name one or more budgets (see `town-gym list`)")
     return ",".join(names) or default
@@ -583,7 +580,7 @@ def eval_cmd(run_dir, towns, episodes, device, progress, deterministic, sets):
     if episodes < 1:
         raise click.UsageError("--episodes must be at least 1")
     run_dir = _run_path(run_dir)
-    run_eval(run_dir, _csv_list(towns), episodes, device, progress, deterministic=deterministic, sets=sets)
+    run_eval(run_dir, comma_list(towns), episodes, device, progress, deterministic=deterministic, sets=sets)
 
 
 # --------------------------------------------------------------------------------------------
@@ -942,7 +939,7 @@ def render_map(towns, out, map_name):
     from cli import environment
 
     town_list = []
-    for t in _csv_list(towns) or list(environment.all_towns()):
+    for t in comma_list(towns) or list(environment.all_towns()):
         try:
             town_list.append(environment.map_town(t, map_name))
         except ValueError as e:
@@ -1057,7 +1054,7 @@ def demo(out, agent, train, algo, budget, preset_alias, seeds, episodes, video_s
         algo, seeds = algo or "sem_adv_aux", seeds or "2"
         out = Path(out) if out else Path("runs/demo_train")
         try:  # every check before anything is written
-            seed_ints = [int(s) for s in _csv_list(seeds)]
+            seed_ints = [int(s) for s in comma_list(seeds)]
         except ValueError as e:
             raise click.UsageError(f"--seeds must be comma-separated integers, got {seeds!r}") from e
         if not seed_ints:

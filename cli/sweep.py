@@ -57,6 +57,7 @@ from typing import Any
 import yaml
 
 from cli import runlock
+from cli.checks import comma_list
 from cli.rundir import STATUS_ORDER, RunDir, atomic_write_json
 
 #: Seconds a stopped child gets between SIGTERM and SIGKILL of its process group.
@@ -971,11 +972,6 @@ def _first_line(e: BaseException) -> str:
     return lines[0] if lines else type(e).__name__
 
 
-def _names(value: str | None) -> list[str]:
-    """The items of a comma-separated option (``"ppo, a2c"``), blanks dropped."""
-    return [v.strip() for v in value.split(",") if v.strip()] if value else []
-
-
 def plan_sweep(
     algos: str | None,
     seeds: str = "2,3,4,5,6",
@@ -1006,7 +1002,7 @@ def plan_sweep(
     """
     from cli import protocol, registry
 
-    algo_list, seed_list = _names(algos), _names(seeds)
+    algo_list, seed_list = comma_list(algos), comma_list(seeds)
     if not algo_list:
         raise SweepUsageError(
             "--algos is empty; name the algorithms to run (or pass --status OUT to watch a sweep)"
@@ -1070,7 +1066,7 @@ def plan_sweep(
         steps,
         tuple(sets),
         device,
-        tuple(_names(towns)),
+        tuple(comma_list(towns)),
         episodes,
     )
     return spec, plan
