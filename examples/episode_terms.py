@@ -1,0 +1,105 @@
+"""Where a run's return goes: its checkpoint on the source-town validation episodes, term by term.
+
+For one checkpoint of a run directory (default: the selected one; ``--step N`` another saved
+one), or the route follower's run (``town-gym train --algo follower``), this drives the run's
+validation episodes (the same fixed list as ``town-gym train``'s validation, ``--episodes`` of
+them, actions sampled and seeded per episode as there) and prints,
+per episode, how it ended, how far and fast the car went, and the sum of each reward term
+(``info["reward_terms"]``: progress, lateral, heading, ...); then the means over the episodes.
+``--csv`` writes the same rows. It answers what a validation row's return and termination counts
+cannot: whether a 0 % run loses its return to crawling, to weaving about the lane centre
+(``lateral``, ``lateral_speed``) or to the penalties of the way its episodes end.
+
+    .venv/bin/python examples/episode_terms.py runs/cam_rep4_s2 --step 60000 --episodes 12
+
+Source towns only (the validation environment refuses a held-out town); nothing in the run
+directory is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+from pathlib import Path
+
+import gymnasium as gym
+
+from cli import protocol, registry
+from cli.evaluation import ModelActor, load_selected_actor, run_episode
+from cli.rundir import RunDir, atomic_write_csv
+from town_gym.task.reward import TERM_NAMES
+
+
+class TermSums(gym.Wrapper):
+    """Sums ``info["reward_terms"]`` over the episode (``sums``, reset with the env)."""
+
+    def reset(self, **kwargs):  # noqa: D102
+        self.sums: Counter[str] = Counter()
+        return self.env.reset(**kwargs)
+
+    def step(self, action):  # noqa: D102
+        out = self.env.step(action)
+        self.sums.update(out[-1]["reward_terms"])
+        return out
+
+
+def episode_rows(run: Path, step: int | None, episodes: int) -> tuple[int, list[dict]]:
+    """The checkpoint's step and one row per validation episode (termination, distance, term sums)."""
+    rd = RunDir(run)
+    cfg = rd.read_config()
+    deterministic = bool(cfg.get("deterministic_validation", False))
+    if step is None:  # the selected checkpoint, a zoo agent's weights or the follower, as `eval` loads them
+        actor, step = load_selected_actor(rd, cfg, "cpu", deterministic=deterministic)
+    else:
+        path = rd.checkpoint(step)
+        if not path.is_file():
+            raise SystemExit(f"{run}: no checkpoint of step {step}; saved steps: {rd.checkpoint_steps()}")
+        model = registry.get_algorithm(cfg["algo"]).load().load(str(path), device="cpu")
+        actor = ModelActor(model, deterministic=deterministic)
+    env = protocol.make_validation_env(cfg)
+    env = TermSums(env)
+    rows = []
+    for spec in protocol.validation_episodes(
+        episodes, int(cfg.get("validation_seed", protocol.VALIDATION_SEED))
+    ):
+        rec = run_episode(env, actor, spec)  # the validation's own episode loop (seeding, RNG kept)
+        rows.append(
+            {
+                "town": spec.town,
+                "route": spec.route,
+                "termination": rec["termination"],
+                "steps": rec["steps"],
+                "distance_m": round(rec["distance_m"], 1),
+                "mean_speed_kmh": round(rec["mean_speed_kmh"], 1),
+                **{t: round(env.sums[t], 1) for t in TERM_NAMES},
+                "return": round(rec["return"], 1),
+            }
+        )
+    env.close()
+    return step, rows
+
+
+def main(argv: list[str] | None = None) -> None:  # noqa: D103
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("run", type=Path, help="run directory")
+    p.add_argument("--step", type=int, default=None, help="checkpoint step (default: the selected one)")
+    p.add_argument("--episodes", type=int, default=12, help="validation episodes [12]")
+    p.add_argument("--csv", type=Path, default=None, help="write the rows here")
+    a = p.parse_args(argv)
+    step, rows = episode_rows(a.run, a.step, a.episodes)
+    shown = [t for t in TERM_NAMES if any(abs(r[t]) >= 0.5 for r in rows)]
+    print(f"{a.run} step {step}: {protocol.termination_counts(rows)}")
+    cols = ["town", "route", "termination", "steps", "distance_m", "mean_speed_kmh", *shown, "return"]
+    print(" | ".join(cols))
+    for r in rows:
+        print(" | ".join(str(r[c]) for c in cols))
+    means = {c: sum(r[c] for r in rows) / len(rows) for c in cols[3:]}
+    print("mean | | | " + " | ".join(f"{means[c]:.1f}" for c in cols[3:]))
+    if a.csv is not None:
+        atomic_write_csv(a.csv, rows, list(rows[0]))
+        print(f"wrote {a.csv}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()

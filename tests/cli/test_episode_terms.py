@@ -1,0 +1,34 @@
+"""examples/episode_terms.py: a run's validation episodes, term by term (the camera check's diagnostic)."""
+
+import pytest
+from click.testing import CliRunner
+
+from cli import protocol
+from cli.main import cli
+from town_gym.task.reward import TERM_NAMES
+
+
+@pytest.fixture(scope="module")
+def follower_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "follower"
+    res = CliRunner().invoke(cli, ["train", "--algo", "follower", "--out", str(out), "--no-progress"])
+    assert res.exit_code == 0, res.output
+    return out
+
+
+def test_the_terms_add_up_to_the_return_of_the_validation_episodes(follower_run, load_example):
+    mod = load_example("episode_terms")
+    step, rows = mod.episode_rows(follower_run, None, 2)
+    specs = protocol.validation_episodes(2)
+    assert [(r["town"], r["route"]) for r in rows] == [(s.town, s.route) for s in specs]
+    for r in rows:
+        assert r["return"] == pytest.approx(sum(r[t] for t in TERM_NAMES), abs=0.1 * len(TERM_NAMES))
+        # the privileged follower drives its route: it ends at the goal, near its lane centre
+        assert r["termination"] == "goal" and r["goal"] == 200.0 and r["progress"] > 0
+        assert r["lateral"] > -0.15 * r["progress"]  # a weaving camera agent: about -1.0x
+
+
+def test_a_missing_checkpoint_step_names_the_saved_ones(follower_run, load_example):
+    mod = load_example("episode_terms")
+    with pytest.raises(SystemExit, match="no checkpoint of step 5000"):
+        mod.episode_rows(follower_run, 5000, 1)
