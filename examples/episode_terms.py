@@ -4,7 +4,9 @@ For one checkpoint of a run directory (default: the selected one; ``--step N`` a
 one), or the route follower's run (``town-gym train --algo follower``), this drives the run's
 validation episodes (the same fixed list as ``town-gym train``'s validation, ``--episodes`` of
 them, actions sampled and seeded per episode as there) and prints,
-per episode, how it ended, how far and fast the car went, and the sum of each reward term
+per episode, how it ended, how far and fast the car went, how far along its route it ended
+(``progress_m``) against where the route's first turn begins (``turn_at_m``, the path 20 deg
+off its start heading) and its length (``route_m``), and the sum of each reward term
 (``info["reward_terms"]``: progress, lateral, heading, ...); then the means over the episodes.
 ``--csv`` writes the same rows. It answers what a validation row's return and termination counts
 cannot: whether a 0 % run loses its return to crawling, to weaving about the lane centre
@@ -19,6 +21,7 @@ directory is written.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections import Counter
 from pathlib import Path
@@ -28,19 +31,37 @@ import gymnasium as gym
 from cli import protocol, registry
 from cli.evaluation import ModelActor, load_selected_actor, run_episode
 from cli.rundir import RunDir, atomic_write_csv
+from town_gym.angles import wrap_angle
 from town_gym.task.reward import TERM_NAMES
+
+#: A route's first turn begins where its path's heading is this far from the start's.
+TURN_DEG = 20.0
+
+
+def first_turn_m(ref, step_m: float = 1.0) -> float:
+    """Arc length along the reference path ``ref`` where its first turn begins (``TURN_DEG`` off)."""
+    h0, s = ref.heading_at(0.0), 0.0
+    while s < ref.goal_progress:
+        if abs(wrap_angle(ref.heading_at(s) - h0)) > math.radians(TURN_DEG):
+            return s
+        s += step_m
+    return ref.goal_progress
 
 
 class TermSums(gym.Wrapper):
-    """Sums ``info["reward_terms"]`` over the episode (``sums``, reset with the env)."""
+    """Sums ``info["reward_terms"]`` over the episode (``sums``) and keeps where along the route it ended."""
 
     def reset(self, **kwargs):  # noqa: D102
         self.sums: Counter[str] = Counter()
-        return self.env.reset(**kwargs)
+        out = self.env.reset(**kwargs)
+        ref = self.env.unwrapped.reference
+        self.route_m, self.turn_m, self.progress_m = ref.goal_progress, first_turn_m(ref), 0.0
+        return out
 
     def step(self, action):  # noqa: D102
         out = self.env.step(action)
         self.sums.update(out[-1]["reward_terms"])
+        self.progress_m = float(out[-1]["progress"])
         return out
 
 
@@ -72,6 +93,9 @@ def episode_rows(run: Path, step: int | None, episodes: int) -> tuple[int, list[
                 "steps": rec["steps"],
                 "distance_m": round(rec["distance_m"], 1),
                 "mean_speed_kmh": round(rec["mean_speed_kmh"], 1),
+                "progress_m": round(env.progress_m, 1),
+                "turn_at_m": round(env.turn_m, 1),
+                "route_m": round(env.route_m, 1),
                 **{t: round(env.sums[t], 1) for t in TERM_NAMES},
                 "return": round(rec["return"], 1),
             }
@@ -90,7 +114,19 @@ def main(argv: list[str] | None = None) -> None:  # noqa: D103
     step, rows = episode_rows(a.run, a.step, a.episodes)
     shown = [t for t in TERM_NAMES if any(abs(r[t]) >= 0.5 for r in rows)]
     print(f"{a.run} step {step}: {protocol.termination_counts(rows)}")
-    cols = ["town", "route", "termination", "steps", "distance_m", "mean_speed_kmh", *shown, "return"]
+    cols = [
+        "town",
+        "route",
+        "termination",
+        "steps",
+        "distance_m",
+        "mean_speed_kmh",
+        "progress_m",
+        "turn_at_m",
+        "route_m",
+        *shown,
+        "return",
+    ]
     print(" | ".join(cols))
     for r in rows:
         print(" | ".join(str(r[c]) for c in cols))

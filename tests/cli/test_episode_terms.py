@@ -32,3 +32,13 @@ def test_a_missing_checkpoint_step_names_the_saved_ones(follower_run, load_examp
     mod = load_example("episode_terms")
     with pytest.raises(SystemExit, match="no checkpoint of step 5000"):
         mod.episode_rows(follower_run, 5000, 1)
+
+
+def test_where_the_episode_ended_along_its_route(follower_run, load_example):
+    mod = load_example("episode_terms")
+    _, rows = mod.episode_rows(follower_run, None, 2)
+    for r in rows:
+        # every protocol route turns (docs/routes.md): its first turn lies inside the route
+        assert 0 < r["turn_at_m"] < r["route_m"]
+        # the follower reaches the goal: within the goal radius of the route's end
+        assert r["progress_m"] == pytest.approx(r["route_m"], abs=2.5)
