@@ -18,7 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-__all__ = ["Predictions", "predict_batch", "open_loop", "action_probe", "image_strip", "summary"]
+__all__ = [
+    "Predictions", "predict_batch", "open_loop", "action_probe", "steer_probe", "image_strip", "summary",
+]
 
 
 @dataclass(frozen=True)
@@ -193,6 +195,91 @@ def action_probe(
                 "cont": float(wm.cont(state.feat()).float().mean()),
                 "value_end": float(value.mean()),
             }
+    return out
+
+
+@torch.no_grad()
+def steer_probe(
+    agent,
+    make_env,
+    seeds: list[int],
+    warm_action: int,
+    actions: dict[str, int],
+    warm_steps: int = 6,
+    horizon: int = 8,
+) -> list[dict[str, float]]:
+    """Does the world model know which way to steer? Imagined against real rewards, per start state.
+
+    For each seed the env (``make_env()``, a fresh one per rollout, so that a seed's rollouts are
+    the same up to the probe) is reset and driven ``warm_steps`` steps under ``warm_action``,
+    the world model filtering the frames as it does when it acts. From the posterior there, the
+    prior rolls ``horizon`` steps under each probe action held fixed (its mode), summing the reward
+    head's means; the env is reset with the same seed, driven the same warm-up and then holds the
+    same action, summing what it pays (to the episode's end, if that comes first). A model that
+    knows steering ranks the actions as the env does at each start: which way to steer depends on
+    where the car is (its ``lateral_offset``, positive left of the path, and ``heading_error``).
+
+    Args:
+        agent: a DreamerV3 (or variant) on a Discrete action space.
+        make_env: a function returning a new env of the agent's observation space.
+        seeds: the reset seeds of the start states (the env's start noise sets the offsets).
+        warm_action: the env action of the warm-up (for example half throttle, straight).
+        actions: name -> env action index of each probe action.
+        warm_steps: warm-up steps before the probe.
+        horizon: steps each action is held.
+
+    Returns:
+        One dict per seed: ``lateral_offset`` and ``heading_error`` after the warm-up, then
+        ``model/<name>`` and ``env/<name>`` reward sums.
+    """
+    wm = agent.policy.wm
+    n_act = int(agent.action_space.n)
+    eye = torch.eye(n_act, device=agent.device)
+
+    def warm(env, seed):
+        """Reset with ``seed`` and drive the warm-up: the frames seen, the last info, whether it ended."""
+        frames, info, done = [env.reset(seed=seed)[0]], {}, False
+        for _ in range(warm_steps):
+            obs, _, term, trunc, info = env.step(warm_action)
+            frames.append(obs)
+            done = done or term or trunc
+        return frames, info, done
+
+    out = []
+    with _Eval(agent.policy):
+        for seed in seeds:
+            env = make_env()
+            frames, info, done = warm(env, seed)
+            env.close()
+            if done:  # the warm-up ended the episode: no start state to probe
+                continue
+            state = wm.rssm.initial(1)
+            prev = torch.zeros(1, n_act, device=agent.device)
+            for i, o in enumerate(frames):  # filter the reset frame and the warm-up, as acting does
+                batch = agent._obs_to_batch(agent._prepare_obs(o)[0])  # predict's own preprocessing
+                embed = wm.encode(wm.images(batch), wm.vectors(batch))[:, 0]
+                is_first = torch.tensor([i == 0], device=agent.device)
+                state, _ = wm.rssm.obs_step(state, prev, embed, is_first, sample=False)
+                prev = eye[warm_action][None]
+            row = {"seed": seed, "lateral_offset": float(info["lateral_offset"]),
+                   "heading_error": float(info["heading_error"])}
+            for name, a in actions.items():
+                s, total = state, 0.0
+                for _ in range(horizon):
+                    s = wm.rssm.img_step(s, eye[a][None], sample=False)
+                    total += float(wm.reward(s.feat()).float())
+                row[f"model/{name}"] = total
+                env = make_env()
+                warm(env, seed)
+                total = 0.0
+                for _ in range(horizon):
+                    _, r, term, trunc, _ = env.step(a)
+                    total += float(r)
+                    if term or trunc:
+                        break
+                env.close()
+                row[f"env/{name}"] = total
+            out.append(row)
     return out
 
 

@@ -175,6 +175,55 @@ def env_probe(cfg: dict, episodes: int, horizon: int, crawl: int = 60) -> dict[s
     return {k: {"reward_sum": float(np.mean(v)), "reward_sum_std": float(np.std(v))} for k, v in sums.items()}
 
 
+#: The steering probe's actions (env indices): half throttle, steering from 0.25 left to 0.25 right.
+STEER_ACTIONS = {
+    "left_0.25": control_to_index(0.25, 0.5, 0.0),
+    "left_0.1": control_to_index(0.1, 0.5, 0.0),
+    "straight": control_to_index(0.0, 0.5, 0.0),
+    "right_0.1": control_to_index(-0.1, 0.5, 0.0),
+    "right_0.25": control_to_index(-0.25, 0.5, 0.0),
+}
+
+
+def steer_summary(model, cfg: dict, starts: int, horizon: int) -> dict:
+    """The steering probe (``diagnostics.steer_probe``) from ``starts`` perturbed source-town starts.
+
+    The starts use the largest start noise the env allows (0.7 m lateral, 0.3 rad heading) and
+    6 warm-up steps of half throttle, straight, so the car is off the path by different amounts
+    to either side. Reports, over the starts, how often the model's best steering action is the
+    env's, the mean rank correlation of the two over the five actions, and both sets of sums.
+    """
+    from scipy.stats import spearmanr
+
+    from cli import environment
+
+    env_kwargs = {**(cfg.get("env") or {}), "start_lateral_noise": 0.7, "start_heading_noise": 0.3}
+    rows = diagnostics.steer_probe(
+        model,
+        lambda: environment.make_env(environment.SOURCE_ENV_ID, env_kwargs),
+        list(range(starts)),
+        STEER_ACTIONS["straight"],
+        STEER_ACTIONS,
+        horizon=horizon,
+    )
+    names = list(STEER_ACTIONS)
+    agree, rhos = 0, []
+    for r in rows:
+        m = [r[f"model/{n}"] for n in names]
+        e = [r[f"env/{n}"] for n in names]
+        agree += int(np.argmax(m) == np.argmax(e))
+        rho = spearmanr(m, e).statistic
+        if np.isfinite(rho):
+            rhos.append(float(rho))
+    return {
+        "starts": len(rows),
+        "horizon": horizon,
+        "best_action_agrees": agree,
+        "mean_rank_correlation": float(np.mean(rhos)) if rhos else float("nan"),
+        "rows": rows,
+    }
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", type=Path)
@@ -188,6 +237,9 @@ def main() -> None:
     p.add_argument("--probe-horizon", type=int, default=15, help="imagined steps per held action of the probe")
     p.add_argument("--env-probe", type=int, default=0, metavar="N",
                    help="also hold the probe's actions in the real env from N crawled start states")
+    p.add_argument("--steer-probe", type=int, default=0, metavar="N",
+                   help="also probe steering from N perturbed starts: imagined against real rewards")
+    p.add_argument("--steer-horizon", type=int, default=8, help="steps each steering action is held")
     a = p.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(a.seed)
@@ -216,6 +268,9 @@ def main() -> None:
             cfg = yaml.safe_load(RunDir(a.run).config.read_text()) or {}
             summ["env_probe"] = {"horizon": a.probe_horizon, "episodes": a.env_probe,
                                  **env_probe(cfg, a.env_probe, a.probe_horizon)}
+        if a.steer_probe:
+            cfg = yaml.safe_load(RunDir(a.run).config.read_text()) or {}
+            summ["steer_probe"] = steer_summary(model, cfg, a.steer_probe, a.steer_horizon)
     (a.out / "summary.json").write_text(json.dumps(summ, indent=2) + "\n")
     json.dump(summ, sys.stdout, indent=2)
     print()

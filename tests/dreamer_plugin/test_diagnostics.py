@@ -83,3 +83,26 @@ def test_the_action_probe_tells_a_paying_action_from_one_that_does_not():
     assert again == diagnostics.action_probe(m, batch, one_hot, context=4, horizon=5)  # seeded: repeatable
     with pytest.raises(ValueError, match="context must be in 1..8"):
         diagnostics.action_probe(m, batch, one_hot, context=9)
+
+
+class PayForOneAt(PayForOne):
+    """PayForOne with the info keys of a town_gym step that the steering probe records."""
+
+    def step(self, action):
+        obs, r, term, trunc, _ = super().step(action)
+        return obs, r, term, trunc, {"lateral_offset": 0.1 * self.t, "heading_error": 0.0}
+
+
+def test_the_steer_probe_sets_imagined_against_real_sums_from_the_same_start():
+    m = _trained("CnnPolicy", True, 250)
+    rows = diagnostics.steer_probe(
+        m, lambda: PayForOneAt(True), seeds=[0, 1, 2], warm_action=0, actions={"zero": 0, "one": 1},
+        warm_steps=2, horizon=5,
+    )
+    assert [r["seed"] for r in rows] == [0, 1, 2]
+    for r in rows:
+        assert r["lateral_offset"] == pytest.approx(0.2)  # the info after the 2 warm-up steps
+        # the env's sums: holding action 1 pays 5 over the 5 steps, action 0 pays nothing
+        assert r["env/one"] == 5.0 and r["env/zero"] == 0.0
+        # the model, trained on frames that show the last action, imagines the same order
+        assert r["model/one"] - r["model/zero"] > 2.5, r
