@@ -18,6 +18,12 @@ the replay saved beside it, this writes into ``--out``:
 
     .venv/bin/python examples/dreamer_diagnostics.py /work/runs/cam_std_s2 --out docs/images/cam_diag
 
+A shipped Dreamer agent (``zoo:NAME``) has weights and no replay, so for it only the steering
+probe runs (``--steer-probe N`` is then required): a control on an agent that keeps its lane.
+
+    .venv/bin/python examples/dreamer_diagnostics.py zoo:dreamer_std_state_carla --out /tmp/ctl \
+        --steer-probe 16 --steer-horizon 32
+
 It loads a copy of the checkpoint's state: nothing in the run directory is written.
 """
 
@@ -32,7 +38,7 @@ import numpy as np
 import torch
 import yaml
 
-from cli import registry
+from cli import registry, zoo
 from cli.resume import REPLAY_SUFFIX
 from cli.rundir import RunDir
 from dreamer_plugin import diagnostics
@@ -224,9 +230,31 @@ def steer_summary(model, cfg: dict, starts: int, horizon: int) -> dict:
     }
 
 
+def zoo_probe(a: argparse.Namespace) -> None:
+    """The steering probe of a shipped Dreamer agent (weights only: nothing replay-based)."""
+    if not a.steer_probe:
+        raise SystemExit(f"{a.run}: a zoo agent has no replay; give --steer-probe N (the only probe it supports)")
+    try:
+        entry = zoo.get(a.run)
+        model = zoo.load(a.run, device="cpu")
+    except zoo.ZooError as e:
+        raise SystemExit(str(e)) from None
+    if not hasattr(getattr(model, "policy", None), "wm"):
+        raise SystemExit(f"{a.run}: not a Dreamer agent ({entry.card['algo']}); the probe needs a world model")
+    summ = {
+        "run": a.run,
+        "step": int(entry.card["steps"]),
+        "steer_probe": steer_summary(model, {"env": entry.env_settings()}, a.steer_probe, a.steer_horizon),
+    }
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "summary.json").write_text(json.dumps(summ, indent=2) + "\n")
+    json.dump(summ, sys.stdout, indent=2)
+    print()
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("run", type=Path)
+    p.add_argument("run", help="a run directory, or zoo:NAME (then only the steering probe)")
     p.add_argument("--step", type=int, default=None, help="checkpoint step (default: the latest)")
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--batch", type=int, default=6, help="replayed sequences drawn")
@@ -243,6 +271,10 @@ def main() -> None:
     a = p.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(a.seed)
+    if zoo.is_zoo(a.run):
+        zoo_probe(a)
+        return
+    a.run = Path(a.run)
     model, step = load(a.run, a.step)
     model.replay_buffer.rng = np.random.default_rng(a.seed)
     batch = diagnostics.sample_batch(model, a.batch, a.length)
