@@ -106,3 +106,37 @@ def test_the_steer_probe_sets_imagined_against_real_sums_from_the_same_start():
         assert r["env/one"] == 5.0 and r["env/zero"] == 0.0
         # the model, trained on frames that show the last action, imagines the same order
         assert r["model/one"] - r["model/zero"] > 2.5, r
+
+
+def test_a_zoo_agent_runs_the_steer_probe_from_its_weights(load_example, tmp_path, monkeypatch):
+    mod = load_example("dreamer_diagnostics")
+    out = tmp_path / "probe"
+    monkeypatch.setattr(
+        "sys.argv",
+        ["dreamer_diagnostics", "zoo:dreamer_std_state_carla", "--out", str(out),
+         "--steer-probe", "2", "--steer-horizon", "3"],
+    )
+    mod.main()
+    import json
+
+    summ = json.loads((out / "summary.json").read_text())
+    probe = summ["steer_probe"]
+    assert summ["step"] == 65000 and probe["starts"] == 2 and probe["horizon"] == 3
+    for r in probe["rows"]:  # both sums for each of the five steering actions
+        assert {f"{src}/{name}" for src in ("model", "env") for name in mod.STEER_ACTIONS} <= set(r)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        ([], "give --steer-probe N"),  # a zoo agent has no replay for the other diagnostics
+        (["--steer-probe", "1"], None),  # PPO: no world model to probe
+    ],
+)
+def test_a_zoo_agent_without_a_probe_it_supports_is_one_error(load_example, tmp_path, monkeypatch, args, message):
+    mod = load_example("dreamer_diagnostics")
+    name = "zoo:dreamer_std_state_carla" if message else "zoo:ppo_state_carla"
+    monkeypatch.setattr("sys.argv", ["dreamer_diagnostics", name, "--out", str(tmp_path / "o"), *args])
+    with pytest.raises(SystemExit, match=message or "not a Dreamer agent"):
+        mod.main()
+    assert not (tmp_path / "o").exists()  # nothing half-written
