@@ -14,6 +14,7 @@ import typing
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+
 def comma_list(value: str | None) -> list[str]:
     """The items of a comma-separated option (``"ppo, a2c"`` -> ``["ppo", "a2c"]``), blanks dropped."""
     return [v.strip() for v in value.split(",") if v.strip()] if value else []

@@ -17,7 +17,7 @@ path of a run is a member of :class:`RunDir`, and this tree lists them all
       checkpoints/step_<N>.resume.npz   its resume state: random states, env episodes (cli.resume)
       checkpoints/step_<N>.replay.json  a DreamerV3 checkpoint's replay manifest
       checkpoints/replay/               the replay chunks the manifests list (DreamerV3)
-      selection.csv                     one row per validation: step, success, collisions/km, ..., terminations, best
+      selection.csv                     one row per validation: step, success, ..., terminations, best
       selection.json                    the selected checkpoint and the rule that chose it
       eval/                             the held-out evaluation of the selected checkpoint
       eval/episodes.csv                 one row per held-out evaluation episode

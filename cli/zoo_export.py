@@ -114,7 +114,8 @@ def plot_curve(rd: RunDir, selected_step: int, out: Path, title: str) -> None:
         ax2.plot(ret_steps, rets, color="tab:green")
         # SB3 keeps its 100-episode window in memory only: a resumed process starts it afresh
         for i, (step, _) in enumerate(rd.resumed_progress_logs()):
-            ax2.axvline(step, color="0.5", ls=":", lw=1, label="resumed (the window restarts)" if i == 0 else None)
+            label = "resumed (the window restarts)" if i == 0 else None
+            ax2.axvline(step, color="0.5", ls=":", lw=1, label=label)
         if ax2.get_legend_handles_labels()[0]:
             ax2.legend(loc="lower right", fontsize=8)
         ax2.set_ylabel("training return\n(last 100 episodes)")

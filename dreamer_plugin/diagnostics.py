@@ -177,7 +177,9 @@ def action_probe(
     out: dict[str, dict[str, float]] = {}
     with _Eval(agent.policy):
         embed = wm.encode(wm.images(batch), wm.vectors(batch))
-        post, _ = wm.rssm.observe(embed[:, :context], _prev_action(batch)[:, :context], batch["is_first"][:, :context])
+        post, _ = wm.rssm.observe(
+            embed[:, :context], _prev_action(batch)[:, :context], batch["is_first"][:, :context]
+        )
         start = post.map(lambda x: x[:, -1])
         B = batch["is_first"].shape[0]
         for name, vec in actions.items():

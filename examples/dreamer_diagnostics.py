@@ -233,14 +233,17 @@ def steer_summary(model, cfg: dict, starts: int, horizon: int) -> dict:
 def zoo_probe(a: argparse.Namespace) -> None:
     """The steering probe of a shipped Dreamer agent (weights only: nothing replay-based)."""
     if not a.steer_probe:
-        raise SystemExit(f"{a.run}: a zoo agent has no replay; give --steer-probe N (the only probe it supports)")
+        raise SystemExit(
+            f"{a.run}: a zoo agent has no replay; give --steer-probe N (the only probe it supports)"
+        )
     try:
         entry = zoo.get(a.run)
         model = zoo.load(a.run, device="cpu")
     except zoo.ZooError as e:
         raise SystemExit(str(e)) from None
     if not hasattr(getattr(model, "policy", None), "wm"):
-        raise SystemExit(f"{a.run}: not a Dreamer agent ({entry.card['algo']}); the probe needs a world model")
+        algo = entry.card["algo"]
+        raise SystemExit(f"{a.run}: not a Dreamer agent ({algo}); the probe needs a world model")
     summ = {
         "run": a.run,
         "step": int(entry.card["steps"]),
@@ -262,7 +265,9 @@ def main() -> None:
     p.add_argument("--context", type=int, default=8, help="open loop: filtered steps before imagining")
     p.add_argument("--every", type=int, default=2, help="draw every n-th frame of a sequence")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--probe-horizon", type=int, default=15, help="imagined steps per held action of the probe")
+    p.add_argument(
+        "--probe-horizon", type=int, default=15, help="imagined steps per held action of the probe"
+    )
     p.add_argument("--env-probe", type=int, default=0, metavar="N",
                    help="also hold the probe's actions in the real env from N crawled start states")
     p.add_argument("--steer-probe", type=int, default=0, metavar="N",

@@ -1,4 +1,4 @@
-"""Does more world-model training teach a checkpoint what its actions do? (docs/dreamer.md, "Camera driving check")
+"""Does more world-model training teach a checkpoint what its actions do? (docs/dreamer.md, camera check)
 
 Loads a run's checkpoint with its replay (as ``examples/dreamer_diagnostics.py`` does; nothing in
 the run directory is written), optionally sets the world model's learning rate and restricts
@@ -7,7 +7,7 @@ every 100 updates, the action probe's imagined 15-step reward sums (full throttl
 ...) and the reward head's correlation with the paid reward, both on one fixed batch of 16
 sequences of 32 steps.
 
-    .venv/bin/python examples/dreamer_update_probe.py runs/cam_hold_s2 --step 15000 --model-lr 1e-3 --updates 300
+    .venv/bin/python examples/dreamer_update_probe.py runs/cam_hold_s2 --step 15000 --model-lr 1e-3
     .venv/bin/python examples/dreamer_update_probe.py runs/cam_hold_s2 --step 15000 --replay-first 5000
     .venv/bin/python examples/dreamer_update_probe.py runs/cam_rep4_s2 --step 15000 --reward-loss-scale 30
 """
@@ -34,11 +34,11 @@ def main() -> None:
     p.add_argument("run", type=Path)
     p.add_argument("--step", type=int, default=None, help="checkpoint step (default: the latest)")
     p.add_argument("--updates", type=int, default=300)
-    p.add_argument("--model-lr", type=float, default=None, help="world-model learning rate (default: the run's)")
+    p.add_argument("--model-lr", type=float, default=None, help="world-model learning rate (default: run's)")
     p.add_argument(
-        "--reward-loss-scale", type=float, default=None, help="weight of the reward head's loss (default: the run's)"
+        "--reward-loss-scale", type=float, default=None, help="the reward head's loss weight (default: run's)"
     )
-    p.add_argument("--replay-first", type=int, default=None, metavar="K", help="sample only the first K steps")
+    p.add_argument("--replay-first", type=int, default=None, metavar="K", help="sample the first K steps")
     a = p.parse_args()
     torch.set_num_threads(1)
     model, step = dd.load(a.run, a.step)

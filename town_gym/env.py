@@ -375,7 +375,10 @@ class TownDrivingEnv(gym.Env):
 
     # ---- step ------------------------------------------------------------------------------
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
-        """Apply one action (an index of the 147, or ``[steer, longitudinal]``) for ``action_repeat`` steps of 0.05 s."""
+        """Apply one action (an index of the 147, or ``[steer, longitudinal]``) ``action_repeat`` times.
+
+        Each repeat is one sim step of 0.05 s.
+        """
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (the episode has ended or never started)")
         control = continuous_to_control(action) if self._continuous else _CONTROLS[validate_action(action)]

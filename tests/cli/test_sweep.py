@@ -318,13 +318,15 @@ def test_a_sweep_whose_out_is_not_shared_stops_with_one_line_before_any_run(tmp_
     )
     out = tmp_path / "out"
     res = CliRunner().invoke(
-        cli, ["sweep", "--algos", "ppo", "--seeds", "2", "--budget", "debug", "--backend", "ray", "--address", "10.0.0.1:6379",
-              "--out", str(out)],
+        cli,
+        ["sweep", "--algos", "ppo", "--seeds", "2", "--budget", "debug", "--backend", "ray",
+         "--address", "10.0.0.1:6379", "--out", str(out)],
     )
     assert res.exit_code == 1, res.output
     assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
     lines = [ln for ln in res.output.splitlines() if ln.strip()]
-    assert len(lines) == 1 and "is not shared: a task on node" in lines[0] and "Traceback" not in res.output, lines
+    assert len(lines) == 1 and "is not shared: a task on node" in lines[0], lines
+    assert "Traceback" not in res.output
     assert not (out / "ppo").exists()  # no run was started
 
 

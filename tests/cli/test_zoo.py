@@ -205,11 +205,14 @@ def test_a_dreamer_run_exports_and_its_zoo_agent_acts_and_scores_as_the_checkpoi
     monkeypatch.chdir(tmp_path)
     run = tmp_path / "std"
     quiet = {"progress": False, "echo": lambda s: None}
-    run_train("dreamer_std", 0, budget="debug", sets=["env.observation=state", "env.map=builtin"], out=run, **quiet)
+    sets = ["env.observation=state", "env.map=builtin"]
+    run_train("dreamer_std", 0, budget="debug", sets=sets, out=run, **quiet)
     run_eval(run, ["Town04"], 1, "cpu", False, echo=lambda s: None)
-    cmd = "town-gym train --algo dreamer_std --budget debug --seed 0 --set env.observation=state --set env.map=builtin"
+    cmd = "town-gym train --algo dreamer_std --budget debug --seed 0 " + " ".join(f"--set {s}" for s in sets)
     res = CliRunner().invoke(
-        cli, ["zoo", "export", str(run), "--name", "t_std", "--commit", "abc1234", "--command", cmd, "--dest", "z"]
+        cli,
+        ["zoo", "export", str(run), "--name", "t_std", "--commit", "abc1234", "--command", cmd,
+         "--dest", "z"],
     )
     assert res.exit_code == 0, res.output
     monkeypatch.setattr(zoo, "ZOO_DIR", tmp_path / "z")
@@ -221,7 +224,8 @@ def test_a_dreamer_run_exports_and_its_zoo_agent_acts_and_scores_as_the_checkpoi
     assert type(shipped) is type(original)
     a, b = original.policy.state_dict(), shipped.policy.state_dict()
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
-    res = CliRunner().invoke(cli, ["eval", "zoo:t_std", "--towns", "Town04", "--episodes", "1", "--no-progress"])
+    args = ["eval", "zoo:t_std", "--towns", "Town04", "--episodes", "1", "--no-progress"]
+    res = CliRunner().invoke(cli, args)
     assert res.exit_code == 0, res.output
     assert RunDir(tmp_path / "runs" / "zoo" / "t_std").read_aggregates() == card["eval"]["aggregates"]
 
@@ -291,4 +295,5 @@ def test_the_card_curve_marks_where_each_resumed_process_starts(tmp_path):
         (rd.logs / sub / "progress.csv").write_text("time/total_timesteps\n1\n")
     # training order, the first process's log first: its window restarts at each resume
     assert [step for step, _ in rd.resumed_progress_logs()] == [20000, 60000]
-    assert rd.progress_logs() == [rd.progress_csv] + [rd.resume_logs(n) / "progress.csv" for n in (20000, 60000)]
+    resumed = [rd.resume_logs(n) / "progress.csv" for n in (20000, 60000)]
+    assert rd.progress_logs() == [rd.progress_csv, *resumed]

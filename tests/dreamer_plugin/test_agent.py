@@ -610,7 +610,8 @@ from dreamer_plugin.agent import tune_malloc
 print(int(tune_malloc()), int(tune_malloc()))  # applied, and idempotent
 class Info(ctypes.Structure):  # glibc's struct mallinfo2
     _fields_ = [(k, ctypes.c_size_t) for k in
-                ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
+                ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks",
+                 "fordblks", "keepcost")]
 libc = ctypes.CDLL("libc.so.6")
 libc.mallinfo2.restype = Info
 before = libc.mallinfo2()
@@ -626,7 +627,9 @@ print(during.hblkhd - before.hblkhd, after.arena - before.arena)
 def _malloc_check(tune: str) -> list[int]:
     import subprocess
 
-    res = subprocess.run([sys.executable, "-c", _TUNE_MALLOC_CHECK, tune], capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [sys.executable, "-c", _TUNE_MALLOC_CHECK, tune], capture_output=True, text=True, timeout=120
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     return [int(v) for v in res.stdout.split()]
 
@@ -692,6 +695,6 @@ def test_prefill_hold_holds_each_random_action_and_redraws_at_episode_starts():
     # the default redraws every step, as DreamerV3's prefill does
     env1 = _Countdown()
     tiny(env=env1, prefill=60, train_ratio=0).learn(60)
-    assert sum(a == b for a, b in zip(env1.actions, env1.actions[1:])) < 10
+    assert sum(a == b for a, b in zip(env1.actions, env1.actions[1:], strict=False)) < 10
     with pytest.raises(ValueError, match="prefill_hold must be an integer >= 1, got 0"):
         DreamerConfig(prefill_hold=0)

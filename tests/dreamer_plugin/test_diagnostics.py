@@ -133,7 +133,9 @@ def test_a_zoo_agent_runs_the_steer_probe_from_its_weights(load_example, tmp_pat
         (["--steer-probe", "1"], None),  # PPO: no world model to probe
     ],
 )
-def test_a_zoo_agent_without_a_probe_it_supports_is_one_error(load_example, tmp_path, monkeypatch, args, message):
+def test_a_zoo_agent_without_a_probe_it_supports_is_one_error(
+    load_example, tmp_path, monkeypatch, args, message
+):
     mod = load_example("dreamer_diagnostics")
     name = "zoo:dreamer_std_state_carla" if message else "zoo:ppo_state_carla"
     monkeypatch.setattr("sys.argv", ["dreamer_diagnostics", name, "--out", str(tmp_path / "o"), *args])
