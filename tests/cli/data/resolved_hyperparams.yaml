@@ -23,6 +23,7 @@ a2c:
     env:
       observation: camera
       camera: {width: 64, height: 64}
+      action_repeat: 4
     algo: {learning_rate: 0.0007, n_steps: 16, gamma: 0.99, gae_lambda: 0.95, ent_coef: 0.01, vf_coef: 0.5, max_grad_norm: 0.5}
     torch_threads: 1
   cpu:
@@ -64,6 +65,7 @@ dqn:
     env:
       observation: camera
       camera: {width: 64, height: 64}
+      action_repeat: 4
     algo: {learning_rate: 0.0001, buffer_size: 100000, learning_starts: 5000, batch_size: 32, gamma: 0.99, train_freq: 4,
       gradient_steps: 1, target_update_interval: 2000, exploration_fraction: 0.2, exploration_final_eps: 0.05}
     torch_threads: 1
@@ -123,7 +125,8 @@ dreamer_aug:
     env:
       observation: camera
       camera: {width: 64, height: 64, supersample: 2}
-    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003}
+      action_repeat: 4
+    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, prefill: 5000, prefill_hold: 5}
     torch_threads: 1
   demo:
     steps: 1000
@@ -183,7 +186,8 @@ dreamer_dann:
     env:
       observation: camera
       camera: {width: 64, height: 64, supersample: 2}
-    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003}
+      action_repeat: 4
+    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, prefill: 5000, prefill_hold: 5}
     torch_threads: 1
   demo:
     steps: 1000
@@ -243,7 +247,8 @@ dreamer_std:
     env:
       observation: camera
       camera: {width: 64, height: 64, supersample: 2}
-    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003}
+      action_repeat: 4
+    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, prefill: 5000, prefill_hold: 5}
     torch_threads: 1
   demo:
     steps: 1000
@@ -303,7 +308,8 @@ full_aux:
     env:
       observation: camera
       camera: {width: 64, height: 64, supersample: 2}
-    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, clip_pretrained: null, clip_pipeline: true}
+      action_repeat: 4
+    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, prefill: 5000, prefill_hold: 5, clip_pretrained: null, clip_pipeline: true}
     torch_threads: 1
   demo:
     steps: 1000
@@ -364,7 +370,8 @@ large_grl_sem_policy:
     env:
       observation: camera
       camera: {width: 64, height: 64, supersample: 2}
-    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, clip_pretrained: null, clip_pipeline: true}
+      action_repeat: 4
+    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, prefill: 5000, prefill_hold: 5, clip_pretrained: null, clip_pipeline: true}
     torch_threads: 1
   demo:
     steps: 1000
@@ -425,7 +432,8 @@ policy_sem_noloss:
     env:
       observation: camera
       camera: {width: 64, height: 64, supersample: 2}
-    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, clip_pretrained: null, clip_pipeline: true}
+      action_repeat: 4
+    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, prefill: 5000, prefill_hold: 5, clip_pretrained: null, clip_pipeline: true}
     torch_threads: 1
   demo:
     steps: 1000
@@ -471,6 +479,7 @@ ppo:
     env:
       observation: camera
       camera: {width: 64, height: 64}
+      action_repeat: 4
     algo: {learning_rate: 0.0003, n_steps: 512, batch_size: 128, n_epochs: 5, gamma: 0.99, gae_lambda: 0.95, clip_range: 0.2,
       ent_coef: 0.01, vf_coef: 0.5, max_grad_norm: 0.5}
     torch_threads: 1
@@ -515,6 +524,7 @@ qrdqn:
     env:
       observation: camera
       camera: {width: 64, height: 64}
+      action_repeat: 4
     algo: {learning_rate: 0.0001, buffer_size: 100000, learning_starts: 5000, batch_size: 32, gamma: 0.99, train_freq: 4,
       gradient_steps: 1, target_update_interval: 2000, exploration_fraction: 0.2, exploration_final_eps: 0.05}
     torch_threads: 1
@@ -559,6 +569,7 @@ recurrent_ppo:
     env:
       observation: camera
       camera: {width: 64, height: 64}
+      action_repeat: 4
     algo: {learning_rate: 0.0003, n_steps: 1024, batch_size: 128, n_epochs: 10, gamma: 0.99, gae_lambda: 0.95, clip_range: 0.2,
       ent_coef: 0.01}
     torch_threads: 1
@@ -618,7 +629,8 @@ sem_adv_aux:
     env:
       observation: camera
       camera: {width: 64, height: 64, supersample: 2}
-    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, clip_pretrained: null, clip_pipeline: true}
+      action_repeat: 4
+    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, prefill: 5000, prefill_hold: 5, clip_pretrained: null, clip_pipeline: true}
     torch_threads: 1
   demo:
     steps: 1000
@@ -679,7 +691,8 @@ sem_adv_only:
     env:
       observation: camera
       camera: {width: 64, height: 64, supersample: 2}
-    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, clip_pretrained: null, clip_pipeline: true}
+      action_repeat: 4
+    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, prefill: 5000, prefill_hold: 5, clip_pretrained: null, clip_pipeline: true}
     torch_threads: 1
   demo:
     steps: 1000
@@ -740,7 +753,8 @@ sem_rollout_aux:
     env:
       observation: camera
       camera: {width: 64, height: 64, supersample: 2}
-    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, clip_pretrained: null, clip_pipeline: true}
+      action_repeat: 4
+    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, prefill: 5000, prefill_hold: 5, clip_pretrained: null, clip_pipeline: true}
     torch_threads: 1
   demo:
     steps: 1000
@@ -801,7 +815,8 @@ semsty_noloss:
     env:
       observation: camera
       camera: {width: 64, height: 64, supersample: 2}
-    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, clip_pretrained: null, clip_pipeline: true}
+      action_repeat: 4
+    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, prefill: 5000, prefill_hold: 5, clip_pretrained: null, clip_pipeline: true}
     torch_threads: 1
   demo:
     steps: 1000
@@ -862,7 +877,8 @@ small_grl_sem_policy:
     env:
       observation: camera
       camera: {width: 64, height: 64, supersample: 2}
-    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, clip_pretrained: null, clip_pipeline: true}
+      action_repeat: 4
+    algo: {size: debug, train_ratio: 64, actor_lr: 0.0003, prefill: 5000, prefill_hold: 5, clip_pretrained: null, clip_pipeline: true}
     torch_threads: 1
   demo:
     steps: 1000
@@ -930,6 +946,7 @@ sac:
       observation: camera
       action: continuous
       camera: {width: 64, height: 64}
+      action_repeat: 4
     reward_scale: 0.01
     algo: {learning_rate: 0.0003, buffer_size: 100000, learning_starts: 5000, batch_size: 256, tau: 0.005, gamma: 0.99,
       train_freq: 1, gradient_steps: 1, ent_coef: auto}
@@ -989,6 +1006,7 @@ td3:
       observation: camera
       action: continuous
       camera: {width: 64, height: 64}
+      action_repeat: 4
     reward_scale: 0.01
     algo: {learning_rate: 0.0003, buffer_size: 100000, learning_starts: 5000, batch_size: 256, tau: 0.005, gamma: 0.99,
       train_freq: 1, gradient_steps: 1, policy_delay: 2, action_noise_std: 0.1, target_policy_noise: 0.2, target_noise_clip: 0.5}
