@@ -14,7 +14,8 @@ defaults:
     vf_coef: 0.5
     max_grad_norm: 0.5
 budgets:
-  cpu_camera:
+  cpu_camera:          # about 1.5 h of one core: at action repeat 4, seed 2 passed 50 % at 1.1M steps
+    steps: 2000000     # (10-35 % at 500K-840K; docs/dreamer.md, "The model-free reference")
     algo: {n_steps: 512, batch_size: 128, n_epochs: 5}
   cpu:                 # about 10 minutes on 2 shared cores
     steps: 300000

@@ -471,7 +471,7 @@ ppo:
     algo: {learning_rate: 0.0003, n_steps: 2048, batch_size: 64, n_epochs: 10, gamma: 0.99, gae_lambda: 0.95, clip_range: 0.2,
       ent_coef: 0.01, vf_coef: 0.5, max_grad_norm: 0.5}
   cpu_camera:
-    steps: 300000
+    steps: 2000000
     eval_every: 20000
     val_episodes: 20
     reward_scale: 0.01
