@@ -1012,7 +1012,8 @@ def video(run_dir, town, route, episodes, out, progress):
     "--agent",
     metavar="zoo:NAME",
     default=None,
-    help="The shipped agent to show [the best in `town-gym zoo`: camera agents first].",
+    help="The shipped agent to show [the best in `town-gym zoo`: camera agents first, once one"
+    " completes held-out routes].",
 )
 @click.option(
     "--train", is_flag=True, help="Instead: train ALGO on BUDGET for minutes first [out: runs/demo_train]."
@@ -1109,7 +1110,10 @@ def demo(out, agent, train, algo, budget, preset_alias, seeds, episodes, video_s
             f"map {card['map']}; card: {entry.folder / zoo.CARD_MD})"
         )
         if card["observation"] != "camera":
-            click.echo(" it reads the privileged state vector: no camera agent ships yet")
+            click.echo(
+                " it reads the privileged state vector: no shipped camera agent completes a held-out"
+                " route yet (`town-gym demo --agent zoo:ppo_camera_carla` shows the best one)"
+            )
     click.echo(f"report (Markdown): {files.markdown}")
     click.echo("tables (CSV): " + ", ".join(str(p) for p in files.csv))
     click.echo("figures (PNG): " + ", ".join(str(p) for p in files.png))

@@ -108,7 +108,10 @@ def main(argv: list[str] | None = None) -> int:
             w = csv.DictWriter(fh, fieldnames=fields)
             w.writeheader()
             for run, cfg, rows in data:
-                best = max(rows, key=lambda r: (float(r["success_pct"]), -int(r["step"])))
+                # the selected checkpoint (its `best` flag: ties go to fewer collisions), else the first best
+                marked = [r for r in rows if str(r.get("best", "0")) == "1"]
+                first_best = max(rows, key=lambda r: (float(r["success_pct"]), -int(r["step"])))
+                best = marked[-1] if marked else first_best
                 w.writerow({
                     "run": names.get(run, run.name),
                     "algo": cfg.get("algo"),

@@ -155,7 +155,12 @@ def get(spec: str, folder: Path | None = None) -> ZooEntry:
 
 
 def best(found: list[ZooEntry] | None = None) -> ZooEntry:
-    """The agent the demo shows: camera agents first, then the highest mean held-out success.
+    """The agent the demo shows: a camera agent that completes held-out routes, else the best held-out.
+
+    Camera agents come first (they see what the paper's agents see), but only one that completes
+    some held-out route: the demo is there to show a car that drives the held-out towns, and a
+    camera agent at 0 % there (``ppo_camera_carla`` drives its source towns, not Town03/Town04)
+    would show the opposite. Then the highest mean held-out success, then source success.
 
     Raises:
         ZooError: the zoo is empty.
@@ -166,7 +171,7 @@ def best(found: list[ZooEntry] | None = None) -> ZooEntry:
     return max(
         found,
         key=lambda e: (
-            e.card["observation"] == "camera",
+            e.card["observation"] == "camera" and e.heldout_mean > 0,
             e.heldout_mean,
             float(e.card["source_success_pct"]),
         ),

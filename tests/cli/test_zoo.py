@@ -297,3 +297,22 @@ def test_the_card_curve_marks_where_each_resumed_process_starts(tmp_path):
     assert [step for step, _ in rd.resumed_progress_logs()] == [20000, 60000]
     resumed = [rd.resume_logs(n) / "progress.csv" for n in (20000, 60000)]
     assert rd.progress_logs() == [rd.progress_csv, *resumed]
+
+
+def _entry(name, observation, heldout, source=100.0):
+    card = {"name": name, "observation": observation, "source_success_pct": source,
+            "heldout_success_pct": {"Town03": heldout, "Town04": heldout}}
+    return zoo.ZooEntry(folder=None, card=card)
+
+
+def test_the_demo_shows_a_camera_agent_only_once_it_completes_held_out_routes():
+    state, camera_fails = _entry("state", "state", 80.0), _entry("cam0", "camera", 0.0, source=75.0)
+    # a camera agent that drives only its source towns does not displace a state agent that drives
+    assert zoo.best([state, camera_fails]).name == "state"
+    # one that completes held-out routes comes first, even below the state agent's success
+    assert zoo.best([state, camera_fails, _entry("cam5", "camera", 5.0)]).name == "cam5"
+    # today's zoo: the camera agent is 0 % held-out, so the demo shows the best state agent
+    shipped = zoo.best()
+    assert shipped.card["observation"] == "state" and shipped.heldout_mean == max(
+        e.heldout_mean for e in ENTRIES
+    )
