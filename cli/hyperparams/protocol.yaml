@@ -27,7 +27,8 @@ budgets:
       camera: {width: 64, height: 64}
       # each decision held for 4 control steps (5 Hz; steps count decisions). At the paper's 20 Hz
       # a frame moves too little for a CPU-sized learner: PPO CnnPolicy stayed at 0 % over 821,248
-      # steps, with repeat 4 it reached 45 % by 860,160; dreamer_std's world model ignored the
+      # steps (46 min), with repeat 4 it reached 35 % in the same 46 min (1M steps) and 75 % by
+      # 1.74M; dreamer_std's world model ignored the
       # actions over 115,000 steps, with repeat 4 it tells them apart by 20,000 (docs/dreamer.md)
       action_repeat: 4
   debug:               # seconds: smoke tests, on the privileged state vector
