@@ -1110,10 +1110,15 @@ def demo(out, agent, train, algo, budget, preset_alias, seeds, episodes, video_s
             f"map {card['map']}; card: {entry.folder / zoo.CARD_MD})"
         )
         if card["observation"] != "camera":
-            click.echo(
-                " it reads the privileged state vector: no shipped camera agent completes a held-out"
-                " route yet (`town-gym demo --agent zoo:ppo_camera_carla` shows the best one)"
-            )
+            cameras = [e for e in zoo.entries() if e.card["observation"] == "camera"]
+            if cameras:
+                cam = zoo.best(cameras).name
+                click.echo(
+                    " it reads the privileged state vector: no shipped camera agent completes a"
+                    f" held-out route yet (`town-gym demo --agent zoo:{cam}` shows one)"
+                )
+            else:
+                click.echo(" it reads the privileged state vector: no camera agent ships yet")
     click.echo(f"report (Markdown): {files.markdown}")
     click.echo("tables (CSV): " + ", ".join(str(p) for p in files.csv))
     click.echo("figures (PNG): " + ", ".join(str(p) for p in files.png))

@@ -316,3 +316,16 @@ def test_the_demo_shows_a_camera_agent_only_once_it_completes_held_out_routes():
     assert shipped.card["observation"] == "state" and shipped.heldout_mean == max(
         e.heldout_mean for e in ENTRIES
     )
+
+
+def test_the_demo_shows_the_best_agent_and_names_the_camera_agent_it_passed_over(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args = ["demo", "--episodes", "1", "--video-seconds", "1", "--no-progress"]
+    res = CliRunner().invoke(cli, args)
+    assert res.exit_code == 0, res.output
+    shown = zoo.best()
+    assert f"agent: zoo:{shown.name} " in res.output
+    cameras = [e for e in ENTRIES if e.card["observation"] == "camera"]
+    if shown.card["observation"] != "camera" and cameras:  # a camera agent ships, at 0 % held-out
+        assert f"--agent zoo:{zoo.best(cameras).name}` shows one" in res.output
+    assert list((tmp_path / "runs" / "demo" / "videos").glob("*.gif"))
