@@ -209,6 +209,7 @@ def steer_probe(
     actions: dict[str, int],
     warm_steps: int = 6,
     horizon: int = 8,
+    make_reward_env=None,
 ) -> list[dict[str, float]]:
     """Does the world model know which way to steer? Imagined against real rewards, per start state.
 
@@ -229,6 +230,10 @@ def steer_probe(
         actions: name -> env action index of each probe action.
         warm_steps: warm-up steps before the probe.
         horizon: steps each action is held.
+        make_reward_env: the env of the real sums (default ``make_env``). The reward does not
+            depend on the observation, so on the camera pass the same env with the state
+            vector: the same sums from the same seeds at a third of the CPU (no frame rendered
+            in the five rollouts per start, the only ones whose frames nobody reads).
 
     Returns:
         One dict per seed: ``lateral_offset`` and ``heading_error`` after the warm-up, then
@@ -271,7 +276,7 @@ def steer_probe(
                     s = wm.rssm.img_step(s, eye[a][None], sample=False)
                     total += float(wm.reward(s.feat()).float())
                 row[f"model/{name}"] = total
-                env = make_env()
+                env = (make_reward_env or make_env)()
                 warm(env, seed)
                 total = 0.0
                 for _ in range(horizon):

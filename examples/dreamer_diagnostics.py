@@ -204,6 +204,8 @@ def steer_summary(model, cfg: dict, starts: int, horizon: int) -> dict:
     from cli import environment
 
     env_kwargs = {**(cfg.get("env") or {}), "start_lateral_noise": 0.7, "start_heading_noise": 0.3}
+    # the real sums need no frames: the same env on the state vector (as env_probe)
+    reward_kwargs = {k: v for k, v in env_kwargs.items() if k != "camera"} | {"observation": "state"}
     rows = diagnostics.steer_probe(
         model,
         lambda: environment.make_env(environment.SOURCE_ENV_ID, env_kwargs),
@@ -211,6 +213,7 @@ def steer_summary(model, cfg: dict, starts: int, horizon: int) -> dict:
         STEER_ACTIONS["straight"],
         STEER_ACTIONS,
         horizon=horizon,
+        make_reward_env=lambda: environment.make_env(environment.SOURCE_ENV_ID, reward_kwargs),
     )
     names = list(STEER_ACTIONS)
     agree, rhos = 0, []

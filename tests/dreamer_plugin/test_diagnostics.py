@@ -108,6 +108,23 @@ def test_the_steer_probe_sets_imagined_against_real_sums_from_the_same_start():
         assert r["model/one"] - r["model/zero"] > 2.5, r
 
 
+class FramesOnly(PayForOneAt):
+    """An env that fails the probe if its rollouts are used for the real sums."""
+
+    def step(self, action):
+        obs, r, term, trunc, info = super().step(action)
+        return obs, r - 100.0, term, trunc, info
+
+
+def test_the_steer_probe_takes_its_real_sums_from_the_reward_env():
+    m = _trained("CnnPolicy", True, 0)
+    rows = diagnostics.steer_probe(
+        m, lambda: FramesOnly(True), seeds=[0], warm_action=0, actions={"one": 1},
+        warm_steps=2, horizon=3, make_reward_env=lambda: PayForOneAt(False),
+    )
+    assert rows[0]["env/one"] == 3.0  # not -297: FramesOnly only filtered the warm-up frames
+
+
 def test_a_zoo_agent_runs_the_steer_probe_from_its_weights(load_example, tmp_path, monkeypatch):
     mod = load_example("dreamer_diagnostics")
     out = tmp_path / "probe"
@@ -127,18 +144,18 @@ def test_a_zoo_agent_runs_the_steer_probe_from_its_weights(load_example, tmp_pat
 
 
 @pytest.mark.parametrize(
-    "args, message",
+    "name, args, message",
     [
-        ([], "give --steer-probe N"),  # a zoo agent has no replay for the other diagnostics
-        (["--steer-probe", "1"], None),  # PPO: no world model to probe
+        # a zoo agent has no replay for the other diagnostics
+        ("zoo:dreamer_std_state_carla", [], "give --steer-probe N"),
+        ("zoo:ppo_state_carla", ["--steer-probe", "1"], "not a Dreamer agent"),  # no world model
     ],
 )
 def test_a_zoo_agent_without_a_probe_it_supports_is_one_error(
-    load_example, tmp_path, monkeypatch, args, message
+    load_example, tmp_path, monkeypatch, name, args, message
 ):
     mod = load_example("dreamer_diagnostics")
-    name = "zoo:dreamer_std_state_carla" if message else "zoo:ppo_state_carla"
     monkeypatch.setattr("sys.argv", ["dreamer_diagnostics", name, "--out", str(tmp_path / "o"), *args])
-    with pytest.raises(SystemExit, match=message or "not a Dreamer agent"):
+    with pytest.raises(SystemExit, match=message):
         mod.main()
     assert not (tmp_path / "o").exists()  # nothing half-written
