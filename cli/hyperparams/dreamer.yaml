@@ -35,7 +35,7 @@ budgets:
       camera: {supersample: 2}   # rendered at 128 x 128, averaged down to 64 x 64
     algo:
       size: debug        # 2.1M parameters at 64 x 64: 0.97 CPU s per 16 x 32 update on one idle core
-      train_ratio: 64    # one 16 x 32 update per 8 env steps: about 12,400 updates, 3.4 h of one core
+      train_ratio: 64    # one 16 x 32 update per 8 env steps: about 11,900 updates, 3.2 h of one core
       actor_lr: 3.0e-4   # as cpu_state: at the recipe's 3e-5 the actor stays uniform over a CPU run
       prefill: 5000      # random steps before learning (default 1,024): more varied data before the actor commits
       prefill_hold: 5    # each prefill action held for 5 decisions (1 s): uniform per-step actions crawl
