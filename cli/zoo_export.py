@@ -75,6 +75,33 @@ def env_labels(env: Mapping[str, Any]) -> tuple[str, str]:
     return str(cfg.observation), str(cfg.map)
 
 
+#: The entries of town_gym's ``observation="dict"`` (``town_gym.views.camera.observation.DictObservation``).
+DICT_KEYS = ("camera", "state")
+
+
+def acting_observation(observation: str, algo_kwargs: Mapping[str, Any]) -> tuple[str, str]:
+    """What the agent acts on, and a note when the env gives it more than that.
+
+    A Dreamer agent on the ``dict`` observation whose world model encodes one of its entries
+    (``encoder_keys``, a regex) acts on that entry alone: the semantic variants' state agents read
+    ``state`` and keep the camera frame only as their OpenCLIP targets. Their card says ``state``
+    (what the policy sees, and so what the zoo compares) with the note; any other run keeps the
+    env's observation name and no note.
+    """
+    if observation != "dict" or "encoder_keys" not in algo_kwargs:
+        return observation, ""
+    pattern = re.compile(str(algo_kwargs["encoder_keys"]))
+    read = [k for k in DICT_KEYS if pattern.fullmatch(k)]
+    if len(read) != 1:
+        return observation, ""
+    unread = [k for k in DICT_KEYS if k not in read]
+    return read[0], (
+        f"the env's `dict` observation, of which the world model and the policy read `{read[0]}` "
+        f"alone, `encoder_keys: {algo_kwargs['encoder_keys']}`; its `{unread[0]}` entry serves only "
+        "as training targets"
+    )
+
+
 def plot_curve(rd: RunDir, selected_step: int, out: Path, title: str) -> None:
     """The card's curve: source validation success (and, when logged, training return) against steps."""
     import matplotlib
@@ -168,7 +195,9 @@ def card_markdown(card: Mapping[str, Any], config_text: str, aggregates: Mapping
     lines = [
         f"# zoo:{card['name']}",
         "",
-        f"{card['display']} (`{card['algo']}`) on the `{card['observation']}` observation, map "
+        f"{card['display']} (`{card['algo']}`) on the `{card['observation']}` observation"
+        + (f" ({card['observation_note']})" if card.get("observation_note") else "")
+        + ", map "
         f"`{card['map']}`, budget `{card['preset']}`, seed {card['seed']}. Trained on the source towns "
         f"(Town05, Town06); the checkpoint selected by source-town validation is at step "
         f"{card['steps']:,} ({card['source_success_pct']:.1f} % validation success).{stopped} "
@@ -268,6 +297,7 @@ def export_run(
         )
     status = rd.status() if rd.status_file.is_file() else None
     observation, map_name = env_labels(cfg["env"])
+    observation, observation_note = acting_observation(observation, cfg.get("algo_kwargs") or {})
     echo(f"loading {rd.root / sel['checkpoint']}")
     actor, step = load_selected_actor(rd, cfg, device="cpu")
     model = actor.model
@@ -291,6 +321,7 @@ def export_run(
             "display": str(cfg.get("display") or cfg["algo"]),
             "algo": str(cfg["algo"]),
             "observation": observation,
+            **({"observation_note": observation_note} if observation_note else {}),
             "map": map_name,
             "preset": str(cfg.get("budget", cfg.get("preset"))),  # the run's budget (`preset` before)
             "seed": int(cfg["seed"]),

@@ -195,6 +195,26 @@ def test_export_writes_a_card_whose_numbers_come_back(tmp_path, monkeypatch):
     assert not (tmp_path / "z" / "t2").exists()
 
 
+@pytest.mark.parametrize(
+    "observation, algo_kwargs, label, noted",
+    [
+        ("dict", {"encoder_keys": "state", "decoder_keys": "state"}, "state", True),
+        ("dict", {"encoder_keys": "camera"}, "camera", True),
+        ("dict", {"encoder_keys": ".*"}, "dict", False),  # reads both: the env's name stays
+        ("dict", {}, "dict", False),  # an SB3 MultiInputPolicy reads every entry
+        ("camera", {"encoder_keys": "state"}, "camera", False),
+    ],
+)
+def test_a_card_names_the_observation_the_agent_acts_on(observation, algo_kwargs, label, noted):
+    from cli.zoo_export import acting_observation
+
+    got, note = acting_observation(observation, algo_kwargs)
+    assert got == label
+    assert bool(note) is noted
+    if noted:
+        assert "dict" in note and label in note
+
+
 def test_a_dreamer_run_exports_and_its_zoo_agent_acts_and_scores_as_the_checkpoint(tmp_path, monkeypatch):
     import torch
 
