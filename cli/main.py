@@ -1148,7 +1148,8 @@ def _demo_zoo(out: Path, entry, episodes: int, gif_seconds: float, progress: boo
     fol_meta = fol.read_eval_meta(missing_ok=True) if fol.reached("evaluated") else None
     if (fol_meta or {}).get("episodes_per_town") != episodes:
         run_eval(fol.root, [], episodes, "cpu", progress)
-    files = build_report(out, out / "report", ())
+    # this demo's two runs only: an earlier demo into the same folder may have shown another agent
+    files = build_report(out, out / "report", (), only=(rd.root, fol.root))
     videos = []
     episodes_run = rd.read_episodes()
     for town in environment.held_out_towns():  # its first successful evaluation episode (else the first)

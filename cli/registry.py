@@ -54,6 +54,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import inspect
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from importlib import metadata
@@ -439,6 +440,33 @@ def resolve_hyperparams(name: str, budget: str | Sequence[str]) -> dict[str, Any
     merged.setdefault("env", {})
     merged.setdefault("algo", {})
     return merged
+
+
+#: The entries of town_gym's ``observation="dict"`` (``town_gym.views.camera.observation.DictObservation``).
+DICT_KEYS = ("camera", "state")
+
+
+def acting_observation(observation: str, algo_kwargs: Mapping[str, Any]) -> tuple[str, str]:
+    """What the agent acts on, and a note when the env gives it more than that.
+
+    A Dreamer agent on the ``dict`` observation whose world model encodes one of its entries
+    (``encoder_keys``, a regex) acts on that entry alone: the semantic variants' state agents read
+    ``state`` and keep the camera frame only as their OpenCLIP targets. Their card says ``state``
+    (what the policy sees, and so what the zoo compares) with the note; any other run keeps the
+    env's observation name and no note.
+    """
+    if observation != "dict" or "encoder_keys" not in algo_kwargs:
+        return observation, ""
+    pattern = re.compile(str(algo_kwargs["encoder_keys"]))
+    read = [k for k in DICT_KEYS if pattern.fullmatch(k)]
+    if len(read) != 1:
+        return observation, ""
+    unread = [k for k in DICT_KEYS if k not in read]
+    return read[0], (
+        f"the env's `dict` observation, of which the world model and the policy read `{read[0]}` "
+        f"alone, `encoder_keys: {algo_kwargs['encoder_keys']}`; its `{unread[0]}` entry serves only "
+        "as training targets"
+    )
 
 
 def describe_input(name: str) -> str:

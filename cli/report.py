@@ -206,13 +206,22 @@ def run_label(cfg: dict[str, Any]) -> str:
     display = str(cfg.get("display") or cfg["algo"])
     if cfg["algo"] == FOLLOWER:
         return display
+    from cli.registry import acting_observation
+
     env = cfg.get("env") or {}
     obs = env.get("observation", "camera")  # town_gym.config.EnvConfig's default
+    # a state-only world model on the dict observation is a state agent (its camera: OpenCLIP targets)
+    obs, _ = acting_observation(obs, cfg.get("algo_kwargs") or {})
     return f"{display} [{obs}]"
 
 
-def load_runs(runs_dir: Path) -> tuple[list[EvaluatedRun], list[str], list[str]]:
+def load_runs(
+    runs_dir: Path, only: Sequence[Path] | None = None
+) -> tuple[list[EvaluatedRun], list[str], list[str]]:
     """Every evaluation of every run below ``runs_dir``, a note for each run that was skipped, and warnings.
+
+    ``only``: report just these run directories (below ``runs_dir``), e.g. the demo's agent and
+    follower beside whatever an earlier demo left in the same folder.
 
     A run gives one :class:`EvaluatedRun` per evaluation: the clean one in ``eval/`` and one per
     held-out shift in ``eval/shift_<label>/`` (``town-gym eval --set env.<key>=...``). A run
@@ -225,7 +234,10 @@ def load_runs(runs_dir: Path) -> tuple[list[EvaluatedRun], list[str], list[str]]
     if not runs_dir.is_dir():
         raise FileNotFoundError(f"runs directory {runs_dir} does not exist")
     runs, skipped, warnings_ = [], [], []
+    keep = None if only is None else {Path(p).resolve() for p in only}
     for rd in find_run_dirs(runs_dir):
+        if keep is not None and Path(rd.root).resolve() not in keep:
+            continue
         evaluations = _evaluations(rd)
         if not evaluations:
             skipped.append(f"{rd.root}: not evaluated (run `town-gym eval {rd.root}`)")
@@ -869,7 +881,12 @@ def _md_shifts(st: _ShiftTables) -> list[str]:
     return md
 
 
-def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequence[str] = ()) -> ReportFiles:
+def build_report(
+    runs_dir: Path,
+    out_dir: Path | None = None,
+    baselines: Sequence[str] = (),
+    only: Sequence[Path] | None = None,
+) -> ReportFiles:
     """Write the report for every evaluated run below ``runs_dir``.
 
     The phases: load the runs, group them, build the tables (data), then write the CSVs, the
@@ -883,6 +900,7 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
         out_dir: where to write; defaults to ``runs_dir / "report"``.
         baselines: algorithm names; every other algorithm gets seed-paired success differences
             against each of them.
+        only: report just these run directories (:func:`load_runs`).
 
     Returns:
         The paths written (Markdown, CSVs, PNGs).
@@ -890,7 +908,7 @@ def build_report(runs_dir: Path, out_dir: Path | None = None, baselines: Sequenc
     Raises:
         KeyError: a baseline that has no evaluated run.
     """
-    runs, skipped, notes = load_runs(runs_dir)
+    runs, skipped, notes = load_runs(runs_dir, only)
     out_dir = Path(out_dir) if out_dir is not None else Path(runs_dir) / "report"
     by_shift = group_by_shift(runs)
     clean = by_shift.get("", [])

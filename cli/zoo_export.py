@@ -22,7 +22,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from cli import zoo
+from cli import registry, zoo
 from cli.rundir import RunDir, atomic_write_json, atomic_write_text
 
 NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_.-]{0,63}$")
@@ -73,33 +73,6 @@ def env_labels(env: Mapping[str, Any]) -> tuple[str, str]:
 
     cfg = make_config(**{k: v for k, v in env.items() if k not in ("towns", "route")})
     return str(cfg.observation), str(cfg.map)
-
-
-#: The entries of town_gym's ``observation="dict"`` (``town_gym.views.camera.observation.DictObservation``).
-DICT_KEYS = ("camera", "state")
-
-
-def acting_observation(observation: str, algo_kwargs: Mapping[str, Any]) -> tuple[str, str]:
-    """What the agent acts on, and a note when the env gives it more than that.
-
-    A Dreamer agent on the ``dict`` observation whose world model encodes one of its entries
-    (``encoder_keys``, a regex) acts on that entry alone: the semantic variants' state agents read
-    ``state`` and keep the camera frame only as their OpenCLIP targets. Their card says ``state``
-    (what the policy sees, and so what the zoo compares) with the note; any other run keeps the
-    env's observation name and no note.
-    """
-    if observation != "dict" or "encoder_keys" not in algo_kwargs:
-        return observation, ""
-    pattern = re.compile(str(algo_kwargs["encoder_keys"]))
-    read = [k for k in DICT_KEYS if pattern.fullmatch(k)]
-    if len(read) != 1:
-        return observation, ""
-    unread = [k for k in DICT_KEYS if k not in read]
-    return read[0], (
-        f"the env's `dict` observation, of which the world model and the policy read `{read[0]}` "
-        f"alone, `encoder_keys: {algo_kwargs['encoder_keys']}`; its `{unread[0]}` entry serves only "
-        "as training targets"
-    )
 
 
 def plot_curve(rd: RunDir, selected_step: int, out: Path, title: str) -> None:
@@ -297,7 +270,7 @@ def export_run(
         )
     status = rd.status() if rd.status_file.is_file() else None
     observation, map_name = env_labels(cfg["env"])
-    observation, observation_note = acting_observation(observation, cfg.get("algo_kwargs") or {})
+    observation, observation_note = registry.acting_observation(observation, cfg.get("algo_kwargs") or {})
     echo(f"loading {rd.root / sel['checkpoint']}")
     actor, step = load_selected_actor(rd, cfg, device="cpu")
     model = actor.model

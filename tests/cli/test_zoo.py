@@ -206,13 +206,18 @@ def test_export_writes_a_card_whose_numbers_come_back(tmp_path, monkeypatch):
     ],
 )
 def test_a_card_names_the_observation_the_agent_acts_on(observation, algo_kwargs, label, noted):
-    from cli.zoo_export import acting_observation
+    from cli.registry import acting_observation
+    from cli.report import run_label
 
     got, note = acting_observation(observation, algo_kwargs)
     assert got == label
     assert bool(note) is noted
     if noted:
         assert "dict" in note and label in note
+    # the report labels the run the same way
+    cfg = {"algo": "sem_adv_aux", "display": "Sem", "env": {"observation": observation}}
+    cfg["algo_kwargs"] = algo_kwargs
+    assert run_label(cfg) == f"Sem [{label}]"
 
 
 def test_a_dreamer_run_exports_and_its_zoo_agent_acts_and_scores_as_the_checkpoint(tmp_path, monkeypatch):
@@ -349,3 +354,10 @@ def test_the_demo_shows_the_best_agent_and_names_the_camera_agent_it_passed_over
     if shown.card["observation"] != "camera" and cameras:  # a camera agent ships, at 0 % held-out
         assert f"--agent zoo:{zoo.best(cameras).name}` shows one" in res.output
     assert list((tmp_path / "runs" / "demo" / "videos").glob("*.gif"))
+    # the report holds this demo's agent and the follower, not what an earlier demo left beside them
+    other = next(e for e in ENTRIES if e.card["display"] != shown.card["display"])
+    zoo.workspace(zoo.PREFIX + other.name, tmp_path / "runs" / "demo")  # an evaluated run, as a demo leaves
+    res = CliRunner().invoke(cli, args)
+    assert res.exit_code == 0, res.output
+    report = (tmp_path / "runs" / "demo" / "report" / "table.csv").read_text()
+    assert shown.card["display"] in report and other.card["display"] not in report
