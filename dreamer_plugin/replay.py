@@ -87,12 +87,7 @@ class Replay:
         self.n_envs = n_envs
         self.cap = max(1, capacity // n_envs)
         self.fields = dict(fields)
-        self.data = {
-            k: np.full((n_envs, self.cap, *s.shape), s.default, dtype=np.dtype(s.dtype))
-            if s.default != 0
-            else np.zeros((n_envs, self.cap, *s.shape), dtype=np.dtype(s.dtype))
-            for k, s in self.fields.items()
-        }
+        self._data: dict[str, np.ndarray] | None = None  # built on first use (:attr:`data`)
         self.pos = np.zeros(n_envs, dtype=np.int64)
         self.count = np.zeros(n_envs, dtype=np.int64)
         #: Steps ever added per env (the newest step of env ``e`` is number ``total[e] - 1``).
@@ -100,6 +95,23 @@ class Replay:
         self.rng = np.random.default_rng(seed)
         self._chunks: dict[str, tuple[int, int, int]] = {}  # chunk files of this history: env, start, n
         self._chunk_folder: Path | None = None
+
+    @property
+    def data(self) -> dict[str, np.ndarray]:
+        """The ring buffers, ``(n_envs, capacity / n_envs, *shape)`` per field.
+
+        Built on first use, not in ``__init__``: an agent loaded only to act (a zoo agent, a
+        weights file) never stores a step, and a 1M-step replay of camera frames is gigabytes.
+        """
+        if self._data is None:
+            n = self.n_envs
+            self._data = {
+                k: np.full((n, self.cap, *s.shape), s.default, dtype=np.dtype(s.dtype))
+                if s.default != 0
+                else np.zeros((n, self.cap, *s.shape), dtype=np.dtype(s.dtype))
+                for k, s in self.fields.items()
+            }
+        return self._data
 
     def __len__(self) -> int:
         return int(self.count.sum())

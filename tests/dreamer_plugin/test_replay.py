@@ -86,3 +86,20 @@ def test_save_load_round_trip(tmp_path):
         b.load(tmp_path / "missing.npz")
     with pytest.raises(ValueError, match="env"):
         Replay(200, 3, FIELDS).load(path)
+
+
+def test_a_replay_takes_no_memory_until_it_is_used():
+    """An agent loaded only to act (a zoo agent) builds a replay it never writes: a 1M-step replay
+    of 64 x 64 camera frames is 12 GB (here 200,000 steps: 2.5 GB), so its buffers wait for the first step."""
+    import tracemalloc
+
+    fields = {"is_first": FieldSpec((), "bool"), "image": FieldSpec((64, 64, 3), "uint8")}
+    tracemalloc.start()
+    try:
+        replay = Replay(200_000, 1, fields, seed=0)
+        assert tracemalloc.get_traced_memory()[1] < 2**20
+        replay.add({"is_first": np.ones(1, bool), "image": np.full((1, 64, 64, 3), 7, np.uint8)})
+        assert tracemalloc.get_traced_memory()[0] > 2 * 10**9  # the buffers exist once a step is stored
+    finally:
+        tracemalloc.stop()
+    assert len(replay) == 1 and replay.data["image"][0, 0, 0, 0, 0] == 7
