@@ -201,13 +201,11 @@ def run_label(cfg: dict[str, Any]) -> str:
     ``"PPO (SB3) [state]"`` beside ``"Dreamer-Std [camera]"``: the privileged state vector must not
     read as a camera agent. The follower (which reads the env, not an observation) keeps its name.
     """
-    from cli.registry import FOLLOWER
+    from cli.registry import FOLLOWER, acting_observation
 
     display = str(cfg.get("display") or cfg["algo"])
     if cfg["algo"] == FOLLOWER:
         return display
-    from cli.registry import acting_observation
-
     env = cfg.get("env") or {}
     obs = env.get("observation", "camera")  # town_gym.config.EnvConfig's default
     # a state-only world model on the dict observation is a state agent (its camera: OpenCLIP targets)

@@ -130,8 +130,9 @@ class Replay:
         if unknown:
             raise KeyError(f"Unknown replay field(s) {sorted(unknown)}; registered: {sorted(self.fields)}")
         pos = self.pos[envs]
+        data = self.data
         for name, spec in self.fields.items():
-            arr = self.data[name]
+            arr = data[name]
             if name in step:
                 arr[envs, pos] = np.asarray(step[name]).reshape(len(envs), *spec.shape)
             else:
@@ -210,8 +211,8 @@ class Replay:
         with np.load(path, allow_pickle=False) as f:
             meta = json.loads(str(f["meta"]))
             self._check_meta(meta, path)
-            for k in self.fields:
-                self.data[k] = np.array(f[f"data__{k}"])
+            # straight from the file: no default-filled buffers built first only to be replaced
+            self._data = {k: np.array(f[f"data__{k}"]) for k in self.fields}
             self.cap = int(meta["cap"])
             self.pos = np.array(f["pos"])
             self.count = np.array(f["count"])

@@ -110,8 +110,10 @@ def main(argv: list[str] | None = None) -> int:
             for run, cfg, rows in data:
                 # the selected checkpoint (its `best` flag: ties go to fewer collisions), else the first best
                 marked = [r for r in rows if str(r.get("best", "0")) == "1"]
-                first_best = max(rows, key=lambda r: (float(r["success_pct"]), -int(r["step"])))
-                best = marked[-1] if marked else first_best
+                if marked:
+                    best = marked[-1]
+                else:
+                    best = max(rows, key=lambda r: (float(r["success_pct"]), -int(r["step"])))
                 w.writerow({
                     "run": names.get(run, run.name),
                     "algo": cfg.get("algo"),

@@ -27,7 +27,7 @@ budgets:
       camera: {width: 64, height: 64}
       # each decision held for 4 control steps (5 Hz; steps count decisions). At the paper's 20 Hz
       # a frame moves too little for a CPU-sized learner: PPO CnnPolicy stayed at 0 % over 821,248
-      # steps (46 min), with repeat 4 it reached 35 % in the same 46 min (1M steps) and 75 % by
+      # steps (46 min), with repeat 4 it reached up to 45 % in the same 46 min (1M steps) and 75 % by
       # 1.74M (seed 2, CARLA's towns); dreamer_std's world model ignored the actions over 115,000
       # steps, with repeat 4 it tells them apart by 20,000 (docs/dreamer.md, "Camera driving check")
       action_repeat: 4
