@@ -9,7 +9,10 @@ steps reached, best validation success and its step, wall time to the last valid
         --png docs/images/dreamer_driving_curve.png --summary-csv docs/dreamer_driving_summary.csv
 
 ``--diagnostics PNG`` also draws the auxiliaries' training diagnostics of the runs that log them
-(``dreamer_plugin.auxiliary.diagnostics``), joining a resumed run's logs.
+(``dreamer_plugin.auxiliary.diagnostics``), joining a resumed run's logs. ``--actor PNG`` draws
+each run's actor entropy against environment steps and against gradient updates: where the
+actor commits (docs/dreamer.md, "Camera driving check": it commits after about the same number
+of updates whatever the train ratio, so on less data at a higher ratio).
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import csv
 import sys
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 
@@ -69,6 +73,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--diagnostics", type=Path, default=None,
                    help="also draw the paper's auxiliary diagnostics (semantic loss, town predictability) "
                         "of the runs that log them, from their logs/**/progress.csv, into this PNG")
+    p.add_argument("--actor", type=Path, default=None,
+                   help="also draw each run's actor entropy against env steps and gradient updates "
+                        "(from its logs/**/progress.csv) into this PNG")
     p.add_argument("--title", default="Dreamer driving check: source-town validation (Town05, Town06)")
     args = p.parse_args(argv)
     if args.labels is not None and len(args.labels) != len(args.runs):
@@ -138,7 +145,45 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as e:
             raise SystemExit(f"--diagnostics: {e}") from None
         print(f"wrote {args.diagnostics}")
+
+    if args.actor is not None:
+        plot_actor_entropy({label(run, cfg, names): run for run, cfg, _ in data}, args.actor, plt)
+        print(f"wrote {args.actor}")
     return 0
+
+
+def plot_actor_entropy(runs: dict[str, Path], out: Path, plt) -> None:
+    """Actor entropy against env steps and against updates, one line per run, into ``out``."""
+    from cli.rundir import RunDir
+    from dreamer_plugin.auxiliary.diagnostics import STEP_KEY, read_progress
+
+    keys = (STEP_KEY, "train/n_updates", "train/actor_entropy")
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    drawn = 0
+    for name, run in runs.items():
+        logs = RunDir(run).progress_logs()
+        if not logs:
+            continue
+        cols = read_progress(logs, keys)
+        keep = np.isfinite(cols[keys[2]])
+        for ax, x in zip(axes, (cols[STEP_KEY], cols["train/n_updates"]), strict=True):
+            ok = keep & np.isfinite(x)
+            if ok.any():
+                ax.plot(x[ok], cols[keys[2]][ok], label=name)
+                drawn += 1
+    if drawn == 0:
+        raise SystemExit("--actor: none of the runs logged train/actor_entropy in logs/**/progress.csv")
+    uniform = float(np.log(147))
+    for ax, xlabel in zip(axes, ("environment steps", "gradient updates"), strict=True):
+        ax.axhline(uniform, color="grey", lw=0.8, ls="--", label="uniform over the 147 actions")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("actor entropy [nats]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
