@@ -152,28 +152,36 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def plot_actor_entropy(runs: dict[str, Path], out: Path, plt) -> None:
-    """Actor entropy against env steps and against updates, one line per run, into ``out``."""
+def actor_entropy_series(run: Path) -> dict[str, np.ndarray] | None:
+    """A run's env steps, gradient updates and actor entropy, its resumed logs joined; None if unlogged."""
     from cli.rundir import RunDir
     from dreamer_plugin.auxiliary.diagnostics import STEP_KEY, read_progress
 
-    keys = (STEP_KEY, "train/n_updates", "train/actor_entropy")
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
-    drawn = 0
-    for name, run in runs.items():
-        logs = RunDir(run).progress_logs()
-        if not logs:
-            continue
-        cols = read_progress(logs, keys)
-        keep = np.isfinite(cols[keys[2]])
-        for ax, x in zip(axes, (cols[STEP_KEY], cols["train/n_updates"]), strict=True):
-            ok = keep & np.isfinite(x)
-            if ok.any():
-                ax.plot(x[ok], cols[keys[2]][ok], label=name)
-                drawn += 1
-    if drawn == 0:
+    logs = RunDir(run).progress_logs()
+    if not logs:
+        return None
+    cols = read_progress(logs, (STEP_KEY, "train/n_updates", "train/actor_entropy"))
+    keep = np.isfinite(cols["train/actor_entropy"]) & np.isfinite(cols[STEP_KEY])
+    if not keep.any():
+        return None
+    return {"steps": cols[STEP_KEY][keep], "updates": cols["train/n_updates"][keep],
+            "entropy": cols["train/actor_entropy"][keep]}
+
+
+def plot_actor_entropy(runs: dict[str, Path], out: Path, plt) -> None:
+    """Actor entropy against env steps and against updates, one line per run, into ``out``."""
+    from town_gym.atomic_write import atomic_write
+
+    series = {name: actor_entropy_series(run) for name, run in runs.items()}
+    series = {name: s for name, s in series.items() if s is not None}
+    if not series:
         raise SystemExit("--actor: none of the runs logged train/actor_entropy in logs/**/progress.csv")
-    uniform = float(np.log(147))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    for name, s in series.items():
+        axes[0].plot(s["steps"], s["entropy"], label=name)
+        ok = np.isfinite(s["updates"])
+        axes[1].plot(s["updates"][ok], s["entropy"][ok], label=name)
+    uniform = float(np.log(147))  # the paper's 147 discrete actions
     for ax, xlabel in zip(axes, ("environment steps", "gradient updates"), strict=True):
         ax.axhline(uniform, color="grey", lw=0.8, ls="--", label="uniform over the 147 actions")
         ax.set_xlabel(xlabel)
@@ -182,8 +190,10 @@ def plot_actor_entropy(runs: dict[str, Path], out: Path, plt) -> None:
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    try:
+        atomic_write(out, lambda f: fig.savefig(f, format="png", dpi=110))
+    finally:
+        plt.close(fig)
 
 
 if __name__ == "__main__":

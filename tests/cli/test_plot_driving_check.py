@@ -43,3 +43,7 @@ def test_the_actor_panel_joins_a_resumed_runs_logs_and_refuses_a_run_without_the
                for i in range(3, 8)])
     assert mod.main(args) == 0
     assert (tmp_path / "actor.png").stat().st_size > 10_000
+    # the resumed process repeats the steps after its checkpoint: its rows replace the first log's
+    s = mod.actor_entropy_series(run)
+    assert s["steps"].tolist() == [100, 200, 300, 400, 500, 600, 700]
+    assert s["entropy"].tolist() == pytest.approx([4.8, 4.7, 1.0, 1.0, 1.0, 1.0, 1.0])
