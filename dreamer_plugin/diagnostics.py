@@ -19,7 +19,8 @@ import numpy as np
 import torch
 
 __all__ = [
-    "Predictions", "predict_batch", "open_loop", "action_probe", "steer_probe", "image_strip", "summary",
+    "Predictions", "predict_batch", "open_loop", "action_probe", "steer_probe", "latent_probe",
+    "LATENT_QUANTITIES", "image_strip", "summary",
 ]
 
 
@@ -287,6 +288,174 @@ def steer_probe(
                 env.close()
                 row[f"env/{name}"] = total
             out.append(row)
+    return out
+
+
+#: What the reward depends on and a single frame shows only in part: the ``info`` keys that
+#: :func:`latent_probe` reads out of the model state (position on the path, heading, speed).
+LATENT_QUANTITIES = ("lateral_offset", "heading_error", "speed_kmh", "v_perp")
+
+
+def _ridge_fit(x: np.ndarray, y: np.ndarray, alpha: float) -> tuple[np.ndarray, ...]:
+    """Ridge regression on standardised inputs: (mean, scale, weights, intercept)."""
+    mu, sd = x.mean(0), x.std(0) + 1e-6
+    z = (x - mu) / sd
+    w = np.linalg.solve(z.T @ z + alpha * np.eye(z.shape[1]), z.T @ (y - y.mean(0)))
+    return mu, sd, w, y.mean(0)
+
+
+def _ridge_predict(fit: tuple[np.ndarray, ...], x: np.ndarray) -> np.ndarray:
+    mu, sd, w, b = fit
+    return ((x - mu) / sd) @ w + b
+
+
+def _r2(y: np.ndarray, pred: np.ndarray) -> np.ndarray:
+    """Coefficient of determination per column (1 = exact, 0 = no better than the mean)."""
+    ss = ((y - y.mean(0)) ** 2).sum(0)
+    return 1.0 - ((y - pred) ** 2).sum(0) / np.maximum(ss, 1e-12)
+
+
+def _readout(x_tr, y_tr, alphas) -> tuple[np.ndarray, ...]:
+    """A ridge readout whose strength is chosen on a held-out half of the training rows."""
+    n = len(x_tr)
+    half = n // 2
+    best, best_alpha = -np.inf, alphas[0]
+    for alpha in alphas:
+        fit = _ridge_fit(x_tr[:half], y_tr[:half], alpha)
+        score = _r2(y_tr[half:], _ridge_predict(fit, x_tr[half:])).mean()
+        if score > best:
+            best, best_alpha = score, alpha
+    return _ridge_fit(x_tr, y_tr, best_alpha)
+
+
+@torch.no_grad()
+def latent_probe(
+    agent,
+    make_env,
+    seeds: list[int],
+    max_steps: int = 60,
+    explore: float = 0.1,
+    hold: int = 5,
+    horizons: tuple[int, ...] = (1, 2, 4, 8),
+    quantities: tuple[str, ...] = LATENT_QUANTITIES,
+    max_offset: float | None = 2.0,
+    rng_seed: int = 0,
+) -> dict:
+    """What the model state knows of the car's situation, and how well the prior predicts it.
+
+    The reward's terms are set by where the car is on its path and how fast it moves; an actor
+    can only steer back to the path if the latent carries the offset and the heading, and only
+    learn to if the prior predicts how they change under its actions. This drives one episode per
+    seed (``make_env()``) for up to ``max_steps`` steps, filtering each frame as acting does;
+    the action is the actor's sample, except that with probability ``explore`` per step a
+    uniformly random action starts and is held for ``hold`` steps (so that the episodes hold
+    more than one behaviour). Each step records the posterior feature, the encoder's embedding of
+    the frame alone, and the ``info`` values of ``quantities`` that came with the frame. Frames
+    more than ``max_offset`` metres from the path (off the road, where lane keeping is already
+    lost and the offset grows without bound) are left out of the readouts; None keeps them.
+
+    Linear (ridge) readouts of the quantities are fitted on the even-indexed episodes and scored
+    on the odd ones (R^2, 1 = exact, 0 = the mean): from the posterior feature, from the
+    embedding (what one frame shows: no speed), and open loop: from each step the prior rolls
+    forward under the logged actions and the posterior's readout is applied to its feature after
+    each of ``horizons`` steps, against the quantities the env then reported.
+
+    Returns:
+        ``{"samples": {"train": n, "test": n}, "posterior": {q: r2}, "embed": {q: r2},
+        "open_loop": {h: {q: r2}}, "std": {q: spread of q over the test rows}}``.
+    """
+    wm, ac = agent.policy.wm, agent.policy.ac
+    n_act = int(agent.action_space.n)
+    eye = torch.eye(n_act, device=agent.device)
+    rng = np.random.default_rng(rng_seed)
+    episodes = []
+    with _Eval(agent.policy):
+        for seed in seeds:
+            env = make_env()
+            obs, _ = env.reset(seed=seed)
+            state, prev = wm.rssm.initial(1), torch.zeros(1, n_act, device=agent.device)
+            steps, held, held_for = [], None, 0
+            for t in range(max_steps):
+                batch = agent._obs_to_batch(agent._prepare_obs(obs)[0])
+                embed = wm.encode(wm.images(batch), wm.vectors(batch))[:, 0]
+                first = torch.tensor([t == 0], device=agent.device)
+                state, _ = wm.rssm.obs_step(state, prev, embed, first, sample=False)
+                if held_for == 0 and rng.random() < explore:
+                    held, held_for = int(rng.integers(n_act)), hold
+                if held_for > 0:
+                    action, held_for = held, held_for - 1
+                else:
+                    dist = ac.actor.dist(wm.ac_feature(state))
+                    action = int(ac.actor.to_vector(ac.actor.sample(dist)).argmax(-1))
+                obs, _, term, trunc, info = env.step(action)
+                # the quantities describe the frame the step returns: they label the next posterior
+                steps.append({"state": state, "feat": state.feat()[0].float().cpu().numpy(),
+                              "embed": embed[0].float().cpu().numpy(),
+                              "action": action})
+                if t + 1 < max_steps and not (term or trunc):
+                    steps[-1]["next_q"] = np.array([float(info[q]) for q in quantities])
+                else:
+                    steps[-1]["next_q"] = None
+                prev = eye[action][None]
+                if term or trunc:
+                    break
+            env.close()
+            episodes.append(steps)
+
+    lat = quantities.index("lateral_offset") if "lateral_offset" in quantities else None
+
+    def labelled(step) -> bool:
+        q = step["next_q"]
+        return q is not None and (max_offset is None or lat is None or abs(q[lat]) <= max_offset)
+
+    def rows(eps):
+        """(feature, embedding, quantities) of each labelled step.
+
+        Step t's posterior filtered frame t, which step t - 1's info describes.
+        """
+        f, e, q, where = [], [], [], []
+        for k, steps in enumerate(eps):
+            for t in range(1, len(steps)):
+                if labelled(steps[t - 1]):
+                    f.append(steps[t]["feat"])
+                    e.append(steps[t]["embed"])
+                    q.append(steps[t - 1]["next_q"])
+                    where.append((k, t))
+        return np.array(f), np.array(e), np.array(q), where
+
+    train, test = episodes[0::2], episodes[1::2]
+    f_tr, e_tr, q_tr, _ = rows(train)
+    f_te, e_te, q_te, where = rows(test)
+    if len(f_tr) < 8 or len(f_te) < 8:
+        raise ValueError(
+            f"latent_probe: {len(f_tr)} training and {len(f_te)} test steps; give more seeds or max_steps"
+        )
+    alphas = (1.0, 10.0, 100.0, 1000.0, 10000.0)
+    fit_f = _readout(f_tr, q_tr, alphas)
+    fit_e = _readout(e_tr, q_tr, alphas)
+    named = lambda r2: {q: float(v) for q, v in zip(quantities, r2, strict=True)}  # noqa: E731
+    out = {
+        "samples": {"train": len(f_tr), "test": len(f_te)},
+        "posterior": named(_r2(q_te, _ridge_predict(fit_f, f_te))),
+        "embed": named(_r2(q_te, _ridge_predict(fit_e, e_te))),
+        "std": named(q_te.std(0)),
+        "open_loop": {},
+    }
+    with _Eval(agent.policy):
+        for h in horizons:
+            feats, labels = [], []
+            for k, t in where:
+                steps = test[k]
+                if t + h >= len(steps) or not labelled(steps[t + h - 1]):
+                    continue
+                s = steps[t]["state"]
+                for j in range(h):
+                    s = wm.rssm.img_step(s, eye[steps[t + j]["action"]][None], sample=False)
+                feats.append(s.feat()[0].float().cpu().numpy())
+                labels.append(steps[t + h - 1]["next_q"])
+            if len(feats) >= 8:
+                pred = _ridge_predict(fit_f, np.array(feats))
+                out["open_loop"][str(h)] = named(_r2(np.array(labels), pred))
     return out
 
 

@@ -14,12 +14,16 @@ the replay saved beside it, this writes into ``--out``:
   over ``--probe-horizon`` steps and the critic's value at their end under each of a few held
   actions (full throttle, coasting, full brake, ...) from the same replayed start states, and
   with ``--env-probe N`` what the environment pays for the same held actions from N crawled
-  starts.
+  starts;
+- with ``--latent-probe N``, the latent probe (``diagnostics.latent_probe``): how well linear
+  readouts recover the lateral offset, heading error and speed from the model state, from the
+  frame's embedding alone, and open loop from the prior, over N driven episodes.
 
     .venv/bin/python examples/dreamer_diagnostics.py /work/runs/cam_std_s2 --out docs/images/cam_diag
 
 A shipped Dreamer agent (``zoo:NAME``) has weights and no replay, so for it only the steering
-probe runs (``--steer-probe N`` is then required): a control on an agent that keeps its lane.
+and latent probes run (``--steer-probe N`` or ``--latent-probe N``): a control on an agent
+that keeps its lane.
 
     .venv/bin/python examples/dreamer_diagnostics.py zoo:dreamer_std_state_carla --out /tmp/ctl \
         --steer-probe 16 --steer-horizon 32
@@ -233,11 +237,30 @@ def steer_summary(model, cfg: dict, starts: int, horizon: int) -> dict:
     }
 
 
+def latent_summary(model, cfg: dict, episodes: int, max_steps: int) -> dict:
+    """The latent probe (``diagnostics.latent_probe``) on ``episodes`` perturbed source-town starts.
+
+    The starts use the steering probe's start noise (0.7 m, 0.3 rad), so the car begins off the
+    path by different amounts to either side, and the actor drives with held random actions
+    mixed in: the readouts see offsets, headings and speeds the committed policy alone would not.
+    """
+    from cli import environment
+
+    env_kwargs = {**(cfg.get("env") or {}), "start_lateral_noise": 0.7, "start_heading_noise": 0.3}
+    return diagnostics.latent_probe(
+        model,
+        lambda: environment.make_env(environment.SOURCE_ENV_ID, env_kwargs),
+        list(range(episodes)),
+        max_steps=max_steps,
+    )
+
+
 def zoo_probe(a: argparse.Namespace) -> None:
     """The steering probe of a shipped Dreamer agent (weights only: nothing replay-based)."""
-    if not a.steer_probe:
+    if not (a.steer_probe or a.latent_probe):
         raise SystemExit(
-            f"{a.run}: a zoo agent has no replay; give --steer-probe N (the only probe it supports)"
+            f"{a.run}: a zoo agent has no replay; give --steer-probe N or --latent-probe N"
+            " (the probes it supports)"
         )
     try:
         entry = zoo.get(a.run)
@@ -250,8 +273,12 @@ def zoo_probe(a: argparse.Namespace) -> None:
     summ = {
         "run": a.run,
         "step": int(entry.card["steps"]),
-        "steer_probe": steer_summary(model, {"env": entry.env_settings()}, a.steer_probe, a.steer_horizon),
     }
+    cfg = {"env": entry.env_settings()}
+    if a.steer_probe:
+        summ["steer_probe"] = steer_summary(model, cfg, a.steer_probe, a.steer_horizon)
+    if a.latent_probe:
+        summ["latent_probe"] = latent_summary(model, cfg, a.latent_probe, a.latent_steps)
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "summary.json").write_text(json.dumps(summ, indent=2) + "\n")
     json.dump(summ, sys.stdout, indent=2)
@@ -260,7 +287,7 @@ def zoo_probe(a: argparse.Namespace) -> None:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("run", help="a run directory, or zoo:NAME (then only the steering probe)")
+    p.add_argument("run", help="a run directory, or zoo:NAME (then only the steering and latent probes)")
     p.add_argument("--step", type=int, default=None, help="checkpoint step (default: the latest)")
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--batch", type=int, default=6, help="replayed sequences drawn")
@@ -276,6 +303,9 @@ def main() -> None:
     p.add_argument("--steer-probe", type=int, default=0, metavar="N",
                    help="also probe steering from N perturbed starts: imagined against real rewards")
     p.add_argument("--steer-horizon", type=int, default=8, help="steps each steering action is held")
+    p.add_argument("--latent-probe", type=int, default=0, metavar="N",
+                   help="also read offset, heading and speed out of the latent over N driven episodes")
+    p.add_argument("--latent-steps", type=int, default=60, help="steps per latent-probe episode, at most")
     a = p.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(a.seed)
@@ -311,6 +341,9 @@ def main() -> None:
         if a.steer_probe:
             cfg = yaml.safe_load(RunDir(a.run).config.read_text()) or {}
             summ["steer_probe"] = steer_summary(model, cfg, a.steer_probe, a.steer_horizon)
+    if a.latent_probe:
+        cfg = yaml.safe_load(RunDir(a.run).config.read_text()) or {}
+        summ["latent_probe"] = latent_summary(model, cfg, a.latent_probe, a.latent_steps)
     (a.out / "summary.json").write_text(json.dumps(summ, indent=2) + "\n")
     json.dump(summ, sys.stdout, indent=2)
     print()

@@ -159,3 +159,48 @@ def test_a_zoo_agent_without_a_probe_it_supports_is_one_error(
     with pytest.raises(SystemExit, match=message):
         mod.main()
     assert not (tmp_path / "o").exists()  # nothing half-written
+
+
+class Position(gym.Env):
+    """A car on a line: action 1 moves it one step left, 0 one step right; the frame's brightness
+    shows where it is, and ``heading_error`` is noise that no frame shows."""
+
+    action_space = spaces.Discrete(2)
+    observation_space = spaces.Box(0, 255, (16, 16, 3), np.uint8)
+
+    def _obs(self):
+        return np.full((16, 16, 3), 40 + 20 * self.x, np.uint8)
+
+    def reset(self, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t, self.x = 0, int(self.np_random.integers(0, 9))
+        return self._obs(), {}
+
+    def step(self, action):
+        self.t += 1
+        self.x = int(np.clip(self.x + (1 if int(action) == 1 else -1), 0, 8))
+        info = {"lateral_offset": self.x - 4.0, "heading_error": float(self.np_random.normal())}
+        return self._obs(), 0.0, False, self.t >= 20, info
+
+
+def test_the_latent_probe_reads_what_the_frames_show_and_what_the_prior_predicts():
+    def probe(m):
+        return diagnostics.latent_probe(
+            m, Position, seeds=list(range(16)), max_steps=20, explore=0.5, hold=3, horizons=(1, 3),
+            quantities=("lateral_offset", "heading_error"), max_offset=None,
+        )
+
+    untrained = DreamerV3("CnnPolicy", Position(), seed=0, size="debug", prefill=400, train_ratio=0, **TINY)
+    untrained.learn(400)
+    trained = DreamerV3("CnnPolicy", Position(), seed=0, size="debug", prefill=400, train_ratio=0, **TINY)
+    trained.learn(400)
+    for _ in range(300):
+        trained.train_step()
+    before, after = probe(untrained), probe(trained)
+    assert after["samples"]["train"] == after["samples"]["test"] == 8 * 19  # every frame but the first
+    assert after["posterior"]["lateral_offset"] > 0.9 and after["embed"]["lateral_offset"] > 0.9, after
+    assert after["posterior"]["heading_error"] < 0.2, after  # noise no frame shows reads out as nothing
+    # where the car will be three steps on, under the logged actions, is the trained prior's
+    assert after["open_loop"]["3"]["lateral_offset"] > 0.8, after
+    gain = after["open_loop"]["3"]["lateral_offset"] - before["open_loop"]["3"]["lateral_offset"]
+    assert gain > 0.3, before
