@@ -20,7 +20,7 @@ import torch
 
 __all__ = [
     "Predictions", "predict_batch", "open_loop", "action_probe", "steer_probe", "latent_probe",
-    "LATENT_QUANTITIES", "image_strip", "summary",
+    "LATENT_QUANTITIES", "linear_readout", "r2", "image_strip", "summary",
 ]
 
 
@@ -309,20 +309,34 @@ def _ridge_predict(fit: tuple[np.ndarray, ...], x: np.ndarray) -> np.ndarray:
     return ((x - mu) / sd) @ w + b
 
 
-def _r2(y: np.ndarray, pred: np.ndarray) -> np.ndarray:
+def r2(y: np.ndarray, pred: np.ndarray) -> np.ndarray:
     """Coefficient of determination per column (1 = exact, 0 = no better than the mean)."""
     ss = ((y - y.mean(0)) ** 2).sum(0)
     return 1.0 - ((y - pred) ** 2).sum(0) / np.maximum(ss, 1e-12)
 
 
+#: The ridge strengths :func:`linear_readout` chooses from (on standardised inputs).
+READOUT_ALPHAS = (1.0, 10.0, 100.0, 1000.0, 10000.0)
+
+
+def linear_readout(x_tr: np.ndarray, y_tr: np.ndarray, alphas=READOUT_ALPHAS):
+    """A ridge readout of ``y`` from ``x``, its strength chosen on the second half of the rows.
+
+    Returns a function from inputs (n, d) to predictions (n, k). Rows are taken in order, so
+    pass them grouped by episode: the strength is then chosen on episodes the fit did not see.
+    """
+    fit = _readout(x_tr, y_tr, alphas)
+    return lambda x: _ridge_predict(fit, x)
+
+
 def _readout(x_tr, y_tr, alphas) -> tuple[np.ndarray, ...]:
-    """A ridge readout whose strength is chosen on a held-out half of the training rows."""
+    """A ridge fit whose strength is chosen on a held-out half of the training rows."""
     n = len(x_tr)
     half = n // 2
     best, best_alpha = -np.inf, alphas[0]
     for alpha in alphas:
         fit = _ridge_fit(x_tr[:half], y_tr[:half], alpha)
-        score = _r2(y_tr[half:], _ridge_predict(fit, x_tr[half:])).mean()
+        score = r2(y_tr[half:], _ridge_predict(fit, x_tr[half:])).mean()
         if score > best:
             best, best_alpha = score, alpha
     return _ridge_fit(x_tr, y_tr, best_alpha)
@@ -430,14 +444,13 @@ def latent_probe(
         raise ValueError(
             f"latent_probe: {len(f_tr)} training and {len(f_te)} test steps; give more seeds or max_steps"
         )
-    alphas = (1.0, 10.0, 100.0, 1000.0, 10000.0)
-    fit_f = _readout(f_tr, q_tr, alphas)
-    fit_e = _readout(e_tr, q_tr, alphas)
-    named = lambda r2: {q: float(v) for q, v in zip(quantities, r2, strict=True)}  # noqa: E731
+    fit_f = _readout(f_tr, q_tr, READOUT_ALPHAS)
+    fit_e = _readout(e_tr, q_tr, READOUT_ALPHAS)
+    named = lambda values: {q: float(v) for q, v in zip(quantities, values, strict=True)}  # noqa: E731
     out = {
         "samples": {"train": len(f_tr), "test": len(f_te)},
-        "posterior": named(_r2(q_te, _ridge_predict(fit_f, f_te))),
-        "embed": named(_r2(q_te, _ridge_predict(fit_e, e_te))),
+        "posterior": named(r2(q_te, _ridge_predict(fit_f, f_te))),
+        "embed": named(r2(q_te, _ridge_predict(fit_e, e_te))),
         "std": named(q_te.std(0)),
         "open_loop": {},
     }
@@ -455,7 +468,7 @@ def latent_probe(
                 labels.append(steps[t + h - 1]["next_q"])
             if len(feats) >= 8:
                 pred = _ridge_predict(fit_f, np.array(feats))
-                out["open_loop"][str(h)] = named(_r2(np.array(labels), pred))
+                out["open_loop"][str(h)] = named(r2(np.array(labels), pred))
     return out
 
 

@@ -204,3 +204,32 @@ def test_the_latent_probe_reads_what_the_frames_show_and_what_the_prior_predicts
     assert after["open_loop"]["3"]["lateral_offset"] > 0.8, after
     gain = after["open_loop"]["3"]["lateral_offset"] - before["open_loop"]["3"]["lateral_offset"]
     assert gain > 0.3, before
+
+
+def test_the_feature_probe_reads_a_shipped_camera_agent(load_example, monkeypatch, capsys):
+    mod = load_example("feature_probe")
+    argv = ["feature_probe", "zoo:ppo_camera_carla", "--episodes", "4", "--max-steps", "8"]
+    monkeypatch.setattr("sys.argv", argv)
+    mod.main()
+    import json
+
+    out = json.loads(capsys.readouterr().out)
+    assert out["samples"]["train"] >= 8 and out["samples"]["test"] >= 8
+    assert set(out["features"]) == set(diagnostics.LATENT_QUANTITIES)
+    assert all(v <= 1.0 for v in out["features"].values())
+
+
+def test_the_feature_probe_refuses_a_dreamer_agent(load_example, monkeypatch):
+    mod = load_example("feature_probe")
+    monkeypatch.setattr("sys.argv", ["feature_probe", "zoo:dreamer_std_state_carla"])
+    with pytest.raises(SystemExit, match="not an SB3 actor-critic agent.*--latent-probe"):
+        mod.main()
+
+
+def test_the_linear_readout_recovers_a_linear_quantity_and_not_noise():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(400, 20))
+    y = np.stack([x[:, 0] * 2.0 - x[:, 3], rng.normal(size=400)], 1)
+    read = diagnostics.linear_readout(x[:200], y[:200])
+    score = diagnostics.r2(y[200:], read(x[200:]))
+    assert score[0] > 0.95 and score[1] < 0.1
