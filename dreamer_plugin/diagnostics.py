@@ -297,8 +297,14 @@ LATENT_QUANTITIES = ("lateral_offset", "heading_error", "speed_kmh", "v_perp")
 
 
 def _ridge_fit(x: np.ndarray, y: np.ndarray, alpha: float) -> tuple[np.ndarray, ...]:
-    """Ridge regression on standardised inputs: (mean, scale, weights, intercept)."""
-    mu, sd = x.mean(0), x.std(0) + 1e-6
+    """Ridge regression on standardised inputs: (mean, scale, weights, intercept).
+
+    Each input's scale is at least a tenth of the inputs' mean spread: a ReLU unit or a latent
+    class that the fitted rows barely use would otherwise be divided by its tiny spread, and any
+    larger value of it later would become an arbitrarily large prediction.
+    """
+    mu, sd = x.mean(0), x.std(0)
+    sd = np.maximum(sd, 0.1 * sd.mean() + 1e-12)
     z = (x - mu) / sd
     w = np.linalg.solve(z.T @ z + alpha * np.eye(z.shape[1]), z.T @ (y - y.mean(0)))
     return mu, sd, w, y.mean(0)

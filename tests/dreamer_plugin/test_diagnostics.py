@@ -230,6 +230,8 @@ def test_the_linear_readout_recovers_a_linear_quantity_and_not_noise():
     rng = np.random.default_rng(0)
     x = rng.normal(size=(400, 20))
     y = np.stack([x[:, 0] * 2.0 - x[:, 3], rng.normal(size=400)], 1)
+    x[:200, 5] = 0.0  # an input the fitted rows barely use (a ReLU unit, a latent class) ...
+    x[0, 5] = 0.01
     read = diagnostics.linear_readout(x[:200], y[:200])
     score = diagnostics.r2(y[200:], read(x[200:]))
-    assert score[0] > 0.95 and score[1] < 0.1
+    assert score[0] > 0.95 and score[1] < 0.1  # ... whose later values do not blow it up
