@@ -366,11 +366,12 @@ def latent_probe(
     The reward's terms are set by where the car is on its path and how fast it moves; an actor
     can only steer back to the path if the latent carries the offset and the heading, and only
     learn to if the prior predicts how they change under its actions. This drives one episode per
-    seed (``make_env()``) for up to ``max_steps`` steps, filtering each frame as acting does;
-    the action is the actor's sample, except that with probability ``explore`` per step a
-    uniformly random action starts and is held for ``hold`` steps (so that the episodes hold
-    more than one behaviour). Each step records the posterior feature, the encoder's embedding of
-    the frame alone, and the ``info`` values of ``quantities`` that came with the frame. Frames
+    seed (``make_env()``) for up to ``max_steps`` steps, filtering each frame as deterministic
+    acting does (the posterior's mode); the action is the actor's sample, except that with
+    probability ``explore`` per step a uniformly random action starts and is held for ``hold``
+    steps (so that the episodes hold more than one behaviour). Each step records the posterior
+    feature, the encoder's embedding of the frame alone, and the ``info`` values of
+    ``quantities`` that came with the frame. Frames
     more than ``max_offset`` metres from the path (off the road, where lane keeping is already
     lost and the offset grows without bound) are left out of the readouts; None keeps them.
 
@@ -465,7 +466,7 @@ def latent_probe(
             feats, labels = [], []
             for k, t in where:
                 steps = test[k]
-                if t + h >= len(steps) or not labelled(steps[t + h - 1]):
+                if t + h - 1 >= len(steps) or not labelled(steps[t + h - 1]):  # frame t + h not seen
                     continue
                 s = steps[t]["state"]
                 for j in range(h):

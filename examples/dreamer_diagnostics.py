@@ -247,16 +247,19 @@ def latent_summary(model, cfg: dict, episodes: int, max_steps: int) -> dict:
     from cli import environment
 
     env_kwargs = {**(cfg.get("env") or {}), "start_lateral_noise": 0.7, "start_heading_noise": 0.3}
-    return diagnostics.latent_probe(
-        model,
-        lambda: environment.make_env(environment.SOURCE_ENV_ID, env_kwargs),
-        list(range(episodes)),
-        max_steps=max_steps,
-    )
+    try:
+        return diagnostics.latent_probe(
+            model,
+            lambda: environment.make_env(environment.SOURCE_ENV_ID, env_kwargs),
+            list(range(episodes)),
+            max_steps=max_steps,
+        )
+    except ValueError as e:  # too few frames on the road to fit and score the readouts
+        raise SystemExit(f"--latent-probe {episodes}: {e}") from None
 
 
 def zoo_probe(a: argparse.Namespace) -> None:
-    """The steering probe of a shipped Dreamer agent (weights only: nothing replay-based)."""
+    """The steering and latent probes of a shipped Dreamer agent (weights only: nothing replay-based)."""
     if not (a.steer_probe or a.latent_probe):
         raise SystemExit(
             f"{a.run}: a zoo agent has no replay; give --steer-probe N or --latent-probe N"
@@ -314,6 +317,10 @@ def main() -> None:
         return
     a.run = Path(a.run)
     model, step = load(a.run, a.step)
+    latent = None
+    if a.latent_probe:  # first: it can fail on too few frames, before anything is written
+        cfg = yaml.safe_load(RunDir(a.run).config.read_text()) or {}
+        latent = latent_summary(model, cfg, a.latent_probe, a.latent_steps)
     model.replay_buffer.rng = np.random.default_rng(a.seed)
     batch = diagnostics.sample_batch(model, a.batch, a.length)
     pred = diagnostics.predict_batch(model, batch)
@@ -341,9 +348,8 @@ def main() -> None:
         if a.steer_probe:
             cfg = yaml.safe_load(RunDir(a.run).config.read_text()) or {}
             summ["steer_probe"] = steer_summary(model, cfg, a.steer_probe, a.steer_horizon)
-    if a.latent_probe:
-        cfg = yaml.safe_load(RunDir(a.run).config.read_text()) or {}
-        summ["latent_probe"] = latent_summary(model, cfg, a.latent_probe, a.latent_steps)
+    if latent is not None:
+        summ["latent_probe"] = latent
     (a.out / "summary.json").write_text(json.dumps(summ, indent=2) + "\n")
     json.dump(summ, sys.stdout, indent=2)
     print()

@@ -235,3 +235,14 @@ def test_the_linear_readout_recovers_a_linear_quantity_and_not_noise():
     read = diagnostics.linear_readout(x[:200], y[:200])
     score = diagnostics.r2(y[200:], read(x[200:]))
     assert score[0] > 0.95 and score[1] < 0.1  # ... whose later values do not blow it up
+
+
+def test_a_latent_probe_with_too_few_frames_is_one_error(load_example, tmp_path, monkeypatch):
+    mod = load_example("dreamer_diagnostics")
+    out = tmp_path / "probe"
+    argv = ["dreamer_diagnostics", "zoo:dreamer_std_state_carla", "--out", str(out),
+            "--latent-probe", "2", "--latent-steps", "3"]
+    monkeypatch.setattr("sys.argv", argv)
+    with pytest.raises(SystemExit, match="--latent-probe 2: latent_probe: .* give more seeds or max_steps"):
+        mod.main()
+    assert not out.exists()
