@@ -20,7 +20,7 @@ import torch
 
 __all__ = [
     "Predictions", "predict_batch", "open_loop", "action_probe", "steer_probe", "latent_probe",
-    "LATENT_QUANTITIES", "linear_readout", "r2", "image_strip", "summary",
+    "LATENT_QUANTITIES", "MAX_OFFSET", "linear_readout", "r2", "image_strip", "summary",
 ]
 
 
@@ -295,6 +295,9 @@ def steer_probe(
 #: :func:`latent_probe` reads out of the model state (position on the path, heading, speed).
 LATENT_QUANTITIES = ("lateral_offset", "heading_error", "speed_kmh", "v_perp")
 
+#: Frames further than this from the path (m) are left out of the readouts: off the road.
+MAX_OFFSET = 2.0
+
 
 def _ridge_fit(x: np.ndarray, y: np.ndarray, alpha: float) -> tuple[np.ndarray, ...]:
     """Ridge regression on standardised inputs: (mean, scale, weights, intercept).
@@ -358,7 +361,7 @@ def latent_probe(
     hold: int = 5,
     horizons: tuple[int, ...] = (1, 2, 4, 8),
     quantities: tuple[str, ...] = LATENT_QUANTITIES,
-    max_offset: float | None = 2.0,
+    max_offset: float | None = MAX_OFFSET,
     rng_seed: int = 0,
 ) -> dict:
     """What the model state knows of the car's situation, and how well the prior predicts it.

@@ -185,6 +185,11 @@ def env_probe(cfg: dict, episodes: int, horizon: int, crawl: int = 60) -> dict[s
     return {k: {"reward_sum": float(np.mean(v)), "reward_sum_std": float(np.std(v))} for k, v in sums.items()}
 
 
+#: The probes' starts: the largest start noise the env allows, so the car begins off the path
+#: by different amounts to either side (steering, latent and ``feature_probe.py``'s probes).
+PROBE_START_NOISE = {"start_lateral_noise": 0.7, "start_heading_noise": 0.3}
+
+
 #: The steering probe's actions (env indices): half throttle, steering from 0.25 left to 0.25 right.
 STEER_ACTIONS = {
     "left_0.25": control_to_index(0.25, 0.5, 0.0),
@@ -207,7 +212,7 @@ def steer_summary(model, cfg: dict, starts: int, horizon: int) -> dict:
 
     from cli import environment
 
-    env_kwargs = {**(cfg.get("env") or {}), "start_lateral_noise": 0.7, "start_heading_noise": 0.3}
+    env_kwargs = {**(cfg.get("env") or {}), **PROBE_START_NOISE}
     # the real sums need no frames: the same env on the state vector (as env_probe)
     reward_kwargs = {k: v for k, v in env_kwargs.items() if k != "camera"} | {"observation": "state"}
     rows = diagnostics.steer_probe(
@@ -246,7 +251,7 @@ def latent_summary(model, cfg: dict, episodes: int, max_steps: int) -> dict:
     """
     from cli import environment
 
-    env_kwargs = {**(cfg.get("env") or {}), "start_lateral_noise": 0.7, "start_heading_noise": 0.3}
+    env_kwargs = {**(cfg.get("env") or {}), **PROBE_START_NOISE}
     try:
         return diagnostics.latent_probe(
             model,

@@ -16,12 +16,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+from pathlib import Path
 
 import numpy as np
 import torch
 
 from cli import environment, zoo
-from dreamer_plugin.diagnostics import LATENT_QUANTITIES, linear_readout, r2
+from dreamer_plugin.diagnostics import LATENT_QUANTITIES, MAX_OFFSET, linear_readout, r2
+
+sys.path.insert(0, str(Path(__file__).parent))
+from dreamer_diagnostics import PROBE_START_NOISE  # noqa: E402  (the latent probe's starts)
 
 
 def features(model, obs) -> np.ndarray:
@@ -32,7 +37,7 @@ def features(model, obs) -> np.ndarray:
 
 
 def drive(model, env_kwargs: dict, episodes: int, max_steps: int, explore: float, hold: int) -> list:
-    """Per episode, the (features, quantities) of each frame within 2 m of the path."""
+    """Per episode, the (features, quantities) of each frame within ``MAX_OFFSET`` of the path."""
     rng = np.random.default_rng(0)
     out = []
     for seed in range(episodes):
@@ -48,7 +53,7 @@ def drive(model, env_kwargs: dict, episodes: int, max_steps: int, explore: float
                 action = int(model.predict(obs, deterministic=False)[0])
             obs, _, term, trunc, info = env.step(action)
             q = np.array([float(info[k]) for k in LATENT_QUANTITIES])
-            if not (term or trunc) and abs(q[0]) <= 2.0:
+            if not (term or trunc) and abs(q[0]) <= MAX_OFFSET:
                 rows.append((features(model, obs), q))
             if term or trunc:
                 break
@@ -73,7 +78,7 @@ def main() -> None:
     if not hasattr(getattr(model, "policy", None), "pi_features_extractor"):
         raise SystemExit(f"{a.agent}: not an SB3 actor-critic agent; for a Dreamer agent use "
                          "examples/dreamer_diagnostics.py --latent-probe")
-    env_kwargs = {**entry.env_settings(), "start_lateral_noise": 0.7, "start_heading_noise": 0.3}
+    env_kwargs = {**entry.env_settings(), **PROBE_START_NOISE}
     eps = drive(model, env_kwargs, a.episodes, a.max_steps, explore=0.1, hold=5)
     train = [r for e in eps[0::2] for r in e]
     test = [r for e in eps[1::2] for r in e]

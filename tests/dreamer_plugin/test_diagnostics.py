@@ -214,9 +214,16 @@ def test_the_feature_probe_reads_a_shipped_camera_agent(load_example, monkeypatc
     import json
 
     out = json.loads(capsys.readouterr().out)
-    assert out["samples"]["train"] >= 8 and out["samples"]["test"] >= 8
     assert set(out["features"]) == set(diagnostics.LATENT_QUANTITIES)
-    assert all(v <= 1.0 for v in out["features"].values())
+    # the frames it read: the policy's 512 CNN features, each within MAX_OFFSET of the path
+    torch.manual_seed(0)  # as main: the same sampled actions, so the same frames
+    entry = mod.zoo.get("zoo:ppo_camera_carla")
+    model = mod.zoo.load("zoo:ppo_camera_carla", device="cpu")
+    env_kwargs = {**entry.env_settings(), **mod.PROBE_START_NOISE}
+    eps = mod.drive(model, env_kwargs, 4, 8, explore=0.1, hold=5)
+    assert out["samples"] == {"train": len(eps[0]) + len(eps[2]), "test": len(eps[1]) + len(eps[3])}
+    rows = [r for e in eps for r in e]
+    assert all(f.shape == (512,) and abs(q[0]) <= diagnostics.MAX_OFFSET for f, q in rows)
 
 
 def test_the_feature_probe_refuses_a_dreamer_agent(load_example, monkeypatch):
