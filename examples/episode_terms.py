@@ -65,11 +65,18 @@ class TermSums(gym.Wrapper):
         return out
 
 
-def episode_rows(run: Path, step: int | None, episodes: int) -> tuple[int, list[dict]]:
-    """The checkpoint's step and one row per validation episode (termination, distance, term sums)."""
+def episode_rows(
+    run: Path, step: int | None, episodes: int, deterministic: bool | None = None
+) -> tuple[int, list[dict]]:
+    """The checkpoint's step and one row per validation episode (termination, distance, term sums).
+
+    ``deterministic``: take the policy's mode (True) or sample (False); None keeps the run's own
+    validation setting (``deterministic_validation``).
+    """
     rd = RunDir(run)
     cfg = rd.read_config()
-    deterministic = bool(cfg.get("deterministic_validation", False))
+    if deterministic is None:
+        deterministic = bool(cfg.get("deterministic_validation", False))
     if step is None:  # the selected checkpoint, a zoo agent's weights or the follower, as `eval` loads them
         actor, step = load_selected_actor(rd, cfg, "cpu", deterministic=deterministic)
     else:
@@ -110,8 +117,13 @@ def main(argv: list[str] | None = None) -> None:  # noqa: D103
     p.add_argument("--step", type=int, default=None, help="checkpoint step (default: the selected one)")
     p.add_argument("--episodes", type=int, default=12, help="validation episodes [12]")
     p.add_argument("--csv", type=Path, default=None, help="write the rows here")
+    p.add_argument(
+        "--deterministic", action=argparse.BooleanOptionalAction, default=None,
+        help="the policy's mode (--deterministic) or sampled actions (--no-deterministic); "
+        "default: the run's validation setting",
+    )
     a = p.parse_args(argv)
-    step, rows = episode_rows(a.run, a.step, a.episodes)
+    step, rows = episode_rows(a.run, a.step, a.episodes, a.deterministic)
     shown = [t for t in TERM_NAMES if any(abs(r[t]) >= 0.5 for r in rows)]
     print(f"{a.run} step {step}: {protocol.termination_counts(rows)}")
     cols = [

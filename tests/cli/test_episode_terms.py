@@ -42,3 +42,19 @@ def test_where_the_episode_ended_along_its_route(follower_run, load_example):
         assert 0 < r["turn_at_m"] < r["route_m"]
         # the follower reaches the goal: within the goal radius of the route's end
         assert r["progress_m"] == pytest.approx(r["route_m"], abs=2.5)
+
+
+@pytest.mark.parametrize("flag, expected", [([], False), (["--deterministic"], True), (["--no-deterministic"], False)])
+def test_the_policy_mode_is_taken_only_when_asked(follower_run, load_example, monkeypatch, flag, expected):
+    # the camera check compares a checkpoint's sampled and mode actions on the same episodes
+    mod = load_example("episode_terms")
+    seen = []
+    real = mod.load_selected_actor
+
+    def spy(rd, cfg, device, deterministic=False):
+        seen.append(deterministic)
+        return real(rd, cfg, device, deterministic=deterministic)
+
+    monkeypatch.setattr(mod, "load_selected_actor", spy)
+    mod.main([str(follower_run), "--episodes", "1", *flag])
+    assert seen == [expected]
