@@ -118,7 +118,9 @@ def main(argv: list[str] | None = None) -> None:  # noqa: D103
     p.add_argument("--episodes", type=int, default=12, help="validation episodes [12]")
     p.add_argument("--csv", type=Path, default=None, help="write the rows here")
     p.add_argument(
-        "--deterministic", action=argparse.BooleanOptionalAction, default=None,
+        "--deterministic",
+        action=argparse.BooleanOptionalAction,
+        default=None,
         help="the policy's mode (--deterministic) or sampled actions (--no-deterministic); "
         "default: the run's validation setting",
     )

@@ -44,7 +44,9 @@ def test_where_the_episode_ended_along_its_route(follower_run, load_example):
         assert r["progress_m"] == pytest.approx(r["route_m"], abs=2.5)
 
 
-@pytest.mark.parametrize("flag, expected", [([], False), (["--deterministic"], True), (["--no-deterministic"], False)])
+@pytest.mark.parametrize(
+    "flag, expected", [([], False), (["--deterministic"], True), (["--no-deterministic"], False)]
+)
 def test_the_policy_mode_is_taken_only_when_asked(follower_run, load_example, monkeypatch, flag, expected):
     # the camera check compares a checkpoint's sampled and mode actions on the same episodes
     mod = load_example("episode_terms")
