@@ -10,7 +10,10 @@ off its start heading) and its length (``route_m``), and the sum of each reward 
 (``info["reward_terms"]``: progress, lateral, heading, ...); then the means over the episodes.
 ``--csv`` writes the same rows. It answers what a validation row's return and termination counts
 cannot: whether a 0 % run loses its return to crawling, to weaving about the lane centre
-(``lateral``, ``lateral_speed``) or to the penalties of the way its episodes end.
+(``lateral``, ``lateral_speed``) or to the penalties of the way its episodes end. For a
+``Discrete`` action space each row also counts the actions taken: how many distinct ones, and the
+most used one with its share of the episode's steps (a policy that ignores the frames takes one
+action throughout, share 1.0). ``--deterministic`` takes the policy's mode instead of sampling.
 
     .venv/bin/python examples/episode_terms.py runs/cam_rep4_s2 --step 60000 --episodes 12
 
@@ -27,12 +30,14 @@ from collections import Counter
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 
-from cli import protocol, registry
+from cli import protocol, registry, zoo
 from cli.evaluation import ModelActor, load_selected_actor, run_episode
 from cli.rundir import RunDir, atomic_write_csv
 from town_gym.angles import wrap_angle
 from town_gym.task.reward import TERM_NAMES
+from town_gym.vehicle.actions import ACTION_TABLE
 
 #: A route's first turn begins where its path's heading is this far from the start's.
 TURN_DEG = 20.0
@@ -49,10 +54,12 @@ def first_turn_m(ref, step_m: float = 1.0) -> float:
 
 
 class TermSums(gym.Wrapper):
-    """Sums ``info["reward_terms"]`` over the episode (``sums``) and keeps where along the route it ended."""
+    """Sums ``info["reward_terms"]`` over the episode (``sums``), keeps where along the route it ended
+    and counts the discrete actions taken (``actions``: index -> steps)."""
 
     def reset(self, **kwargs):  # noqa: D102
         self.sums: Counter[str] = Counter()
+        self.actions: Counter[int] = Counter()
         out = self.env.reset(**kwargs)
         ref = self.env.unwrapped.reference
         self.route_m, self.turn_m, self.progress_m = ref.goal_progress, first_turn_m(ref), 0.0
@@ -60,20 +67,41 @@ class TermSums(gym.Wrapper):
 
     def step(self, action):  # noqa: D102
         out = self.env.step(action)
+        if isinstance(self.env.action_space, gym.spaces.Discrete):
+            self.actions[int(np.asarray(action).reshape(-1)[0])] += 1
         self.sums.update(out[-1]["reward_terms"])
         self.progress_m = float(out[-1]["progress"])
         return out
 
 
+def action_use(actions: Counter[int]) -> dict:
+    """How varied an episode's discrete actions were: how many distinct ones, the most used one
+    (its index, steer and longitudinal command) and its share of the steps; empty for Box actions.
+
+    A policy that ignores its observation takes one action from every frame (share 1.0).
+    """
+    if not actions:
+        return {}
+    top, n = actions.most_common(1)[0]
+    steer, throttle, brake = ACTION_TABLE[top]
+    return {
+        "distinct_actions": len(actions),
+        "top_action": top,
+        "top_steer": float(steer),
+        "top_long": round(float(throttle - brake), 1),
+        "top_share": round(n / sum(actions.values()), 3),
+    }
+
+
 def episode_rows(
-    run: Path, step: int | None, episodes: int, deterministic: bool | None = None
+    run: Path | str, step: int | None, episodes: int, deterministic: bool | None = None
 ) -> tuple[int, list[dict]]:
     """The checkpoint's step and one row per validation episode (termination, distance, term sums).
 
     ``deterministic``: take the policy's mode (True) or sample (False); None keeps the run's own
     validation setting (``deterministic_validation``).
     """
-    rd = RunDir(run)
+    rd = zoo.workspace(str(run)) if zoo.is_zoo(run) else RunDir(run)
     cfg = rd.read_config()
     if deterministic is None:
         deterministic = bool(cfg.get("deterministic_validation", False))
@@ -105,6 +133,7 @@ def episode_rows(
                 "route_m": round(env.route_m, 1),
                 **{t: round(env.sums[t], 1) for t in TERM_NAMES},
                 "return": round(rec["return"], 1),
+                **action_use(env.actions),
             }
         )
     env.close()
@@ -113,7 +142,7 @@ def episode_rows(
 
 def main(argv: list[str] | None = None) -> None:  # noqa: D103
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("run", type=Path, help="run directory")
+    p.add_argument("run", help="run directory, or a zoo agent (zoo:NAME)")
     p.add_argument("--step", type=int, default=None, help="checkpoint step (default: the selected one)")
     p.add_argument("--episodes", type=int, default=12, help="validation episodes [12]")
     p.add_argument("--csv", type=Path, default=None, help="write the rows here")
@@ -125,7 +154,8 @@ def main(argv: list[str] | None = None) -> None:  # noqa: D103
         "default: the run's validation setting",
     )
     a = p.parse_args(argv)
-    step, rows = episode_rows(a.run, a.step, a.episodes, a.deterministic)
+    run = a.run if zoo.is_zoo(a.run) else Path(a.run)
+    step, rows = episode_rows(run, a.step, a.episodes, a.deterministic)
     shown = [t for t in TERM_NAMES if any(abs(r[t]) >= 0.5 for r in rows)]
     print(f"{a.run} step {step}: {protocol.termination_counts(rows)}")
     cols = [
@@ -141,11 +171,13 @@ def main(argv: list[str] | None = None) -> None:  # noqa: D103
         *shown,
         "return",
     ]
-    print(" | ".join(cols))
+    acts = [c for c in ("distinct_actions", "top_share") if c in rows[0]]
+    print(" | ".join(cols + acts + (["top_action"] if acts else [])))
     for r in rows:
-        print(" | ".join(str(r[c]) for c in cols))
-    means = {c: sum(r[c] for r in rows) / len(rows) for c in cols[3:]}
-    print("mean | | | " + " | ".join(f"{means[c]:.1f}" for c in cols[3:]))
+        top = [f"{r['top_action']} (steer {r['top_steer']:+.2f}, long {r['top_long']:+.1f})"] if acts else []
+        print(" | ".join([str(r[c]) for c in cols + acts] + top))
+    means = {c: sum(r[c] for r in rows) / len(rows) for c in cols[3:] + acts}
+    print("mean | | | " + " | ".join(f"{means[c]:.1f}" for c in cols[3:] + acts))
     if a.csv is not None:
         atomic_write_csv(a.csv, rows, list(rows[0]))
         print(f"wrote {a.csv}", file=sys.stderr)

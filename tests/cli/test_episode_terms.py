@@ -60,3 +60,19 @@ def test_the_policy_mode_is_taken_only_when_asked(follower_run, load_example, mo
     monkeypatch.setattr(mod, "load_selected_actor", spy)
     mod.main([str(follower_run), "--episodes", "1", *flag])
     assert seen == [expected]
+
+
+def test_action_use_names_the_most_used_action_and_its_share(load_example):
+    from collections import Counter
+
+    mod = load_example("episode_terms")
+    # index 77 = steer bin 3 (straight) x longitudinal bin 14 (+0.4 throttle); 15 = steer -0.5, +0.5
+    use = mod.action_use(Counter({77: 30, 15: 10}))
+    assert use == {
+        "distinct_actions": 2,
+        "top_action": 77,
+        "top_steer": 0.0,
+        "top_long": 0.4,
+        "top_share": 0.75,
+    }
+    assert mod.action_use(Counter()) == {}
