@@ -340,6 +340,7 @@ class DreamerV3(BaseAlgorithm):
         self._act_state: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
         # the held prefill action of each env and its age in steps (see _sample_actions)
         self._prefill_held: tuple[list[Any], np.ndarray] | None = None
+        self._explore_held: tuple[list[Any], np.ndarray] | None = None
         self._pending_reward: np.ndarray | None = None
         self._updates_due = 0.0
         self._last_metrics: dict[str, float] = {}
@@ -780,7 +781,42 @@ class DreamerV3(BaseAlgorithm):
             return actions, vec
         self.policy.set_training_mode(False)
         vec_t, self._act_state = self._act(obs, self._act_state, is_first, False)
-        return self._to_env_action(vec_t), vec_t.cpu().numpy().astype(np.float32)
+        actions, vec = self._to_env_action(vec_t), vec_t.cpu().numpy().astype(np.float32)
+        if self.cfg.explore_prob > 0:
+            actions, vec = self._explore(actions, vec, is_first)
+        return actions, vec
+
+    def _explore(
+        self, actions: np.ndarray, vec: np.ndarray, is_first: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Replace the actor's actions by held uniform random ones where an exploration runs.
+
+        Each env not exploring starts with probability ``explore_prob`` a uniform random action,
+        held for ``explore_hold`` steps (an episode start ends it). The draws use the action
+        space's RNG, which checkpoints keep. The filter state gets the action actually taken.
+        """
+        n, hold = len(is_first), self.cfg.explore_hold
+        held = self._explore_held
+        if held is None or len(held[0]) != n:
+            held = ([None] * n, np.zeros(n, np.int64))
+        picked, age = held
+        rng = self.action_space.np_random
+        changed = False
+        for i in range(n):
+            if is_first[i] or age[i] >= hold:
+                picked[i] = None
+            if picked[i] is None and rng.random() < self.cfg.explore_prob:
+                picked[i], age[i] = self.action_space.sample(), 0
+            if picked[i] is not None:
+                age[i] += 1
+                changed = True
+        self._explore_held = held
+        if not changed:
+            return actions, vec
+        actions = np.array([p if p is not None else a for p, a in zip(picked, actions, strict=True)])
+        vec = self._from_env_action(actions)
+        self._act_state = (*self._act_state[:2], torch.as_tensor(vec, device=self.device))
+        return actions, vec
 
     def _store_final_steps(
         self,
@@ -1007,7 +1043,8 @@ class DreamerV3(BaseAlgorithm):
     def _excluded_save_params(self) -> list[str]:
         return [
             *super()._excluded_save_params(),
-            *("model_opt", "actor_opt", "critic_opt", "_act_state", "_prefill_held", "_metric_sums",
+            *("model_opt", "actor_opt", "critic_opt", "_act_state", "_prefill_held", "_explore_held",
+              "_metric_sums",
               "_metric_count"),
         ]
 

@@ -100,6 +100,15 @@ class DreamerConfig:
 
     Observation keys (regexes matched with ``re.fullmatch`` against the observation keys: a Dict
     space's keys, or ``"obs"`` for any other space; DreamerV3's ``enc.spaces`` / ``dec.spaces``):
+        explore_prob: After prefill, the probability per env step (per env) that a uniform
+            random action starts and is held for ``explore_hold`` steps instead of the actor's
+            sample (0 = DreamerV3, which explores only through the actor's entropy). Training
+            only: ``predict`` and validation never explore. Temporally held random actions, as
+            the held prefill's, keep actions that differ from the actor's in the replay once the
+            actor has committed; without them a committed actor's replay holds one action and
+            the world model cannot learn what another does (docs/dreamer.md, "Camera driving
+            check", item 10). DreamerV1 and V2 explored with action noise in the same way.
+        explore_hold: Env steps each exploration action is held for.
         encoder_keys: Keys the world model's encoder consumes (``".*"`` = all). Keys it leaves
             out are still stored in replay as ``obs/<key>`` for loss terms to read, e.g. the camera
             frame of the semantic variants' OpenCLIP targets beside a state-only world model
@@ -183,6 +192,8 @@ class DreamerConfig:
     train_ratio: float = 512.0
     prefill: int = 1024
     prefill_hold: int = 1
+    explore_prob: float = 0.0
+    explore_hold: int = 5
     # augmentation
     augment: bool = False
     aug_brightness: float = 0.2
@@ -243,6 +254,10 @@ class DreamerConfig:
             raise ValueError("DreamerConfig.train_ratio and prefill must be >= 0")
         if not isinstance(self.prefill_hold, int) or self.prefill_hold < 1:
             raise ValueError(f"DreamerConfig.prefill_hold must be an integer >= 1, got {self.prefill_hold!r}")
+        if not isinstance(self.explore_hold, int) or self.explore_hold < 1:
+            raise ValueError(f"DreamerConfig.explore_hold must be an integer >= 1, got {self.explore_hold!r}")
+        if not 0.0 <= float(self.explore_prob) <= 1.0:
+            raise ValueError(f"DreamerConfig.explore_prob must be in [0, 1], got {self.explore_prob!r}")
         for name in ("encoder_keys", "decoder_keys"):
             value = getattr(self, name)
             try:

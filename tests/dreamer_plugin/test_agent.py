@@ -698,3 +698,39 @@ def test_prefill_hold_holds_each_random_action_and_redraws_at_episode_starts():
     assert sum(a == b for a, b in zip(env1.actions, env1.actions[1:], strict=False)) < 10
     with pytest.raises(ValueError, match="prefill_hold must be an integer >= 1, got 0"):
         DreamerConfig(prefill_hold=0)
+
+
+def test_explore_holds_random_actions_after_prefill_and_never_in_predict():
+    env = _Countdown()
+    m = tiny(env=env, prefill=10, explore_prob=1.0, explore_hold=4, train_ratio=0)
+    m.learn(70)
+    acts, starts = env.actions, set(env.starts)
+    assert len(acts) == 70
+    # after prefill every step belongs to an exploration run: an action changes only at an
+    # episode start or 4 steps after the last draw (prob 1 starts a new run as one ends)
+    draws = [10]
+    for t in range(11, 70):
+        if t in starts or t - draws[-1] == 4:
+            draws.append(t)
+        else:
+            assert acts[t] == acts[t - 1], (t, acts[t - 1 : t + 1])
+    assert len({acts[t] for t in draws}) > 5
+    # predict (validation, eval) takes the actor's samples, not the held runs
+    obs = np.zeros((1, 2), np.float32)
+    state, start, seen = None, np.ones(1, bool), []
+    for _ in range(40):
+        a, state = m.predict(obs, state, start)
+        seen.append(int(a[0]))
+        start = np.zeros(1, bool)
+    assert sum(x == y for x, y in zip(seen, seen[1:], strict=False)) < 15
+    with pytest.raises(ValueError, match="explore_hold must be an integer >= 1, got 0"):
+        DreamerConfig(explore_hold=0)
+    with pytest.raises(ValueError, match=r"explore_prob must be in \[0, 1\], got 1.5"):
+        DreamerConfig(explore_prob=1.5)
+
+
+def test_explore_prob_zero_leaves_the_actor_alone():
+    env_a, env_b = _Countdown(), _Countdown()
+    tiny(env=env_a, prefill=10, train_ratio=0, seed=3).learn(40)
+    tiny(env=env_b, prefill=10, train_ratio=0, seed=3, explore_prob=0.0).learn(40)
+    assert env_a.actions == env_b.actions
