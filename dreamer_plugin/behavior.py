@@ -13,7 +13,7 @@ from .config import DreamerConfig
 from .nets import MLP, TwoHot, sample_index, unimix_logits
 from .rssm import State
 
-__all__ = ["lambda_returns", "ReturnNorm", "Actor", "Critic", "ActorCritic"]
+__all__ = ["lambda_returns", "ReturnNorm", "Actor", "Critic", "ActorCritic", "actor_state_info"]
 
 
 def lambda_returns(reward: torch.Tensor, value: torch.Tensor, disc: torch.Tensor, lam: float) -> torch.Tensor:
@@ -133,6 +133,26 @@ class Critic(nn.Module):
     def forward(self, feat: torch.Tensor) -> torch.Tensor:
         """Value logits (..., bins)."""
         return self.net(feat)
+
+
+@torch.no_grad()
+def actor_state_info(dist: torch.distributions.Distribution, discrete: bool) -> torch.Tensor:
+    """How much the actor's choice depends on the state, in nats: I(S; A) over the start states.
+
+    For a Categorical over the replayed start states (the first imagined step, ``dist`` of shape
+    (H, N)): the entropy of the action distribution averaged over the N states minus the states'
+    mean entropy. It is 0 for an actor that picks the same distribution from every state (a
+    committed actor that ignores its input: docs/dreamer.md, "Camera driving check", item 10) and
+    at most log N or log of the number of actions; the entropy alone cannot tell such an actor
+    from one that commits to a different action per state. NaN for Box actions.
+    """
+    if not discrete:
+        return torch.tensor(float("nan"))
+    probs = dist.probs[0]  # (N, A): the replay's posterior states
+    mean = probs.mean(0)
+    h_mean = -(mean * torch.log(mean.clamp_min(1e-12))).sum()
+    h_each = -(probs * torch.log(probs.clamp_min(1e-12))).sum(-1).mean()
+    return (h_mean - h_each).clamp_min(0.0)
 
 
 class ActorCritic(nn.Module):
@@ -262,6 +282,7 @@ class ActorCritic(nn.Module):
             "loss_actor": actor_loss.detach(),
             "loss_critic": critic_loss.detach(),
             "actor_entropy": ent.mean().detach(),
+            "actor_state_info": actor_state_info(dist, self.actor.discrete),
             "imag_return": ret.mean().detach(),
             "imag_reward": reward.mean().detach(),
             "value": self.twohot.mean(critic_logits.detach()).mean(),

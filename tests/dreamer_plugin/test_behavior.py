@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -158,3 +160,21 @@ def test_return_bootstrap_of_each_size():
             assert values["return_bootstrap"] == "slow", (cls.__name__, size)
     with pytest.raises(ValueError, match="return_bootstrap"):
         make_config("debug", return_bootstrap="fast")
+
+
+def test_actor_state_info_tells_a_constant_actor_from_one_that_reads_its_state():
+    from dreamer_plugin.behavior import actor_state_info
+
+    def dist(logits):  # (N, A) -> the (H = 1, N) Categorical that ActorCritic.loss builds
+        return torch.distributions.Categorical(logits=logits[None])
+
+    n, a = 64, 8
+    one = torch.full((n, a), -20.0)
+    one[:, 3] = 20.0  # every state picks action 3: committed, and blind to the state
+    assert float(actor_state_info(dist(one), True)) == pytest.approx(0.0, abs=1e-6)
+    per_state = torch.full((n, a), -20.0)
+    per_state[torch.arange(n), torch.arange(n) % a] = 20.0  # a different sure action per state
+    assert float(actor_state_info(dist(per_state), True)) == pytest.approx(math.log(a), abs=1e-4)
+    uniform = torch.zeros((n, a))  # not committed and not reading the state either
+    assert float(actor_state_info(dist(uniform), True)) == pytest.approx(0.0, abs=1e-6)
+    assert math.isnan(float(actor_state_info(dist(uniform), False)))
