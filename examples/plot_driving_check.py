@@ -12,7 +12,8 @@ steps reached, best validation success and its step, wall time to the last valid
 (``dreamer_plugin.auxiliary.diagnostics``), joining a resumed run's logs. ``--actor PNG`` draws
 each run's actor entropy against environment steps and against gradient updates: where the
 actor commits (docs/dreamer.md, "Camera driving check": it commits after about the same number
-of updates whatever the train ratio, so on less data at a higher ratio).
+of updates whatever the train ratio, so on less data at a higher ratio), and, for runs that log
+it, how much its choice depends on the state (``train/actor_state_info``, I(S; A) in nats).
 """
 
 from __future__ import annotations
@@ -160,12 +161,12 @@ def actor_entropy_series(run: Path) -> dict[str, np.ndarray] | None:
     logs = RunDir(run).progress_logs()
     if not logs:
         return None
-    cols = read_progress(logs, (STEP_KEY, "train/n_updates", "train/actor_entropy"))
+    cols = read_progress(logs, (STEP_KEY, "train/n_updates", "train/actor_entropy", "train/actor_state_info"))
     keep = np.isfinite(cols["train/actor_entropy"]) & np.isfinite(cols[STEP_KEY])
     if not keep.any():
         return None
     return {"steps": cols[STEP_KEY][keep], "updates": cols["train/n_updates"][keep],
-            "entropy": cols["train/actor_entropy"][keep]}
+            "entropy": cols["train/actor_entropy"][keep], "state_info": cols["train/actor_state_info"][keep]}
 
 
 def plot_actor_entropy(runs: dict[str, Path], out: Path, plt) -> None:
@@ -176,17 +177,27 @@ def plot_actor_entropy(runs: dict[str, Path], out: Path, plt) -> None:
     series = {name: s for name, s in series.items() if s is not None}
     if not series:
         raise SystemExit("--actor: none of the runs logged train/actor_entropy in logs/**/progress.csv")
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    # runs that log I(S; A) (train/actor_state_info, since 2026-12-25) get a third panel
+    info = any(np.isfinite(s["state_info"]).any() for s in series.values())
+    fig, axes = plt.subplots(1, 3 if info else 2, figsize=(16 if info else 11, 3.8))
     for name, s in series.items():
         axes[0].plot(s["steps"], s["entropy"], label=name)
         ok = np.isfinite(s["updates"])
         axes[1].plot(s["updates"][ok], s["entropy"][ok], label=name)
+        if info:
+            ok = np.isfinite(s["state_info"])
+            axes[2].plot(s["steps"][ok], s["state_info"][ok], label=name)
     uniform = float(np.log(147))  # the paper's 147 discrete actions
-    for ax, xlabel in zip(axes, ("environment steps", "gradient updates"), strict=True):
+    for ax, xlabel in zip(axes[:2], ("environment steps", "gradient updates"), strict=True):
         ax.axhline(uniform, color="grey", lw=0.8, ls="--", label="uniform over the 147 actions")
         ax.set_xlabel(xlabel)
         ax.set_ylabel("actor entropy [nats]")
         ax.grid(alpha=0.3)
+    if info:
+        axes[2].set_xlabel("environment steps")
+        axes[2].set_ylabel("I(S; A) over replayed states [nats]")
+        axes[2].set_title("0: the same action from every state", fontsize=8)
+        axes[2].grid(alpha=0.3)
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
