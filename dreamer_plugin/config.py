@@ -97,18 +97,18 @@ class DreamerConfig:
             20 steps (1 s) reach 7.8 km/h with 30 % of the steps above 3 m/s and episodes that
             end off the road (``examples/prefill_speeds.py``; docs/dreamer.md, "Camera driving
             check").
-
-    Observation keys (regexes matched with ``re.fullmatch`` against the observation keys: a Dict
-    space's keys, or ``"obs"`` for any other space; DreamerV3's ``enc.spaces`` / ``dec.spaces``):
         explore_prob: After prefill, the probability per env step (per env) that a uniform
             random action starts and is held for ``explore_hold`` steps instead of the actor's
             sample (0 = DreamerV3, which explores only through the actor's entropy). Training
-            only: ``predict`` and validation never explore. Temporally held random actions, as
-            the held prefill's, keep actions that differ from the actor's in the replay once the
-            actor has committed; without them a committed actor's replay holds one action and
-            the world model cannot learn what another does (docs/dreamer.md, "Camera driving
-            check", item 10). DreamerV1 and V2 explored with action noise in the same way.
+            only: ``predict`` and validation never explore. Held random actions, as the held
+            prefill's, keep actions other than the committed actor's in the replay, so that the
+            world model can learn what they do (docs/dreamer.md, "Camera driving check", items 10
+            and 11: at 0.05 on the camera it did not within 25,000 steps). DreamerV1 and V2
+            explored with per-step action noise (Gaussian, or epsilon-greedy for discrete actions).
         explore_hold: Env steps each exploration action is held for.
+
+    Observation keys (regexes matched with ``re.fullmatch`` against the observation keys: a Dict
+    space's keys, or ``"obs"`` for any other space; DreamerV3's ``enc.spaces`` / ``dec.spaces``):
         encoder_keys: Keys the world model's encoder consumes (``".*"`` = all). Keys it leaves
             out are still stored in replay as ``obs/<key>`` for loss terms to read, e.g. the camera
             frame of the semantic variants' OpenCLIP targets beside a state-only world model
