@@ -256,7 +256,11 @@ class DreamerConfig:
             raise ValueError(f"DreamerConfig.prefill_hold must be an integer >= 1, got {self.prefill_hold!r}")
         if not isinstance(self.explore_hold, int) or self.explore_hold < 1:
             raise ValueError(f"DreamerConfig.explore_hold must be an integer >= 1, got {self.explore_hold!r}")
-        if not 0.0 <= float(self.explore_prob) <= 1.0:
+        if (
+            not isinstance(self.explore_prob, (int, float))
+            or isinstance(self.explore_prob, bool)
+            or not 0.0 <= self.explore_prob <= 1.0
+        ):
             raise ValueError(f"DreamerConfig.explore_prob must be in [0, 1], got {self.explore_prob!r}")
         for name in ("encoder_keys", "decoder_keys"):
             value = getattr(self, name)

@@ -17,8 +17,11 @@ action throughout, share 1.0). ``--deterministic`` takes the policy's mode inste
 
     .venv/bin/python examples/episode_terms.py runs/cam_rep4_s2 --step 60000 --episodes 12
 
+    .venv/bin/python examples/episode_terms.py zoo:ppo_camera_carla
+
 Source towns only (the validation environment refuses a held-out town); nothing in the run
-directory is written.
+directory is written. A zoo agent is driven from its workspace copy (``runs/zoo/NAME``, made on
+first use as ``town-gym eval zoo:NAME`` makes it).
 """
 
 from __future__ import annotations

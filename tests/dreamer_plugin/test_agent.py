@@ -725,8 +725,9 @@ def test_explore_holds_random_actions_after_prefill_and_never_in_predict():
     assert sum(x == y for x, y in zip(seen, seen[1:], strict=False)) < 15
     with pytest.raises(ValueError, match="explore_hold must be an integer >= 1, got 0"):
         DreamerConfig(explore_hold=0)
-    with pytest.raises(ValueError, match=r"explore_prob must be in \[0, 1\], got 1.5"):
-        DreamerConfig(explore_prob=1.5)
+    for bad in (1.5, -0.1, "0.1", True):
+        with pytest.raises(ValueError, match=r"explore_prob must be in \[0, 1\], got"):
+            DreamerConfig(explore_prob=bad)
 
 
 def test_explore_prob_zero_leaves_the_actor_alone():
