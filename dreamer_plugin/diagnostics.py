@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 __all__ = [
-    "Predictions", "predict_batch", "open_loop", "action_probe", "steer_probe", "latent_probe",
+    "Predictions", "predict_batch", "actor_choice", "open_loop", "action_probe", "steer_probe", "latent_probe",
     "LATENT_QUANTITIES", "MAX_OFFSET", "linear_readout", "r2", "image_strip", "summary",
 ]
 
@@ -105,6 +105,28 @@ def predict_batch(agent, batch: dict[str, torch.Tensor]) -> Predictions:
             cont=(1.0 - batch["is_terminal"].float()).cpu().numpy(),
             cont_pred=wm.cont(feat).float().cpu().numpy(),
         )
+
+
+@torch.no_grad()
+def actor_choice(agent, batch: dict[str, torch.Tensor]) -> dict[str, float]:
+    """How much the actor's choice depends on the state, over the posterior of every replayed step.
+
+    Returns ``state_info`` (I(S; A) in nats: the entropy of the actor's mean action distribution
+    over the batch's B x T posterior states minus its mean entropy; 0 when the actor picks the
+    same distribution from every state, :func:`dreamer_plugin.behavior.actor_state_info`) and
+    ``entropy`` (the mean). Discrete actions only.
+    """
+    from .behavior import actor_state_info
+
+    wm, actor = agent.policy.wm, agent.policy.ac.actor
+    if not actor.discrete:
+        raise ValueError("actor_choice needs a Discrete action space")
+    with _Eval(agent.policy):
+        embed = wm.encode(wm.images(batch), wm.vectors(batch))
+        post, _ = wm.rssm.observe(embed, _prev_action(batch), batch["is_first"])
+        feat = wm.ac_feature(post)
+        dist = actor.dist(feat.reshape(1, -1, feat.shape[-1]))
+        return {"state_info": float(actor_state_info(dist, True)), "entropy": float(dist.entropy().mean())}
 
 
 @torch.no_grad()

@@ -343,6 +343,8 @@ def main() -> None:
     summ = {"run": str(a.run), "step": step, **diagnostics.summary(pred)}
     ol = ol_pred[:, a.context :] - ol_real[:, a.context :]
     summ["openloop_reward_mae"] = float(np.abs(ol).mean())
+    if getattr(model.action_space, "n", None) is not None:  # how much the actor reads its state
+        summ["actor_choice"] = diagnostics.actor_choice(model, batch)
     if getattr(model.action_space, "n", None) == N_ACTIONS:  # the paper's 147 discrete actions
         probe = diagnostics.action_probe(model, batch, PROBE_ACTIONS, a.context, a.probe_horizon)
         summ["action_probe"] = {"horizon": a.probe_horizon, **probe}

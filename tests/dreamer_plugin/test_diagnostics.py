@@ -253,3 +253,19 @@ def test_a_latent_probe_with_too_few_frames_is_one_error(load_example, tmp_path,
     with pytest.raises(SystemExit, match="--latent-probe 2: latent_probe: .* give more seeds or max_steps"):
         mod.main()
     assert not out.exists()
+
+
+def test_actor_choice_is_zero_for_an_actor_that_ignores_its_state():
+    m = _trained("MlpPolicy", False, 5)
+    batch = diagnostics.sample_batch(m, 4, 8)
+    choice = diagnostics.actor_choice(m, batch)
+    assert 0.0 <= choice["state_info"] <= np.log(2) and 0.0 <= choice["entropy"] <= np.log(2) + 1e-6
+    last = [mod for mod in m.policy.ac.actor.net.modules() if isinstance(mod, torch.nn.Linear)][-1]
+    with torch.no_grad():  # the same logits from every state: a committed actor blind to its input
+        last.weight.zero_()
+        last.bias.copy_(torch.tensor([4.0, -4.0]))
+    blind = diagnostics.actor_choice(m, batch)
+    assert blind["state_info"] == pytest.approx(0.0, abs=1e-6) and blind["entropy"] < 0.2
+    with torch.no_grad():  # now the logits follow the observation (the last action, shown in the vector)
+        last.weight.normal_(0.0, 3.0)
+    assert diagnostics.actor_choice(m, batch)["state_info"] > 1e-3
