@@ -764,17 +764,8 @@ class DreamerV3(BaseAlgorithm):
         prefill starts from real beliefs. Afterwards the actor samples from the posterior feature.
         """
         if self.num_timesteps < self.cfg.prefill:
-            n, hold = len(is_first), self.cfg.prefill_hold
-            held = self._prefill_held
-            if held is None or len(held[0]) != n:
-                held = ([None] * n, np.zeros(n, np.int64))
-            picked, age = held
-            for i in range(n):
-                if picked[i] is None or is_first[i] or age[i] >= hold:
-                    picked[i], age[i] = self.action_space.sample(), 0
-                age[i] += 1
-            self._prefill_held = held
-            actions = np.array(picked)
+            self._prefill_held = self._draw_held(self._prefill_held, is_first, self.cfg.prefill_hold, 1.0)
+            actions = np.array(self._prefill_held[0])
             vec = self._from_env_action(actions)
             _, self._act_state = self._act(obs, self._act_state, is_first, False)
             self._act_state = (*self._act_state[:2], torch.as_tensor(vec, device=self.device))
@@ -786,6 +777,30 @@ class DreamerV3(BaseAlgorithm):
             actions, vec = self._explore(actions, vec, is_first)
         return actions, vec
 
+    def _draw_held(
+        self, held: tuple[list[Any], np.ndarray] | None, is_first: np.ndarray, hold: int, prob: float
+    ) -> tuple[list[Any], np.ndarray]:
+        """Advance per-env held uniform random actions by one step: ``(picked, age)``.
+
+        A held action ends after ``hold`` steps or at an episode start; an env without one then
+        draws one with probability ``prob`` (``None``: none runs). ``prob`` 1 (the prefill) draws
+        without consuming a coin from the action space's RNG, so its action stream is the one
+        every prefill has drawn.
+        """
+        n = len(is_first)
+        if held is None or len(held[0]) != n:
+            held = ([None] * n, np.zeros(n, np.int64))
+        picked, age = held
+        rng = self.action_space.np_random
+        for i in range(n):
+            if is_first[i] or age[i] >= hold:
+                picked[i] = None
+            if picked[i] is None and (prob >= 1.0 or rng.random() < prob):
+                picked[i], age[i] = self.action_space.sample(), 0
+            if picked[i] is not None:
+                age[i] += 1
+        return held
+
     def _explore(
         self, actions: np.ndarray, vec: np.ndarray, is_first: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -795,23 +810,11 @@ class DreamerV3(BaseAlgorithm):
         held for ``explore_hold`` steps (an episode start ends it). The draws use the action
         space's RNG, which checkpoints keep. The filter state gets the action actually taken.
         """
-        n, hold = len(is_first), self.cfg.explore_hold
-        held = self._explore_held
-        if held is None or len(held[0]) != n:
-            held = ([None] * n, np.zeros(n, np.int64))
-        picked, age = held
-        rng = self.action_space.np_random
-        changed = False
-        for i in range(n):
-            if is_first[i] or age[i] >= hold:
-                picked[i] = None
-            if picked[i] is None and rng.random() < self.cfg.explore_prob:
-                picked[i], age[i] = self.action_space.sample(), 0
-            if picked[i] is not None:
-                age[i] += 1
-                changed = True
-        self._explore_held = held
-        if not changed:
+        self._explore_held = self._draw_held(
+            self._explore_held, is_first, self.cfg.explore_hold, self.cfg.explore_prob
+        )
+        picked = self._explore_held[0]
+        if all(p is None for p in picked):
             return actions, vec
         actions = np.array([p if p is not None else a for p, a in zip(picked, actions, strict=True)])
         vec = self._from_env_action(actions)

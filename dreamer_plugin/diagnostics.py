@@ -19,7 +19,8 @@ import numpy as np
 import torch
 
 __all__ = [
-    "Predictions", "predict_batch", "actor_choice", "open_loop", "action_probe", "steer_probe", "latent_probe",
+    "Predictions", "predict_batch", "actor_choice", "open_loop", "action_probe", "steer_probe",
+    "latent_probe",
     "LATENT_QUANTITIES", "MAX_OFFSET", "linear_readout", "r2", "image_strip", "summary",
 ]
 

@@ -676,19 +676,25 @@ class _Countdown(gym.Env):
         return np.zeros(2, np.float32), 0.0, self.t >= 13, False, {}
 
 
+def _held_draws(acts, starts, first, end, hold):
+    """The steps in first..end-1 where a held run may start (asserting the action holds between)."""
+    draws = [first]
+    for t in range(first + 1, end):
+        if t in starts or t - draws[-1] == hold:
+            draws.append(t)
+        else:
+            assert acts[t] == acts[t - 1], (t, acts[t - 1 : t + 1])
+    return draws
+
+
 def test_prefill_hold_holds_each_random_action_and_redraws_at_episode_starts():
     env = _Countdown()
     m = tiny(env=env, prefill=60, prefill_hold=5, train_ratio=0)
     m.learn(60)
-    acts, starts = env.actions, set(env.starts)
+    acts = env.actions
     assert len(acts) == 60
     # the held runs: an action may change only at an episode start or 5 steps after the last draw
-    draws = [0]
-    for t in range(1, 60):
-        if t in starts or t - draws[-1] == 5:
-            draws.append(t)
-        else:
-            assert acts[t] == acts[t - 1], (t, acts[t - 1 : t + 1])
+    draws = _held_draws(acts, set(env.starts), 0, 60, 5)
     assert 13 in draws and 26 in draws and 5 in draws
     # the draws are uniform random: over 50 actions, 15 or more draws are rarely all one value
     assert len({acts[t] for t in draws}) > 5
@@ -704,16 +710,11 @@ def test_explore_holds_random_actions_after_prefill_and_never_in_predict():
     env = _Countdown()
     m = tiny(env=env, prefill=10, explore_prob=1.0, explore_hold=4, train_ratio=0)
     m.learn(70)
-    acts, starts = env.actions, set(env.starts)
+    acts = env.actions
     assert len(acts) == 70
     # after prefill every step belongs to an exploration run: an action changes only at an
     # episode start or 4 steps after the last draw (prob 1 starts a new run as one ends)
-    draws = [10]
-    for t in range(11, 70):
-        if t in starts or t - draws[-1] == 4:
-            draws.append(t)
-        else:
-            assert acts[t] == acts[t - 1], (t, acts[t - 1 : t + 1])
+    draws = _held_draws(acts, set(env.starts), 10, 70, 4)
     assert len({acts[t] for t in draws}) > 5
     # predict (validation, eval) takes the actor's samples, not the held runs
     obs = np.zeros((1, 2), np.float32)
