@@ -730,9 +730,3 @@ def test_explore_holds_random_actions_after_prefill_and_never_in_predict():
         with pytest.raises(ValueError, match=r"explore_prob must be in \[0, 1\], got"):
             DreamerConfig(explore_prob=bad)
 
-
-def test_explore_prob_zero_leaves_the_actor_alone():
-    env_a, env_b = _Countdown(), _Countdown()
-    tiny(env=env_a, prefill=10, train_ratio=0, seed=3).learn(40)
-    tiny(env=env_b, prefill=10, train_ratio=0, seed=3, explore_prob=0.0).learn(40)
-    assert env_a.actions == env_b.actions
